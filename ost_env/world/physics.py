@@ -1,0 +1,405 @@
+"""The physical units: robots, objects and walls in a pymunk 7 space.
+
+Robots are dynamic discs (mass 1, infinite moment so they never spin) driven by setting their
+velocity once per tick; the solver's contact response during the tick's substeps is what a bump
+looks like. Objects are kinematic discs: robots cannot push them, and they move only when carried.
+Four static segments close the area. An object held by at least its ``n_required`` robots moves
+straight to its destination at ``carry_speed``; its holders ride along at the offset where they
+grasped it. Within ``delivery_tolerance`` of the destination it is delivered: it stops and stops
+colliding. The World knows nothing of protocols, messages or agents; it needs no randomness.
+
+Velocities go in and states come out through ``pymunk.batch``, one C call each per tick, because
+per-body property access (~1.6 us each) would dominate the tick. Bodies are never removed from the
+space (a delivered object only loses its collisions), so pymunk's body order, which the batch API
+follows, stays the insertion order checked at construction.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, TypeVar
+
+import numpy as np
+import pymunk
+import pymunk.batch as pmb
+from numpy.typing import NDArray
+
+from ost_env.world.generator import ObjectSpec
+from ost_env.world.params import PhysicsParams
+
+__all__ = ["AT_ORIGIN", "CARRIED", "DELIVERED", "World"]
+
+AT_ORIGIN = 0
+"""Resting, not delivered: at its origin unless it was carried and then let go part-way."""
+CARRIED = 1
+"""Held by at least ``n_required`` robots, so it moves toward its destination."""
+DELIVERED = 2
+"""Within tolerance of its destination; immobile and collides with nothing."""
+
+_WALL_RADIUS = 1.0
+# Pymunk's default slop (0.1 m) lets discs of radius 0.25 overlap by 40 %; keep contacts tight.
+_COLLISION_SLOP = 0.002
+# Share of an overlap the solver removes per substep. Chipmunk integrates positions before it
+# resolves contacts, so each tick's fresh command drives a robot one substep into whatever it
+# pushes; pymunk's default (10 % per 1/60 s) then leaves 4.5 cm of overlap on a wall and 11 cm
+# between two robots pushing head-on. 60 % per substep keeps both under 5 mm.
+_OVERLAP_FIX_PER_SUBSTEP = 0.6
+_NO_COLLISION = pymunk.ShapeFilter(categories=0, mask=0)
+_FREE_ROBOT = pymunk.ShapeFilter()
+_STATE_FIELDS = pmb.BodyFields.POSITION | pmb.BodyFields.VELOCITY
+
+
+_A = TypeVar("_A", bound=np.ndarray[Any, Any])
+
+
+def _readonly(a: _A) -> _A:
+    v: _A = a.view()
+    v.flags.writeable = False
+    return v
+
+
+class World:
+    """Robots, objects and walls, stepped one tick at a time.
+
+    Arrays exposed as properties are read-only views of buffers that ``step`` overwrites in place:
+    copy them to keep a snapshot. Robot and object ids are indices 0..N-1 and 0..M-1.
+    """
+
+    def __init__(
+        self,
+        params: PhysicsParams,
+        robot_starts: NDArray[np.float64],
+        objects: Sequence[ObjectSpec],
+    ) -> None:
+        self.params = params
+        starts = np.array(robot_starts, dtype=np.float64)
+        if starts.ndim != 2 or starts.shape[1] != 2 or len(starts) < 1:
+            raise ValueError(f"robot_starts must have shape (N, 2) with N >= 1, got {starts.shape}")
+        n, m = len(starts), len(objects)
+        self._n, self._m = n, m
+        w, h, rr = params.area_width, params.area_height, params.robot_radius
+        if not np.isfinite(starts).all() or not _inside(starts, rr, w, h):
+            raise ValueError(f"robot_starts must lie in [r, size - r] (r = {rr}), got {starts}")
+
+        self._obj_n = np.array([o.n_required for o in objects], dtype=np.int64)
+        self._obj_r = np.array([params.object_radius(int(k)) for k in self._obj_n], dtype=float)
+        self._obj_pos = np.array([o.location for o in objects], dtype=np.float64).reshape(m, 2)
+        self._obj_dst = np.array([o.destination for o in objects], dtype=np.float64).reshape(m, 2)
+        for j in range(m):
+            if not _inside(self._obj_pos[j : j + 1], self._obj_r[j], w, h):
+                raise ValueError(f"object {j} at {objects[j].location} does not fit in the area")
+
+        self.space = pymunk.Space()
+        self.space.collision_slop = _COLLISION_SLOP
+        self.space.collision_bias = (1.0 - _OVERLAP_FIX_PER_SUBSTEP) ** (1.0 / params.substep_dt)
+        self._add_walls(w, h)
+        self._robot_shapes: list[pymunk.Circle] = []
+        self._obj_shapes: list[pymunk.Circle] = []
+        self.shape_robot: dict[pymunk.Shape, int] = {}
+        self.shape_object: dict[pymunk.Shape, int] = {}
+        bodies: list[pymunk.Body] = []
+        for i, p in enumerate(starts):
+            body = pymunk.Body(1.0, math.inf)
+            body.position = (float(p[0]), float(p[1]))
+            shape = pymunk.Circle(body, rr)
+            shape.elasticity, shape.friction = 0.0, 0.0
+            self.space.add(body, shape)
+            self._robot_shapes.append(shape)
+            self.shape_robot[shape] = i
+            bodies.append(body)
+        for j in range(m):
+            body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            body.position = (float(self._obj_pos[j, 0]), float(self._obj_pos[j, 1]))
+            shape = pymunk.Circle(body, float(self._obj_r[j]))
+            shape.elasticity, shape.friction = 0.0, 0.0
+            # Each object owns group j + 1; its holders join it so they never fight the solver.
+            shape.filter = pymunk.ShapeFilter(group=j + 1)
+            self.space.add(body, shape)
+            self._obj_shapes.append(shape)
+            self.shape_object[shape] = j
+            bodies.append(body)
+        self._check_body_order(bodies)
+
+        # Native-order command buffer handed to pymunk once: rows 0..N-1 robots, then objects,
+        # then the static body (always zero). A short buffer would be read past its end.
+        self._cmd = np.zeros((n + m + 1) * 2, dtype=np.float64)
+        self._cmd_rows = self._cmd.reshape(n + m + 1, 2)
+        self._cmd_buf = pmb.Buffer()
+        self._cmd_buf.set_float_buf(self._cmd)
+        self._state_buf = pmb.Buffer()
+
+        self._rob_pos = starts
+        self._rob_vel = np.zeros((n, 2), dtype=np.float64)
+        self._obj_vel = np.zeros((m, 2), dtype=np.float64)
+        self._status = np.full(m, AT_ORIGIN, dtype=np.int8)
+        self._moving = np.zeros(m, dtype=bool)
+        self._spd = np.zeros(n, dtype=np.float64)
+        self._held = np.full(n, -1, dtype=np.int64)
+        self._offset = np.zeros((n, 2), dtype=np.float64)
+        self._holders: list[set[int]] = [set() for _ in range(m)]
+        self._n_holding = 0
+        self._delivered_now: list[int] = []
+        # Views made once: callers get the live buffers but cannot write into them.
+        self._ro_rob_pos = _readonly(self._rob_pos)
+        self._ro_rob_vel = _readonly(self._rob_vel)
+        self._ro_obj_pos = _readonly(self._obj_pos)
+        self._ro_obj_dst = _readonly(self._obj_dst)
+        self._ro_obj_r = _readonly(self._obj_r)
+        self._ro_obj_n = _readonly(self._obj_n)
+        self._ro_status = _readonly(self._status)
+        self._ro_moving = _readonly(self._moving)
+
+    # ----------------------------------------------------------------- construction helpers
+    def _add_walls(self, w: float, h: float) -> None:
+        # Thick segments just outside the border, so their inner faces are the area's edges.
+        r = _WALL_RADIUS
+        corners = [(-r, -r), (w + r, -r), (w + r, h + r), (-r, h + r)]
+        for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
+            seg = pymunk.Segment(self.space.static_body, a, b, r)
+            seg.elasticity, seg.friction = 0.0, 0.0
+            self.space.add(seg)
+
+    def _check_body_order(self, bodies: list[pymunk.Body]) -> None:
+        buf = pmb.Buffer()
+        pmb.get_space_bodies(self.space, pmb.BodyFields.BODY_ID, buf)
+        native = list(memoryview(buf.int_buf()).cast("P"))
+        # Once it carries the walls, the space's static body is iterated too, last.
+        if native != [b.id for b in bodies] + [self.space.static_body.id]:
+            raise RuntimeError(
+                "pymunk.batch does not iterate bodies in insertion order in this pymunk version; "
+                "World's batched state exchange relies on it"
+            )
+
+    # ----------------------------------------------------------------- read-only state
+    @property
+    def n_robots(self) -> int:
+        """Number of robots N."""
+        return self._n
+
+    @property
+    def n_objects(self) -> int:
+        """Number of objects M."""
+        return self._m
+
+    @property
+    def robot_positions(self) -> NDArray[np.float64]:
+        """(N, 2) robot centres after the last step."""
+        return self._ro_rob_pos
+
+    @property
+    def robot_velocities(self) -> NDArray[np.float64]:
+        """(N, 2) robot velocities at the end of the last step, as the solver left them."""
+        return self._ro_rob_vel
+
+    @property
+    def object_positions(self) -> NDArray[np.float64]:
+        """(M, 2) object centres after the last step."""
+        return self._ro_obj_pos
+
+    @property
+    def object_destinations(self) -> NDArray[np.float64]:
+        """(M, 2) object destinations."""
+        return self._ro_obj_dst
+
+    @property
+    def object_radii(self) -> NDArray[np.float64]:
+        """(M,) object radii."""
+        return self._ro_obj_r
+
+    @property
+    def object_n(self) -> NDArray[np.int64]:
+        """(M,) number of robots each object needs."""
+        return self._ro_obj_n
+
+    @property
+    def object_status(self) -> NDArray[np.int8]:
+        """(M,) int8 of AT_ORIGIN, CARRIED or DELIVERED; changes on grasp, release and step."""
+        return self._ro_status
+
+    @property
+    def object_moving(self) -> NDArray[np.bool_]:
+        """(M,) whether each object moved during the last step."""
+        return self._ro_moving
+
+    @property
+    def delivered_this_step(self) -> list[int]:
+        """Ids of the objects that became DELIVERED during the last step, ascending."""
+        return list(self._delivered_now)
+
+    def holders(self, obj: int) -> frozenset[int]:
+        """Robots currently holding object ``obj``."""
+        return frozenset(self._holders[self._obj_id(obj)])
+
+    def holding(self, robot: int) -> int | None:
+        """Object that ``robot`` holds, or None."""
+        j = int(self._held[self._robot_id(robot)])
+        return None if j < 0 else j
+
+    def all_inside(self, tol: float = 1e-2) -> bool:
+        """Whether every robot and every object lies wholly inside the area (up to ``tol``)."""
+        w, h = self.params.area_width, self.params.area_height
+        ok = _inside(self._rob_pos, self.params.robot_radius - tol, w, h)
+        if self._m:
+            lo, hi = self._obj_pos - self._obj_r[:, None], self._obj_pos + self._obj_r[:, None]
+            ok = ok and bool((lo >= -tol).all() and (hi[:, 0] <= w + tol).all())
+            ok = ok and bool((hi[:, 1] <= h + tol).all())
+        return ok
+
+    # ----------------------------------------------------------------- grasping
+    def can_grasp(self, robot: int, obj: int) -> bool:
+        """Whether ``robot`` holds nothing and its surface is within grasp margin of ``obj``'s.
+
+        A DELIVERED object cannot be grasped; extra robots beyond ``n_required`` may grasp.
+        """
+        i, j = self._robot_id(robot), self._obj_id(obj)
+        if self._held[i] >= 0 or self._status[j] == DELIVERED:
+            return False
+        d = self._rob_pos[i] - self._obj_pos[j]
+        gap = math.hypot(float(d[0]), float(d[1])) - self.params.robot_radius - self._obj_r[j]
+        return bool(gap <= self.params.grasp_margin)
+
+    def grasp(self, robot: int, obj: int) -> None:
+        """Attach ``robot`` to ``obj`` at its present offset; ValueError if not allowed."""
+        i, j = self._robot_id(robot), self._obj_id(obj)
+        if self._held[i] >= 0:
+            raise ValueError(f"robot {i} already holds object {int(self._held[i])}")
+        if not self.can_grasp(i, j):
+            raise ValueError(
+                f"robot {i} cannot grasp object {j}: status {int(self._status[j])}, surface gap "
+                f"must be <= grasp_margin {self.params.grasp_margin}"
+            )
+        self._held[i] = j
+        self._offset[i] = self._rob_pos[i] - self._obj_pos[j]
+        self._holders[j].add(i)
+        self._n_holding += 1
+        self._robot_shapes[i].filter = pymunk.ShapeFilter(group=j + 1)
+        self._update_status(j)
+
+    def release(self, robot: int) -> None:
+        """Let go of whatever ``robot`` holds (nothing happens if it holds nothing)."""
+        i = self._robot_id(robot)
+        j = int(self._held[i])
+        if j < 0:
+            return
+        self._held[i] = -1
+        self._holders[j].discard(i)
+        self._n_holding -= 1
+        self._robot_shapes[i].filter = _FREE_ROBOT
+        self._update_status(j)
+        if self._status[j] != CARRIED:
+            # Stop it now: with no holders left, _command_carriers may not run to zero it.
+            self._cmd_rows[self._n + j] = 0.0
+
+    def _update_status(self, j: int) -> None:
+        if self._status[j] != DELIVERED:
+            enough = len(self._holders[j]) >= self._obj_n[j]
+            self._status[j] = CARRIED if enough else AT_ORIGIN
+
+    # ----------------------------------------------------------------- stepping
+    def step(self, desired_velocities: NDArray[np.float64]) -> None:
+        """Advance one tick of ``dt`` in ``substeps`` solver substeps.
+
+        ``desired_velocities`` (N, 2) drive the robots that hold nothing, clipped to ``speed``;
+        holders ignore theirs. Raises ValueError on a wrong shape or a non-finite entry, before
+        any state changes.
+        """
+        p = self.params
+        v = np.asarray(desired_velocities, dtype=np.float64)
+        if v.shape != (self._n, 2):
+            raise ValueError(f"desired_velocities must have shape {(self._n, 2)}, got {v.shape}")
+        # hypot neither overflows nor warns; NaN or inf anywhere makes the max non-finite.
+        spd = np.hypot(v[:, 0], v[:, 1], out=self._spd)
+        top = float(spd.max())
+        if not math.isfinite(top):
+            raise ValueError("desired_velocities must be finite")
+        rob_cmd = self._cmd_rows[: self._n]
+        rob_cmd[:] = v
+        if top > p.speed:
+            fast = spd > p.speed
+            rob_cmd[fast] *= (p.speed / spd[fast])[:, None]
+        self._delivered_now.clear()
+        if self._n_holding:
+            self._command_carriers(rob_cmd)
+        else:
+            self._moving[:] = False
+        pmb.set_space_bodies(self.space, pmb.BodyFields.VELOCITY, self._cmd_buf)
+        sub = p.substep_dt
+        for _ in range(p.substeps):
+            self.space.step(sub)
+        self._read_state()
+        if self._n_holding:
+            self._check_deliveries()
+
+    def _command_carriers(self, rob_cmd: NDArray[np.float64]) -> None:
+        p = self.params
+        obj_cmd = self._cmd_rows[self._n : self._n + self._m]
+        obj_cmd[:] = 0.0
+        carried = np.flatnonzero(self._status == CARRIED)
+        if len(carried):
+            d = self._obj_dst[carried] - self._obj_pos[carried]
+            dist = np.hypot(d[:, 0], d[:, 1])
+            # Shorten the last stride to land on the destination: never overshoot it.
+            stride = np.minimum(p.carry_speed * p.dt, dist)
+            scale = np.zeros_like(dist)
+            np.divide(stride, dist * p.dt, out=scale, where=dist > 0)
+            obj_cmd[carried] = d * scale[:, None]
+        holders = np.flatnonzero(self._held >= 0)
+        objs = self._held[holders]
+        # Ride with the object, plus whatever closes the gap to the grasp offset in one tick,
+        # capped at top speed so a blocked holder cannot be flung.
+        err = self._obj_pos[objs] + self._offset[holders] - self._rob_pos[holders]
+        corr = err / p.dt
+        c2 = (corr * corr).sum(axis=1)
+        big = c2 > p.speed * p.speed
+        if big.any():
+            corr[big] *= (p.speed / np.sqrt(c2[big]))[:, None]
+        rob_cmd[holders] = obj_cmd[objs] + corr
+        self._moving[:] = (obj_cmd != 0.0).any(axis=1)
+
+    def _read_state(self) -> None:
+        buf = self._state_buf
+        buf.clear()
+        pmb.get_space_bodies(self.space, _STATE_FIELDS, buf)
+        st = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, 4)
+        n = self._n
+        self._rob_pos[:] = st[:n, 0:2]
+        self._rob_vel[:] = st[:n, 2:4]
+        if self._n_holding:
+            # Objects move only while held, so their rows are stale-proof otherwise.
+            self._obj_pos[:] = st[n : n + self._m, 0:2]
+
+    def _check_deliveries(self) -> None:
+        moving = np.flatnonzero(self._moving)
+        if not len(moving):
+            return
+        d = self._obj_dst[moving] - self._obj_pos[moving]
+        done = moving[np.hypot(d[:, 0], d[:, 1]) <= self.params.delivery_tolerance]
+        for j in done.tolist():
+            self._status[j] = DELIVERED
+            self._obj_shapes[j].filter = _NO_COLLISION
+            self._cmd_rows[self._n + j] = 0.0
+            self._delivered_now.append(j)
+
+    # ----------------------------------------------------------------- id checks
+    def _robot_id(self, robot: int) -> int:
+        if isinstance(robot, bool) or not isinstance(robot, int | np.integer):
+            raise ValueError(f"robot id must be an int, got {robot!r}")
+        if not 0 <= robot < self._n:
+            raise ValueError(f"robot id must be in 0..{self._n - 1}, got {robot!r}")
+        return int(robot)
+
+    def _obj_id(self, obj: int) -> int:
+        if isinstance(obj, bool) or not isinstance(obj, int | np.integer):
+            raise ValueError(f"object id must be an int, got {obj!r}")
+        if not 0 <= obj < self._m:
+            raise ValueError(f"object id must be in 0..{self._m - 1}, got {obj!r}")
+        return int(obj)
+
+
+def _inside(points: NDArray[np.float64], r: float, w: float, h: float) -> bool:
+    """Whether discs of radius ``r`` centred at ``points`` lie inside [0, w] x [0, h]."""
+    if not len(points):
+        return True
+    x, y = points[:, 0], points[:, 1]
+    return bool((x >= r).all() and (x <= w - r).all() and (y >= r).all() and (y <= h - r).all())
