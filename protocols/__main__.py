@@ -1,0 +1,5 @@
+import sys
+
+from protocols.cli import main
+
+sys.exit(main())

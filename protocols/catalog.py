@@ -1,0 +1,128 @@
+"""The implementations a script's names are bound to: commands, decisions, guards, and what
+firing a rule on an event, or receiving a message, means for a robot's memory.
+
+``default_catalog()`` binds the names the Object-Sorting Task scripts use. Names are looked up
+once, when the engine is built; the engine then calls these objects directly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+from protocols.agent import Agent
+from protocols.builder import Implementations
+from protocols.host import Host
+from protocols.messages import Job, Message
+from protocols.model import Event, EventKind
+from protocols.strategies import DECISIONS, Decision
+
+CommandFn = Callable[[Agent, Host, Message | None], None]
+GuardFn = Callable[[Agent, Host], bool]
+EffectFn = Callable[[Agent, Host, Message | None, Job | None], None]
+LearnFn = Callable[[Agent, Message], None]
+
+
+@dataclass(frozen=True)
+class Command:
+    """A physical or internal command. ``defers``: it keeps the trigger message for later, so
+    a deferred message is never re-raised into a state whose rule would only defer it again."""
+
+    run: CommandFn
+    defers: bool = False
+
+
+@dataclass(frozen=True)
+class Catalog:
+    commands: Mapping[str, Command]
+    decisions: Mapping[str, Callable[[], Decision]]
+    guards: Mapping[str, GuardFn]
+    effects: Mapping[Event, EffectFn] = field(default_factory=dict)
+    learn: LearnFn | None = None
+
+    def implementations(self) -> Implementations:
+        return Implementations(
+            commands=frozenset(self.commands),
+            decisions=frozenset(self.decisions),
+            guards=frozenset(self.guards),
+        )
+
+
+# -- commands -------------------------------------------------------------------------------
+def _grasp(agent: Agent, host: Host, message: Message | None) -> None:
+    if agent.memory.job is None:
+        raise RuntimeError(f"robot {agent.robot}: grasp with no job in memory")
+    host.grasp(agent.robot, agent.memory.job)
+
+
+def _release(agent: Agent, host: Host, message: Message | None) -> None:
+    host.release(agent.robot)
+    memory = agent.memory
+    memory.job, memory.slot, memory.offered = None, 0, None
+    memory.partners.clear()
+
+
+def _enqueue(agent: Agent, host: Host, message: Message | None) -> None:
+    if message is not None:
+        agent.deferred.append(message)
+
+
+# -- effects of firing a rule on an event ----------------------------------------------------
+def _adopt_found(agent: Agent, host: Host, message: Message | None, job: Job | None) -> None:
+    """A sensed object that fires a rule becomes the robot's own job."""
+    memory = agent.memory
+    memory.job, memory.slot = job, 0
+    memory.partners.clear()
+
+
+def _adopt_accepted(agent: Agent, host: Host, message: Message | None, job: Job | None) -> None:
+    """An accept makes its job the robot's job; a robot leaving its own job (deadlock
+    resolution) withdraws from it by rejecting the partners it had accepted."""
+    memory = agent.memory
+    if message is None or message.job is None:
+        return
+    own = memory.job
+    if own is not None and own.owner == agent.robot:
+        for partner in memory.partners:
+            host.send(agent.robot, partner, "reject", own)
+    memory.partners.clear()
+    memory.job, memory.slot, memory.offered = message.job, message.slot, None
+
+
+def _answered(agent: Agent, host: Host, message: Message | None, job: Job | None) -> None:
+    """A reject ends an offer; from the owner of the job being helped, it withdraws the job."""
+    memory = agent.memory
+    memory.offered = None
+    helped = memory.job
+    if message is not None and helped is not None and helped.owner != agent.robot:
+        if message.sender == helped.owner:
+            memory.job, memory.slot = None, 0
+
+
+def _learn(agent: Agent, message: Message) -> None:
+    """Every delivered message tells the receiver whether its sender is blocked."""
+    if message.kind in ("isblocked", "blocked"):
+        agent.memory.blocked_peers[message.sender] = message.job
+    else:
+        agent.memory.blocked_peers.pop(message.sender, None)
+
+
+def default_catalog() -> Catalog:
+    """The bindings of the Object-Sorting Task scripts."""
+    return Catalog(
+        commands={
+            "pick up": Command(_grasp),
+            "grasp": Command(_grasp),
+            "release": Command(_release),
+            "enqueue help": Command(_enqueue, defers=True),
+        },
+        decisions=dict(DECISIONS),
+        guards={"subarea-unfinished": lambda agent, host: host.subarea_unfinished(agent.robot)},
+        effects={
+            Event(EventKind.SENSED, "large-object"): _adopt_found,
+            Event(EventKind.SENSED, "small-object"): _adopt_found,
+            Event(EventKind.RECEIVED, "accept"): _adopt_accepted,
+            Event(EventKind.RECEIVED, "reject"): _answered,
+        },
+        learn=_learn,
+    )

@@ -1,0 +1,56 @@
+"""``python -m protocols show|check SCRIPT``: render or check a script (a shipped name or a path)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from protocols.errors import ScriptError
+from protocols.graph import graph_of
+from protocols.loader import load, shipped_names
+from protocols.render import RENDERERS
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m protocols", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    show = sub.add_parser("show", help="render a protocol set or one of its module sets")
+    show.add_argument("script", help=f"a shipped script ({', '.join(shipped_names())}) or a path")
+    show.add_argument("--module", help="render only the module set of this functional module")
+    show.add_argument("--protocol", help="which protocol set (default: the script's default)")
+    show.add_argument("--format", choices=sorted(RENDERERS), default="table")
+    check = sub.add_parser("check", help="parse and validate; exit 1 with the errors on stderr")
+    check.add_argument("script", help=f"a shipped script ({', '.join(shipped_names())}) or a path")
+    args = parser.parse_args(argv)
+    try:
+        script = load(args.script)
+    except ScriptError as exc:
+        print(exc, file=sys.stderr)
+        return 1
+    if args.command == "check":
+        for ps in script.protocol_sets.values():
+            print(
+                f"{script.name}: protocol set {ps.name}: ok ({len(ps.module_sets)} module sets "
+                f"{', '.join(ps.modules)}; {len(ps.rules)} rules after expansion; "
+                f"{len(ps.states)} states)"
+            )
+        return 0
+    protocol = script.default
+    if args.protocol is not None:
+        if args.protocol not in script.protocol_sets:
+            print(
+                f"unknown protocol set {args.protocol!r}; {script.name} has "
+                f"{', '.join(script.protocol_sets)}",
+                file=sys.stderr,
+            )
+            return 2
+        protocol = script.protocol_sets[args.protocol]
+    if args.module is not None and args.module not in protocol.modules:
+        print(
+            f"unknown module {args.module!r}; {protocol.name} has {', '.join(protocol.modules)}",
+            file=sys.stderr,
+        )
+        return 2
+    sys.stdout.write(RENDERERS[args.format](graph_of(protocol, args.module)))
+    return 0

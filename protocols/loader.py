@@ -1,0 +1,107 @@
+"""Find, read and build scripts: a shipped name (``hcp``) or a path to a ``.ost`` file."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from protocols.builder import Implementations, build
+from protocols.errors import ScriptError
+from protocols.model import Location
+from protocols.parser import parse
+from protocols.protocol_set import Script
+from protocols.syntax import ScriptSyntax
+
+SUFFIX = ".ost"
+
+
+def shipped_dir() -> Path:
+    return Path(str(resources.files("protocols").joinpath("scripts")))
+
+
+def shipped_names() -> list[str]:
+    """Names of the runnable shipped scripts (files that declare a protocol set)."""
+    names = []
+    for path in sorted(shipped_dir().glob("*" + SUFFIX)):
+        if "\nprotocol " in path.read_text(encoding="utf-8"):
+            names.append(path.stem)
+    return names
+
+
+def resolve(script: str | Path) -> Path:
+    """Map a shipped name or a path to the script file; raise ScriptError if there is none."""
+    candidate = Path(script)
+    if candidate.suffix == SUFFIX or candidate.exists():
+        if not candidate.is_file():
+            raise ScriptError.at(None, f"script file {str(candidate)!r} does not exist")
+        return candidate
+    shipped = shipped_dir() / f"{script}{SUFFIX}"
+    if shipped.is_file():
+        return shipped
+    raise ScriptError.at(
+        None,
+        f"unknown script {str(script)!r}: not a file, and not one of the "
+        f"shipped scripts {', '.join(shipped_names())}",
+    )
+
+
+def read_syntax(path: Path) -> ScriptSyntax:
+    """Parse ``path`` and everything it includes into one syntax, included parts first."""
+    return _read(path, ())
+
+
+def _read(path: Path, chain: tuple[Path, ...]) -> ScriptSyntax:
+    text = path.read_text(encoding="utf-8")
+    own = parse(text, _display(path))
+    merged = ScriptSyntax(file=own.file)
+    for name, loc in own.includes:
+        target = _include_target(name, path, loc)
+        if target.resolve() in chain or target.resolve() == path.resolve():
+            raise ScriptError.at(loc, f"include {name!r} forms a cycle")
+        _merge(merged, _read(target, (*chain, path.resolve())))
+    _merge(merged, own)
+    merged.name, merged.title = own.name, own.title
+    return merged
+
+
+def _include_target(name: str, including: Path, loc: Location) -> Path:
+    for folder in (including.parent, shipped_dir()):
+        for candidate in (folder / name, folder / f"{name}{SUFFIX}"):
+            if candidate.is_file():
+                return candidate
+    raise ScriptError.at(
+        loc, f"include {name!r}: no such file next to {including.name} or among the shipped scripts"
+    )
+
+
+def _merge(into: ScriptSyntax, part: ScriptSyntax) -> None:
+    into.states.extend(part.states)
+    if part.initial is not None:
+        into.initial = part.initial
+    into.terminal.extend(part.terminal)
+    into.sets.extend(part.sets)
+    into.sends.extend(part.sends)
+    into.decisions.extend(part.decisions)
+    into.fates.extend(part.fates)
+    into.modulesets.extend(part.modulesets)
+    into.protocols.extend(part.protocols)
+    into.robots.extend(part.robots)
+
+
+def _display(path: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
+
+
+def load(script: str | Path, impl: Implementations | None = None) -> Script:
+    """Read and build a script by shipped name or path, checked against ``impl``.
+
+    ``impl`` defaults to the implementations the OST environment binds (see ``catalog``).
+    """
+    if impl is None:
+        from protocols.catalog import default_catalog
+
+        impl = default_catalog().implementations()
+    return build(read_syntax(resolve(script)), impl)

@@ -1,0 +1,221 @@
+"""Read script text into a :class:`ScriptSyntax` with the grammar in ``grammar.lark``.
+
+Every syntax error becomes a :class:`ScriptError` naming file, line, column and what was expected.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from importlib import resources
+
+from lark import Lark, Token, Tree, UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
+
+from protocols.errors import ScriptError
+from protocols.model import Location
+from protocols.syntax import FateSyntax, ModuleSetSyntax, RuleSyntax, ScriptSyntax, StateExpr
+
+_TERMINAL_WORDS = {
+    "NAME": "a name",
+    "STRING": "a quoted string",
+    "INT": "a robot index",
+    "ADDRESS": "all, others or sender",
+    "NONE": "-",
+    "LPAR": "(",
+    "RPAR": ")",
+    "COMMA": ",",
+    "LBRACE": "{",
+    "RBRACE": "}",
+    "EQUAL": "=",
+    "COLON": ":",
+    "TILDE": "~",
+    "$END": "end of file",
+}
+
+
+@cache
+def _parser() -> Lark:
+    grammar = resources.files("protocols").joinpath("grammar.lark").read_text(encoding="utf-8")
+    return Lark(grammar, parser="lalr", lexer="contextual", propagate_positions=True)
+
+
+def parse(text: str, file: str = "<script>") -> ScriptSyntax:
+    """Parse script text; raise ScriptError with the location of the first syntax error."""
+    try:
+        tree = _parser().parse(text)
+    except UnexpectedInput_ as exc:
+        raise _syntax_error(exc, file) from None
+    return _Reader(file).read(tree)
+
+
+UnexpectedInput_ = (UnexpectedToken, UnexpectedCharacters, UnexpectedEOF)
+
+
+def _syntax_error(exc: Exception, file: str) -> ScriptError:
+    expected: set[str] = set()
+    if isinstance(exc, UnexpectedToken):
+        expected = set(exc.accepts or exc.expected)
+        got = "end of file" if exc.token.type == "$END" else repr(str(exc.token))
+        line, column = exc.line, exc.column
+    elif isinstance(exc, UnexpectedCharacters):
+        expected = set(exc.allowed or ())
+        got = repr(exc.char)
+        line, column = exc.line, exc.column
+    else:
+        expected = set(getattr(exc, "expected", ()))
+        got = "end of file"
+        line, column = getattr(exc, "line", 1), getattr(exc, "column", 1)
+    if line is None or line < 1:
+        line, column = 1, 1
+    words = sorted({_TERMINAL_WORDS.get(t, _keyword(t)) for t in expected})
+    message = f"unexpected {got}; expected {', '.join(words) if words else 'nothing more'}"
+    return ScriptError.at(Location(file, line, column), message)
+
+
+def _keyword(terminal: str) -> str:
+    # lark names anonymous keyword terminals after the keyword itself, e.g. "STATES"
+    return terminal.lower().replace("__anon", "?") if terminal.isupper() else terminal
+
+
+class _Reader:
+    def __init__(self, file: str) -> None:
+        self.file = file
+        self.out = ScriptSyntax(file=file)
+
+    def loc(self, node: Token | Tree[Token]) -> Location:
+        if isinstance(node, Token):
+            return Location(self.file, node.line or 1, node.column or 1)
+        return Location(self.file, node.meta.line, node.meta.column)
+
+    def names(self, node: Tree[Token]) -> list[tuple[str, Location]]:
+        return [(str(t), self.loc(t)) for t in node.children if isinstance(t, Token)]
+
+    def read(self, tree: Tree[Token]) -> ScriptSyntax:
+        readers = {
+            "include_decl": self._include_decl,
+            "script_decl": self._script_decl,
+            "states_decl": self._states_decl,
+            "initial_decl": self._initial_decl,
+            "terminal_decl": self._terminal_decl,
+            "set_decl": self._set_decl,
+            "send_decl": self._send_decl,
+            "decision_decl": self._decision_decl,
+            "fate_decl": self._fate_decl,
+            "moduleset_decl": self._moduleset_decl,
+            "protocol_decl": self._protocol_decl,
+            "robots_decl": self._robots_decl,
+        }
+        for item in tree.children:
+            if isinstance(item, Tree):
+                readers[str(item.data)](item)
+        return self.out
+
+    # one method per declaration of the grammar
+    def _include_decl(self, node: Tree[Token]) -> None:
+        token = _token(node.children[0])
+        self.out.includes.append((str(token)[1:-1], self.loc(token)))
+
+    def _script_decl(self, node: Tree[Token]) -> None:
+        tokens = [t for t in node.children if isinstance(t, Token)]
+        self.out.name = str(tokens[0])
+        if len(tokens) > 1:
+            self.out.title = str(tokens[1])[1:-1]
+
+    def _states_decl(self, node: Tree[Token]) -> None:
+        self.out.states.extend(self.names(_tree(node.children[0])))
+
+    def _initial_decl(self, node: Tree[Token]) -> None:
+        token = _token(node.children[0])
+        self.out.initial = (str(token), self.loc(token))
+
+    def _terminal_decl(self, node: Tree[Token]) -> None:
+        self.out.terminal.extend(self.names(_tree(node.children[0])))
+
+    def _set_decl(self, node: Tree[Token]) -> None:
+        name = _token(node.children[0])
+        members = tuple(n for n, _ in self.names(_tree(node.children[1])))
+        self.out.sets.append((str(name), members, self.loc(name)))
+
+    def _send_decl(self, node: Tree[Token]) -> None:
+        action, address = _token(node.children[0]), _token(node.children[1])
+        self.out.sends.append((str(action), str(address), self.loc(action)))
+
+    def _decision_decl(self, node: Tree[Token]) -> None:
+        name = _token(node.children[0])
+        targets = tuple(n for n, _ in self.names(_tree(node.children[1])))
+        self.out.decisions.append((str(name), targets, self.loc(name)))
+
+    def _fate_decl(self, node: Tree[Token]) -> None:
+        kind, event = _token(node.children[0]), _token(node.children[1])
+        where = self.state_expr(_tree(node.children[2])) if len(node.children) > 2 else None
+        self.out.fates.append(FateSyntax(str(event), kind == "keep", where, self.loc(kind)))
+
+    def _moduleset_decl(self, node: Tree[Token]) -> None:
+        name, module = _token(node.children[0]), _token(node.children[1])
+        raises = tuple(self.names(_tree(node.children[2])))
+        rules = tuple(self.rule(_tree(r)) for r in node.children[3:])
+        self.out.modulesets.append(
+            ModuleSetSyntax(str(name), str(module), raises, rules, self.loc(name))
+        )
+
+    def _protocol_decl(self, node: Tree[Token]) -> None:
+        name = _token(node.children[0])
+        parts = tuple(self.names(_tree(node.children[1])))
+        self.out.protocols.append((str(name), parts, self.loc(name)))
+
+    def _robots_decl(self, node: Tree[Token]) -> None:
+        selector, protocol = _tree(node.children[0]), _token(node.children[1])
+        robots = (
+            None
+            if selector.data == "all_robots"
+            else tuple(int(t) for t in selector.children if isinstance(t, Token))
+        )
+        self.out.robots.append((robots, str(protocol), self.loc(protocol)))
+
+    def state_expr(self, node: Tree[Token]) -> StateExpr:
+        kind = str(node.data)
+        if kind in ("one_state", "complement_name"):
+            names: tuple[str, ...] = (str(_token(node.children[0])),)
+        else:
+            names = tuple(n for n, _ in self.names(_tree(node.children[0])))
+        return StateExpr(
+            names,
+            complement=kind.startswith("complement"),
+            braces=kind in ("state_set", "complement_set"),
+            location=self.loc(node),
+        )
+
+    def rule(self, node: Tree[Token]) -> RuleSyntax:
+        parts = list(node.children)
+        label = None
+        if isinstance(parts[0], Token):
+            label = str(parts.pop(0))
+        state = self.state_expr(_tree(parts[0]))
+        event = _token(parts[1])
+        action_node, target_node = _tree(parts[2]), _tree(parts[3])
+        guard = str(_token(_tree(parts[4]).children[0])) if len(parts) > 4 else None
+        action_tokens = [t for t in action_node.children if isinstance(t, Token)]
+        target_token = _token(target_node.children[0])
+        return RuleSyntax(
+            label=label,
+            state=state,
+            event=str(event),
+            event_location=self.loc(event),
+            action=" ".join(str(t) for t in action_tokens),
+            action_location=self.loc(action_tokens[0]),
+            target=None if target_node.data == "stay" else str(target_token),
+            target_location=self.loc(target_token),
+            guard=guard,
+            location=self.loc(node),
+        )
+
+
+def _token(node: object) -> Token:
+    if not isinstance(node, Token):
+        raise TypeError(f"expected a token in the parse tree, got {node!r}")
+    return node
+
+
+def _tree(node: object) -> Tree[Token]:
+    if not isinstance(node, Tree):
+        raise TypeError(f"expected a subtree in the parse tree, got {node!r}")
+    return node

@@ -1,0 +1,260 @@
+"""The decision strategies (M-d actions) of the help-based protocol, as pluggable objects.
+
+A decision has three parts, so that a learned policy can replace the choice alone:
+``options`` lists what can be chosen, ``choose`` is the scripted policy (the paper's strategy),
+and ``apply`` carries a choice out (sends messages, returns a state to enter instead of the
+rule's next state, or STAY to cancel the transition). An external decider answers with a choice
+from the same options, and ``apply`` validates it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+from protocols.agent import Agent
+from protocols.host import Host
+from protocols.messages import Job, Message
+from protocols.model import Event, State
+
+
+class _Stay:
+    def __repr__(self) -> str:
+        return "STAY"
+
+
+STAY = _Stay()  # a decision's result meaning: no transition at all
+Outcome = State | None | _Stay  # None: take the rule's next state
+
+PriorityKey = Callable[[int, Job | None], tuple[float, ...]]
+
+
+def by_index(robot: int, job: Job | None) -> tuple[float, ...]:
+    return (robot,)
+
+
+def by_object_size(robot: int, job: Job | None) -> tuple[float, ...]:
+    return (-(job.n_required if job else 0), robot)
+
+
+def by_discovery_time(robot: int, job: Job | None) -> tuple[float, ...]:
+    return (job.found_tick if job else math.inf, robot)
+
+
+PRIORITY_RULES: dict[str, PriorityKey] = {
+    "index": by_index,
+    "object-size": by_object_size,
+    "discovery-time": by_discovery_time,
+}
+"""Total orders every robot agrees on; a lower key is a higher priority, ties by robot index."""
+
+
+@dataclass
+class DecisionContext:
+    """What a decision sees: the robot, the world services, the trigger and related messages.
+
+    ``batch`` holds the other messages of the trigger's kind the robot could consider now (the
+    rest of this tick's delivery and its deferred messages); a decision removes what it consumes
+    with ``consume``.
+    """
+
+    agent: Agent
+    host: Host
+    event: Event
+    message: Message | None
+    job: Job | None
+    batch: list[Message]
+    priority: PriorityKey
+    consume: Callable[[Message], None]
+    defer: Callable[[Message], None]
+
+
+class Decision(Protocol):
+    def options(self, ctx: DecisionContext) -> tuple[object, ...]: ...
+
+    def choose(self, ctx: DecisionContext, options: tuple[object, ...]) -> object: ...
+
+    def apply(
+        self, ctx: DecisionContext, options: tuple[object, ...], choice: object
+    ) -> Outcome: ...
+
+
+def _dist(a: tuple[float, float], b: tuple[float, float]) -> float:
+    return math.hypot(a[0] - b[0], a[1] - b[1])
+
+
+class OfferHelp:
+    """M-offer-help: reply to the nearest requester among the received help requests.
+
+    Options: the help messages (the trigger first, then deferred ones in arrival order).
+    Choice: the index of the request to answer, or None to decline (the trigger stays deferred
+    and the robot stays where it is).
+    """
+
+    def options(self, ctx: DecisionContext) -> tuple[object, ...]:
+        me = ctx.agent.robot
+        found = [ctx.message] if ctx.message is not None else []
+        found += [m for m in ctx.batch if m.sender != me]
+        return tuple(m for m in found if m.job is not None)
+
+    def choose(self, ctx: DecisionContext, options: tuple[object, ...]) -> object:
+        here = ctx.host.position(ctx.agent.robot)
+        ranked = sorted(
+            range(len(options)),
+            key=lambda i: (
+                _dist(here, _job_location(_msg(options[i]))),
+                _msg(options[i]).sender,
+                i,
+            ),
+        )
+        return ranked[0] if ranked else None
+
+    def apply(self, ctx: DecisionContext, options: tuple[object, ...], choice: object) -> Outcome:
+        index = None if choice is None else _index(choice, len(options), "M-offer-help")
+        if ctx.message is not None:
+            ctx.defer(ctx.message)
+        if index is None:
+            return STAY
+        chosen = _msg(options[index])
+        ctx.consume(chosen)
+        job = chosen.job
+        ctx.agent.memory.offered = job
+        ctx.host.send(ctx.agent.robot, chosen.sender, "reply", job)
+        return None
+
+
+class SelectPartner:
+    """M-select-partner: accept the nearest n - i replies, reject the others.
+
+    n = n_required - 1 helpers are needed, i have been accepted. Options: the replies about the
+    robot's own job (the trigger and the others available now), duplicates from partners
+    dropped. Choice: a tuple of option indices to accept (at most n - i); the rest are rejected.
+    Replies about any other job are rejected outright.
+    """
+
+    def options(self, ctx: DecisionContext) -> tuple[object, ...]:
+        memory = ctx.agent.memory
+        replies = [ctx.message] if ctx.message is not None else []
+        replies += ctx.batch
+        for m in ctx.batch:
+            ctx.consume(m)
+        fresh: list[Message] = []
+        for m in replies:
+            if m.sender in memory.partners or any(f.sender == m.sender for f in fresh):
+                continue
+            if memory.job is None or m.job is None or m.job.object_id != memory.job.object_id:
+                ctx.host.send(ctx.agent.robot, m.sender, "reject", m.job)
+                continue
+            fresh.append(m)
+        return tuple(fresh)
+
+    @staticmethod
+    def needed(ctx: DecisionContext) -> int:
+        job = ctx.agent.memory.job
+        return 0 if job is None else max(0, job.n_required - 1 - len(ctx.agent.memory.partners))
+
+    def choose(self, ctx: DecisionContext, options: tuple[object, ...]) -> object:
+        job = ctx.agent.memory.job
+        if job is None:
+            return ()
+        ranked = sorted(
+            range(len(options)),
+            key=lambda i: (
+                _dist(_sender_position(_msg(options[i])), job.location),
+                _msg(options[i]).sender,
+            ),
+        )
+        return tuple(sorted(ranked[: self.needed(ctx)]))
+
+    def apply(self, ctx: DecisionContext, options: tuple[object, ...], choice: object) -> Outcome:
+        if not isinstance(choice, tuple) or len(set(choice)) != len(choice):
+            raise ValueError(
+                f"M-select-partner: choice must be a tuple of distinct option "
+                f"indices, got {choice!r}"
+            )
+        accepted = [_index(c, len(options), "M-select-partner") for c in choice]
+        if len(accepted) > self.needed(ctx):
+            raise ValueError(
+                f"M-select-partner: {len(accepted)} accepted but only "
+                f"{self.needed(ctx)} helpers are needed"
+            )
+        memory = ctx.agent.memory
+        for i, option in enumerate(options):
+            m = _msg(option)
+            if i in accepted:
+                memory.partners.append(m.sender)
+                ctx.host.send(
+                    ctx.agent.robot, m.sender, "accept", memory.job, slot=len(memory.partners)
+                )
+            else:
+                ctx.host.send(ctx.agent.robot, m.sender, "reject", m.job)
+        return None
+
+
+class Resolution:
+    """M-resolution: if I am the highest-priority blocked robot, go back to WAITING; else offer
+    help (send reply) to the highest-priority one, once per stay in BLOCKED.
+
+    Options: the blocked robots this one knows of (itself, the sender of the trigger, and the
+    robots whose isblocked/blocked it has heard), by robot index, as ``(robot, job)`` pairs.
+    Choice: the index of the robot to help; choosing itself means "I am the one to be helped".
+    """
+
+    def options(self, ctx: DecisionContext) -> tuple[object, ...]:
+        agent = ctx.agent
+        known: dict[int, Job | None] = dict(agent.memory.blocked_peers)
+        if ctx.message is not None:
+            known[ctx.message.sender] = ctx.message.job
+        known[agent.robot] = agent.memory.job
+        return tuple(sorted(known.items()))
+
+    def choose(self, ctx: DecisionContext, options: tuple[object, ...]) -> object:
+        pairs = [_pair(o) for o in options]
+        best = min(range(len(pairs)), key=lambda i: ctx.priority(*pairs[i]))
+        return best
+
+    def apply(self, ctx: DecisionContext, options: tuple[object, ...], choice: object) -> Outcome:
+        robot, job = _pair(options[_index(choice, len(options), "M-resolution")])
+        agent = ctx.agent
+        if robot == agent.robot:
+            return State("WAITING")
+        if robot not in agent.memory.replied_while_blocked and job is not None:
+            agent.memory.replied_while_blocked.add(robot)
+            agent.memory.offered = job
+            ctx.host.send(agent.robot, robot, "reply", job)
+        return None
+
+
+def _index(choice: object, n: int, who: str) -> int:
+    if isinstance(choice, bool) or not isinstance(choice, int) or not 0 <= choice < n:
+        raise ValueError(f"{who}: choice must be an option index in 0..{n - 1}, got {choice!r}")
+    return choice
+
+
+def _msg(option: object) -> Message:
+    if not isinstance(option, Message):
+        raise TypeError(f"expected a Message option, got {option!r}")
+    return option
+
+
+def _pair(option: object) -> tuple[int, Job | None]:
+    if not (isinstance(option, tuple) and len(option) == 2 and isinstance(option[0], int)):
+        raise TypeError(f"expected a (robot, job) option, got {option!r}")
+    return option[0], option[1]
+
+
+def _job_location(m: Message) -> tuple[float, float]:
+    return m.job.location if m.job else (math.inf, math.inf)
+
+
+def _sender_position(m: Message) -> tuple[float, float]:
+    return m.position if m.position else (math.inf, math.inf)
+
+
+DECISIONS: dict[str, Callable[[], Decision]] = {
+    "offer-help": OfferHelp,
+    "select-partner": SelectPartner,
+    "resolution": Resolution,
+}
