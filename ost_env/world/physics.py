@@ -236,8 +236,14 @@ class World:
         j = int(self._held[self._robot_id(robot)])
         return None if j < 0 else j
 
-    def all_inside(self, tol: float = 1e-2) -> bool:
-        """Whether every robot and every object lies wholly inside the area (up to ``tol``)."""
+    def all_inside(self, tol: float | None = None) -> bool:
+        """Whether every robot and every object lies wholly inside the area, up to ``tol``.
+
+        The default tolerance is one substep's travel at top speed (2.5 cm by default): on
+        impact a robot overlaps a wall by at most that before the solver pushes it back out.
+        """
+        if tol is None:
+            tol = self.params.step_length / self.params.substeps
         w, h = self.params.area_width, self.params.area_height
         ok = _inside(self._rob_pos, self.params.robot_radius - tol, w, h)
         if self._m:

@@ -1,0 +1,107 @@
+"""Motor-schema navigation driving the real World."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ost_env.capabilities import approach_point, navigate
+from ost_env.world import ObjectSpec, PhysicsParams, World
+
+P = PhysicsParams()
+
+
+def _drive(w: World, goals: np.ndarray, ticks: int, **kw: object) -> int:
+    """Step until every robot is within 5 cm of its goal; returns the ticks taken."""
+    active = np.ones(w.n_robots, dtype=bool)
+    for t in range(ticks):
+        v = navigate(w.robot_positions, goals, active, P, object_positions=w.object_positions,
+                     object_radii=w.object_radii, **kw)  # type: ignore[arg-type]  # fmt: skip
+        w.step(v)
+        if (np.hypot(*(w.robot_positions - goals).T) < 0.05).all():
+            return t
+    return ticks
+
+
+def test_reaches_goal_and_stops_on_it() -> None:
+    w = World(P, np.array([[2.0, 3.0]]), [])
+    goal = np.array([[9.0, 7.5]])
+    t = _drive(w, goal, 300)
+    assert t < 120  # ~8.1 m at 1 m/s is 81 ticks plus the slow-down
+    for _ in range(50):  # and it stays there without oscillating
+        w.step(navigate(w.robot_positions, goal, np.ones(1, bool), P))
+        assert np.hypot(*(w.robot_positions[0] - goal[0])) < 0.05
+    assert np.hypot(*w.robot_velocities[0]) < 1e-3
+
+
+@pytest.mark.parametrize("offset", [0.0, 1e-9, 0.05])
+def test_head_on_robots_pass_each_other(offset: float) -> None:
+    w = World(P, np.array([[5.0, 10.0], [15.0, 10.0 + offset]]), [])
+    goals = np.array([[15.0, 10.0 + offset], [5.0, 10.0]])
+    assert _drive(w, goals, 300) < 200
+
+
+def test_goals_near_walls_objects_and_robots_are_reachable() -> None:
+    obj = ObjectSpec(location=(10.0, 10.0), destination=(15.0, 15.0), n_required=3)
+    w = World(P, np.array([[2.0, 2.0], [18.0, 18.0], [4.0, 16.0]]), [obj])
+    rim = approach_point((18.0, 18.0), (10.0, 10.0), P.object_radius(3), P.robot_radius, 0, 1)
+    goals = np.array([[P.robot_radius + 0.05] * 2, rim, [4.0, 16.0]])
+    assert _drive(w, goals, 400) < 400
+    assert w.can_grasp(1, 0)
+
+
+def test_inactive_robots_get_zero_and_result_is_clipped() -> None:
+    pos = np.array([[5.0, 5.0], [5.3, 5.0], [9.0, 9.0]])
+    v = navigate(pos, np.array([[19.0, 19.0], [1.0, 1.0], [1.0, 1.0]]),
+                 np.array([True, True, False]), P)  # fmt: skip
+    assert (np.hypot(*v.T)[:2] <= P.speed + 1e-12).all()
+    np.testing.assert_array_equal(v[2], [0.0, 0.0])
+    with pytest.raises(ValueError, match="agree"):
+        navigate(pos, np.zeros((2, 2)), np.ones(3, bool), P)
+
+
+def test_approach_slots_are_distinct_and_graspable() -> None:
+    for n in range(1, 7):
+        r = P.object_radius(n)
+        obj = ObjectSpec(location=(10.0, 10.0), destination=(15.0, 15.0), n_required=n)
+        slots = np.array([approach_point((0.0, 0.0), (10.0, 10.0), r, P.robot_radius, k, n)
+                          for k in range(n)])  # fmt: skip
+        w = World(P, slots, [obj])
+        assert all(w.can_grasp(i, 0) for i in range(n))
+        if n > 1:
+            d = np.hypot(*(slots[:, None] - slots[None]).transpose(2, 0, 1))
+            np.fill_diagonal(d, np.inf)
+            assert d.min() >= 2 * P.robot_radius
+    with pytest.raises(ValueError, match="slot"):
+        approach_point((0, 0), (1, 1), 0.3, 0.25, 3, 3)
+
+
+def test_helpers_gather_around_object_and_carry_it() -> None:
+    n = 4
+    obj = ObjectSpec(location=(10.0, 10.0), destination=(14.0, 6.0), n_required=n)
+    starts = np.array([[3.0, 3.0], [17.0, 3.0], [3.0, 17.0], [17.0, 17.0]])
+    w = World(P, starts, [obj])
+    goals = np.array([approach_point(starts[k], (10.0, 10.0), P.object_radius(n),
+                                     P.robot_radius, k, n) for k in range(n)])  # fmt: skip
+    _drive(w, goals, 400, goal_objects=np.zeros(n, dtype=np.intp))
+    for i in range(n):
+        w.grasp(i, 0)
+    for _ in range(300):
+        w.step(np.zeros((n, 2)))
+        if w.delivered_this_step:
+            break
+    assert w.delivered_this_step == [0]
+
+
+def test_navigation_paths_agree() -> None:
+    rng = np.random.default_rng(5)
+    pos = rng.uniform(1, 39, size=(200, 2))
+    goals = rng.uniform(1, 39, size=(200, 2))
+    obj = rng.uniform(1, 39, size=(150, 2))
+    rad = rng.uniform(0.3, 0.7, size=150)
+    p = PhysicsParams(area_width=40.0, area_height=40.0)
+    kw = dict(object_positions=obj, object_radii=rad, object_mask=rng.random(150) < 0.9,
+              goal_objects=rng.integers(-1, 150, size=200))  # fmt: skip
+    dense = navigate(pos, goals, np.ones(200, bool), p, method="dense", **kw)  # type: ignore[arg-type]
+    hashed = navigate(pos, goals, np.ones(200, bool), p, method="hash", **kw)  # type: ignore[arg-type]
+    assert np.array_equal(dense, hashed)
