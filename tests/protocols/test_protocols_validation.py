@@ -316,5 +316,5 @@ def test_parse_and_build_without_files():
 
 
 def test_unknown_script_name_lists_shipped_scripts():
-    with pytest.raises(ScriptError, match="unknown script 'nonesuch': not a file.*hcp-literal"):
+    with pytest.raises(ScriptError, match=r"unknown script 'nonesuch': not a file.*hcp-literal"):
         load("nonesuch")
