@@ -1,0 +1,193 @@
+"""The environment's configuration: one frozen, keyword-only, validated dataclass.
+
+Build it directly, or from a dict with :meth:`OSTConfig.from_dict` (unknown keys are rejected
+with the list of valid ones). :meth:`OSTConfig.digest` is a stable hash for sweeps.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+from ost_env.world.generator import ObjectSpec
+from ost_env.world.params import PhysicsParams
+
+RENDER_MODES = ("human", "rgb_array")
+PRIORITY_RULES = ("index", "object-size", "discovery-time")
+
+
+@dataclass(frozen=True, kw_only=True)
+class OSTConfig:
+    """Every setting of an Object-Sorting Task episode. Defaults are ours: the paper gives none."""
+
+    n_robots: int = 4
+    """N: robots, one per subarea."""
+    n_objects: int = 8
+    """M: objects placed at random (ignored when ``objects`` is given)."""
+    n_max: int = 3
+    """Each random object needs n_i robots, n_i uniform in 1..n_max."""
+    objects: tuple[ObjectSpec, ...] | None = None
+    """An explicit scene: (location, destination, n) per object, instead of random objects."""
+    depots: bool = False
+    """Random objects that need the same n share one destination (the "sorting" reading)."""
+    allow_unsolvable: bool = False
+    """Allow N < n_max (or an object needing more than N robots): an instance that cannot end."""
+    script: str = "hcp"
+    """The protocol script every robot runs: a shipped name (hcp, hcp-literal,
+    hcp-no-deadlock-handling) or a path to a .ost file."""
+    max_cycles: int = 10_000
+    """Ticks before the episode is truncated."""
+    render_mode: str | None = None
+    """None, "human" or "rgb_array"."""
+    # -- physics ---------------------------------------------------------------------------
+    area_width: float = 20.0
+    """Area width (m)."""
+    area_height: float = 20.0
+    """Area height (m)."""
+    speed: float = 1.0
+    """Top speed of a free robot (m/s)."""
+    carry_speed: float = 0.5
+    """Speed of a carried object and its group (m/s)."""
+    sensing_radius: float = 1.5
+    """Object recognition range (m)."""
+    dt: float = 0.1
+    """Seconds per tick."""
+    robot_radius: float = 0.25
+    """Robot radius (m)."""
+    # -- protocol --------------------------------------------------------------------------
+    latency: int = 1
+    """Ticks between sending a message and its delivery (>= 1)."""
+    wait_timeout: int | None = None
+    """Ticks in WAITING before C-wait-timeout; None: 1.5 x the time to cross the diagonal at
+    carrying speed."""
+    blocked_timeout: int | None = None
+    """Ticks in BLOCKED before C-blocked-timeout (then again each time it elapses); must exceed
+    the message round trip 2 x latency. None: 2 x latency + 10."""
+    priority: str = "index"
+    """The total order of deadlock resolution: index, object-size or discovery-time."""
+    # -- rewards and recording -------------------------------------------------------------
+    delivery_reward: float = 1.0
+    """Team reward per delivered object."""
+    tick_cost: float = 0.001
+    """Team cost per tick."""
+    record_trace: bool = False
+    """Keep every fired rule and every message, for :meth:`trace`."""
+    extra: Mapping[str, Any] = field(default_factory=dict, repr=False)
+    """Reserved; must be empty."""
+
+    def __post_init__(self) -> None:
+        _check_int(self, "n_robots", 1)
+        _check_int(self, "n_max", 1)
+        _check_int(self, "max_cycles", 1)
+        _check_int(self, "latency", 1)
+        if self.objects is None:
+            _check_int(self, "n_objects", 0)
+        else:
+            if isinstance(self.objects, str | bytes) or not isinstance(self.objects, Sequence):
+                raise ValueError(f"objects must be a sequence of ObjectSpec or (location, "
+                                 f"destination, n) triples, got {self.objects!r}")
+            object.__setattr__(self, "objects", tuple(_spec(o, i)
+                                                      for i, o in enumerate(self.objects)))
+        for name in ("depots", "allow_unsolvable", "record_trace"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if not isinstance(self.script, str) or not self.script:
+            raise ValueError(f"script must be a shipped script name or a path, got "
+                             f"{self.script!r}")
+        if self.render_mode is not None and self.render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode must be None or one of {RENDER_MODES}, got "
+                             f"{self.render_mode!r}")
+        if self.priority not in PRIORITY_RULES:
+            raise ValueError(f"priority must be one of {PRIORITY_RULES}, got {self.priority!r}")
+        for name in ("delivery_reward", "tick_cost"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
+                value
+            ):
+                raise ValueError(f"{name} must be a finite number, got {value!r}")
+        if self.extra:
+            raise ValueError(f"extra must be empty, got {dict(self.extra)!r}")
+        self.physics  # noqa: B018 - validates the physical settings now, naming the field
+        if self.wait_timeout is not None:
+            _check_int(self, "wait_timeout", 1)
+        if self.blocked_timeout is not None:
+            _check_int(self, "blocked_timeout", 1)
+            if self.blocked_timeout <= 2 * self.latency:
+                raise ValueError(f"blocked_timeout must exceed the message round trip "
+                                 f"2 x latency = {2 * self.latency} ticks, got "
+                                 f"{self.blocked_timeout}")
+        needed = self.largest_n
+        if needed > self.n_robots and not self.allow_unsolvable:
+            raise ValueError(f"n_robots={self.n_robots} is less than the {needed} robots the "
+                             f"largest object needs (n_max or an explicit object): the task "
+                             f"cannot be completed; pass allow_unsolvable=True to build it "
+                             f"anyway")
+
+    @property
+    def largest_n(self) -> int:
+        if self.objects is not None:
+            return max((o.n_required for o in self.objects), default=0)
+        return self.n_max if self.n_objects > 0 else 0
+
+    @property
+    def physics(self) -> PhysicsParams:
+        return PhysicsParams(
+            area_width=self.area_width, area_height=self.area_height, speed=self.speed,
+            carry_speed=self.carry_speed, sensing_radius=self.sensing_radius, dt=self.dt,
+            robot_radius=self.robot_radius,
+        )
+
+    @property
+    def wait_timeout_ticks(self) -> int:
+        if self.wait_timeout is not None:
+            return self.wait_timeout
+        seconds = 1.5 * self.physics.diagonal / self.carry_speed
+        return math.ceil(seconds / self.dt)
+
+    @property
+    def blocked_timeout_ticks(self) -> int:
+        return self.blocked_timeout if self.blocked_timeout is not None else 2 * self.latency + 10
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> OSTConfig:
+        """Build from a mapping; unknown keys raise ValueError listing the valid ones."""
+        valid = [f.name for f in fields(cls) if f.name != "extra"]
+        unknown = sorted(set(values) - set(valid))
+        if unknown:
+            raise ValueError(f"unknown config keys {unknown}; valid keys: {', '.join(valid)}")
+        return cls(**dict(values))
+
+    def to_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        out.pop("extra")
+        if self.objects is not None:
+            out["objects"] = [[list(o.location), list(o.destination), o.n_required]
+                              for o in self.objects]
+        return out
+
+    def digest(self) -> str:
+        """A stable sha256 of every setting but the render mode, for sweep records."""
+        values = self.to_dict()
+        values.pop("render_mode")
+        return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()
+
+
+def _check_int(config: OSTConfig, name: str, low: int) -> None:
+    value = getattr(config, name)
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
+
+
+def _spec(item: object, index: int) -> ObjectSpec:
+    if isinstance(item, ObjectSpec):
+        return item
+    try:
+        location, destination, n = item  # type: ignore[misc]
+        return ObjectSpec(tuple(map(float, location)), tuple(map(float, destination)), n)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"objects[{index}] must be an ObjectSpec or a (location, destination, "
+                         f"n) triple, got {item!r}: {exc}") from None

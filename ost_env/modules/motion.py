@@ -1,0 +1,118 @@
+"""The motion module: navigation and object handling for each state's behaviour, and the
+conditions it raises (arrivals, group complete, delivered)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ost_env.capabilities.navigation import approach_point, navigate
+from ost_env.modules.behaviour import COMMITTED, Behaviour
+from ost_env.modules.search import REACHED, SearchModule
+from ost_env.world.physics import DELIVERED, World
+from protocols.agent import Agent
+
+
+class MotionModule:
+    """Turns every robot's behaviour into a desired velocity, and grasps when it can."""
+
+    def __init__(self, world: World, search: SearchModule) -> None:
+        self.world = world
+        self.search = search
+        n = world.n_robots
+        self.intent = np.full(n, -1, dtype=np.int64)  # object a grasp command asked for
+        self.goals = np.zeros((n, 2), dtype=np.float64)
+        self.goal_objects = np.full(n, -1, dtype=np.intp)
+        self.active = np.zeros(n, dtype=bool)
+        self._places: dict[int, tuple[int, int, tuple[float, float]]] = {}
+        self._ready: dict[int, bool] = {}
+
+    # -- behaviour -------------------------------------------------------------------------
+    def plan(self, agents: Sequence[Agent], behaviours: Sequence[Behaviour]) -> NDArray[
+            np.float64]:
+        """Desired velocities for this tick; grasps for carriers that have reached their place."""
+        world, search = self.world, self.search
+        positions = world.robot_positions
+        goals, goal_objects, active = self.goals, self.goal_objects, self.active
+        goal_objects.fill(-1)
+        active.fill(True)
+        for robot, behaviour in enumerate(behaviours):
+            if behaviour is Behaviour.SWEEP:
+                goals[robot] = search.goal[robot]
+            elif behaviour is Behaviour.TO_RESUME:
+                goals[robot] = search.resume[robot]
+            elif behaviour is Behaviour.TO_HOME:
+                goals[robot] = search.home[robot]
+            elif behaviour in COMMITTED and (job := agents[robot].memory.job) is not None:
+                memory = agents[robot].memory
+                if behaviour is Behaviour.CARRY and self._carrying(robot):
+                    active[robot] = False
+                    continue
+                goals[robot] = self._place(robot, job.object_id, memory.slot, job.n_required)
+                goal_objects[robot] = job.object_id
+            else:
+                active[robot] = False
+        return navigate(
+            positions, goals, active, world.params,
+            object_positions=world.object_positions, object_radii=world.object_radii,
+            object_mask=world.object_status != DELIVERED, goal_objects=goal_objects,
+        )
+
+    def _carrying(self, robot: int) -> bool:
+        """Whether the robot holds its intended object, grasping it now if it can."""
+        world = self.world
+        held = world.holding(robot)
+        if held is not None:
+            return True
+        obj = int(self.intent[robot])
+        if obj >= 0 and world.can_grasp(robot, obj):
+            world.grasp(robot, obj)
+            return True
+        return False
+
+    def _place(self, robot: int, obj: int, slot: int, n_slots: int) -> tuple[float, float]:
+        cached = self._places.get(robot)
+        if cached is not None and cached[0] == obj and cached[1] == slot:
+            return cached[2]
+        world = self.world
+        point = approach_point(
+            world.robot_positions[robot], world.object_positions[obj],
+            float(world.object_radii[obj]), world.params.robot_radius,
+            min(slot, n_slots - 1), n_slots,
+        )
+        self._places[robot] = (obj, slot, point)
+        return point
+
+    def forget(self, robot: int) -> None:
+        self.intent[robot] = -1
+        self._places.pop(robot, None)
+
+    # -- conditions ------------------------------------------------------------------------
+    def new_tick(self) -> None:
+        self._ready.clear()
+
+    def group_ready(self, obj: int, agents: Sequence[Agent],
+                    behaviours: Sequence[Behaviour]) -> bool:
+        """Whether n_i robots committed to ``obj`` are at it (able to grasp, or holding it)."""
+        ready = self._ready.get(obj)
+        if ready is None:
+            world = self.world
+            count = 0
+            for robot, agent in enumerate(agents):
+                job = agent.memory.job
+                if job is None or job.object_id != obj or behaviours[robot] not in COMMITTED:
+                    continue
+                if world.holding(robot) == obj or world.can_grasp(robot, obj):
+                    count += 1
+            ready = self._ready[obj] = count >= int(world.object_n[obj])
+        return ready
+
+    def at(self, robot: int, point: NDArray[np.float64]) -> bool:
+        p = self.world.robot_positions[robot]
+        return bool((p[0] - point[0]) ** 2 + (p[1] - point[1]) ** 2 <= REACHED * REACHED)
+
+    def delivered(self, agent: Agent) -> bool:
+        job = agent.memory.job
+        return job is not None and self.world.object_status[job.object_id] == DELIVERED

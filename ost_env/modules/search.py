@@ -1,0 +1,72 @@
+"""The search module: sweeps the robot's own subarea and recognises objects (D- events)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ost_env.capabilities.sensing import objects_within
+from ost_env.world.layout import sweep_waypoints
+from ost_env.world.params import PhysicsParams
+from ost_env.world.physics import AT_ORIGIN, World
+
+REACHED = 0.3
+"""A waypoint, the home point or the resume point counts as reached within this distance (m)."""
+
+
+class SearchModule:
+    """Per robot: its sweep waypoints, how far it has got, and where its sweep stopped."""
+
+    def __init__(self, params: PhysicsParams, rects: NDArray[np.float64]) -> None:
+        self.params = params
+        self.waypoints = [
+            sweep_waypoints(rect, params.lane_spacing, params.sweep_margin) for rect in rects
+        ]
+        self.n_waypoints = np.array([len(w) for w in self.waypoints], dtype=np.int64)
+        self.next = np.zeros(len(rects), dtype=np.int64)
+        self.home = np.array([w[0] for w in self.waypoints], dtype=np.float64)
+        self.resume = self.home.copy()
+        self.goal = self.home.copy()  # each robot's current sweep goal
+
+    def finished(self, robot: int) -> bool:
+        return bool(self.next[robot] >= self.n_waypoints[robot])
+
+    def progress(self) -> NDArray[np.float64]:
+        """Fraction of its waypoints each robot has passed."""
+        return self.next / np.maximum(self.n_waypoints, 1)
+
+    def sweep(self, positions: NDArray[np.float64], sweeping: NDArray[np.bool_]) -> None:
+        """Advance the sweeping robots past reached waypoints; remember where each one is."""
+        for robot in np.flatnonzero(sweeping):
+            k = self.next[robot]
+            if k < self.n_waypoints[robot]:
+                wp = self.waypoints[robot][k]
+                p = positions[robot]
+                if (p[0] - wp[0]) ** 2 + (p[1] - wp[1]) ** 2 <= REACHED * REACHED:
+                    k += 1
+                    self.next[robot] = k
+                if k < self.n_waypoints[robot]:
+                    self.goal[robot] = self.waypoints[robot][k]
+            self.resume[robot] = positions[robot]
+
+    def sensed(self, world: World, robots: NDArray[np.intp], claimed: NDArray[np.bool_]) -> list[
+            int]:
+        """For each robot in ``robots``, the nearest unclaimed object lying at its origin that it
+        senses, or -1. Objects another robot has committed to are not reported."""
+        if not len(robots):
+            return []
+        mask = (world.object_status == AT_ORIGIN) & ~world.object_moving & ~claimed
+        if not mask.any():
+            return [-1] * len(robots)
+        pos = world.robot_positions[robots]
+        hits = objects_within(pos, world.object_positions, world.object_radii,
+                              self.params.sensing_radius, mask)
+        out = []
+        for row in range(len(robots)):
+            ids = hits.of(row)
+            if len(ids) == 0:
+                out.append(-1)
+                continue
+            d = world.object_positions[ids] - pos[row]
+            out.append(int(ids[int(np.argmin(d[:, 0] ** 2 + d[:, 1] ** 2))]))
+        return out
