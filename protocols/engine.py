@@ -17,13 +17,14 @@ again while they hold.
 
 A decision whose module is bound to an external decider is not taken: it becomes a
 :class:`PendingDecision`, the robot stops handling events (messages are deferred) until
-:meth:`Engine.answer` gives the choice.
+:meth:`Engine.answer` gives the choice; the messages deferred meanwhile are then handled in
+arrival order.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from protocols.agent import Agent, PendingDecision
 from protocols.catalog import Catalog, Command
@@ -52,6 +53,7 @@ class _Parked:
     pending: PendingDecision
     decision: Decision
     ctx: DecisionContext
+    held: list[Message] = field(default_factory=list)  # messages that arrived meanwhile
 
 
 class Engine:
@@ -116,6 +118,14 @@ class Engine:
         del self._parked[decision_id]
         agent.pending = None
         self._finish(agent, parked.pending.rule, parked.pending.event, outcome, [])
+        # The messages that arrived while the decision was pending now get the fate they
+        # would have had (a rule, keep or drop), in arrival order, also when the decision
+        # changed no state and so flushed nothing.
+        inbox = [m for m in parked.held if any(d is m for d in agent.deferred)]
+        agent.deferred[:] = [d for d in agent.deferred if not any(d is m for m in inbox)]
+        while inbox:
+            message = inbox.pop(0)
+            self._dispatch(agent, self.received(message.kind), message, None, inbox)
 
     # -- firing ----------------------------------------------------------------------------
     def _dispatch(
@@ -129,6 +139,7 @@ class Engine:
         if agent.pending is not None:
             if message is not None:
                 agent.deferred.append(message)
+                self._parked[agent.pending.id].held.append(message)
             return False
         rules = agent.row.get(event)
         rule = None if rules is None else self._pick(agent, rules)
