@@ -1,0 +1,635 @@
+"""The rule engine and the protocol manager, driven by hand against a fake world."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+from protocols.agent import Agent
+from protocols.engine import Firing
+from protocols.loader import load
+from protocols.manager import ProtocolManager
+from protocols.messages import TO_ALL, TO_OTHERS, Job, Message
+from protocols.model import Event, State
+
+_ids = itertools.count(1000)
+
+
+@dataclass
+class FakeHost:
+    """A world reduced to what ``protocols.host.Host`` asks for, recording what robots do."""
+
+    positions: dict[int, tuple[float, float]] = field(default_factory=dict)
+    tick: int = 0
+    sent: list[Message] = field(default_factory=list)
+    grasps: list[tuple[int, Job]] = field(default_factory=list)
+    releases: list[int] = field(default_factory=list)
+    unfinished: bool = True
+
+    def position(self, robot: int) -> tuple[float, float]:
+        return self.positions[robot]
+
+    def send(
+        self, sender: int, receiver: int, kind: str, job: Job | None = None, slot: int = 0
+    ) -> None:
+        self.sent.append(
+            Message(
+                id=next(_ids),
+                kind=kind,
+                sender=sender,
+                receiver=receiver,
+                sent_tick=self.tick,
+                job=job,
+                position=self.positions[sender],
+                slot=slot,
+            )
+        )
+
+    def grasp(self, robot: int, job: Job) -> None:
+        self.grasps.append((robot, job))
+
+    def release(self, robot: int) -> None:
+        self.releases.append(robot)
+
+    def subarea_unfinished(self, robot: int) -> bool:
+        return self.unfinished
+
+    def take(self) -> list[tuple[str, int, int, int | None, int]]:
+        """What was sent since the last call: (kind, sender, receiver, object id, slot)."""
+        out = [
+            (m.kind, m.sender, m.receiver, m.job.object_id if m.job else None, m.slot)
+            for m in self.sent
+        ]
+        self.sent.clear()
+        return out
+
+
+def job(owner: int, location: tuple[float, float], n_required: int = 2) -> Job:
+    return Job(
+        object_id=100 + owner, location=location, n_required=n_required, owner=owner, found_tick=0
+    )
+
+
+def msg(
+    kind: str,
+    sender: int,
+    receiver: int,
+    about: Job | None = None,
+    position: tuple[float, float] | None = None,
+    slot: int = 0,
+) -> Message:
+    return Message(next(_ids), kind, sender, receiver, 0, about, position, slot)
+
+
+POSITIONS = {0: (0.0, 0.0), 1: (10.0, 0.0), 2: (20.0, 0.0), 3: (5.0, 5.0)}
+LARGE = Event.parse("D-large-object")
+WAIT_TIMEOUT = Event.parse("C-wait-timeout")
+
+
+@pytest.fixture
+def host() -> FakeHost:
+    return FakeHost(positions=dict(POSITIONS))
+
+
+def make(host: FakeHost, script: str = "hcp", n: int = 4, **kwargs: object) -> ProtocolManager:
+    return ProtocolManager(load(script), n, host, record=True, **kwargs)  # type: ignore[arg-type]
+
+
+def state(manager: ProtocolManager, robot: int) -> str:
+    return manager.agents[robot].state.name
+
+
+def deliver(manager: ProtocolManager, robot: int, *messages: Message) -> None:
+    manager.engine.deliver(manager.agents[robot], list(messages))
+
+
+def rules(manager: ProtocolManager) -> list[tuple[int, str]]:
+    """(robot, rule) of every firing since the last call."""
+    out = [(f.robot, f.rule) for f in manager.engine.firings]
+    manager.engine.firings.clear()
+    return out
+
+
+def to_waiting(manager: ProtocolManager, robot: int, j: Job) -> None:
+    assert manager.engine.raise_event(manager.agents[robot], LARGE, job=j)
+    manager.host.take()  # type: ignore[attr-defined]
+
+
+def to_blocked(manager: ProtocolManager, robot: int, j: Job) -> None:
+    to_waiting(manager, robot, j)
+    assert manager.engine.raise_event(manager.agents[robot], WAIT_TIMEOUT)
+    assert state(manager, robot) == "BLOCKED"
+    manager.host.take()  # type: ignore[attr-defined]
+
+
+# -- help, offer, select -------------------------------------------------------------------
+def test_h1_sends_help_to_others_and_waits(host: FakeHost):
+    manager = make(host)
+    j0 = job(0, (1.0, 1.0))
+    assert state(manager, 0) == "SEARCHING"
+    assert manager.engine.raise_event(manager.agents[0], LARGE, job=j0) is True
+    assert state(manager, 0) == "WAITING"
+    assert host.take() == [("help", 0, TO_OTHERS, 100, 0)]
+    assert manager.agents[0].memory.job == j0
+    assert manager.agents[0].last_rule is not None and manager.agents[0].last_rule.label == "H1"
+    assert manager.engine.firings == [
+        Firing(0, 0, "search", "SEARCHING", "D-large-object", "S-help", "WAITING", "H1")
+    ]
+    # an event with no rule in the current state fires nothing and changes nothing
+    assert manager.engine.raise_event(manager.agents[0], Event.parse("C-at-home")) is False
+    assert state(manager, 0) == "WAITING"
+
+
+def test_offer_goes_to_the_nearest_requester_and_the_other_waits(host: FakeHost):
+    manager = make(host)
+    far, near = job(0, (0.0, 0.0)), job(2, (12.0, 0.0))
+    help_far, help_near = msg("help", 0, TO_OTHERS, far), msg("help", 2, TO_OTHERS, near)
+    deliver(manager, 1, help_far, help_near)
+    assert host.take() == [("reply", 1, 2, 102, 0)]
+    assert state(manager, 1) == "S-REPLY"
+    assert manager.agents[1].deferred == [help_far]
+    assert manager.agents[1].memory.offered == near
+    assert rules(manager) == [(1, "H2")]
+    # the reject returns it to SEARCHING, where the deferred request is offered at once
+    deliver(manager, 1, msg("reject", 2, 1, near))
+    assert rules(manager) == [(1, "H9"), (1, "H2")]
+    assert host.take() == [("reply", 1, 0, 100, 0)]
+    assert state(manager, 1) == "S-REPLY"
+    assert manager.agents[1].deferred == []
+    assert manager.agents[1].memory.offered == far
+
+
+def test_offer_to_the_first_request_enqueues_the_second(host: FakeHost):
+    manager = make(host)
+    near, far = job(2, (11.0, 0.0)), job(0, (0.0, 0.0))
+    help_near, help_far = msg("help", 2, TO_OTHERS, near), msg("help", 0, TO_OTHERS, far)
+    deliver(manager, 1, help_near, help_far)
+    assert host.take() == [("reply", 1, 2, 102, 0)]
+    assert rules(manager) == [(1, "H2"), (1, "H7")]
+    assert manager.agents[1].deferred == [help_far]
+
+
+@pytest.mark.parametrize(
+    ("start", "reply_state", "back"),
+    [
+        ("RETURNING", "R-REPLY", "RETURNING"),
+        ("I-RETURNING", "I-REPLY", "IDLE"),
+        ("SUB-FIN", "I-REPLY", "IDLE"),
+        ("IDLE", "I-REPLY", "IDLE"),
+    ],
+)
+def test_each_avail_state_offers_and_returns(
+    host: FakeHost, start: str, reply_state: str, back: str
+):
+    manager = make(host)
+    agent = manager.agents[1]
+    agent.enter(State(start), 0)
+    j0 = job(0, (0.0, 0.0))
+    deliver(manager, 1, msg("help", 0, TO_OTHERS, j0))
+    assert (state(manager, 1), host.take()) == (reply_state, [("reply", 1, 0, 100, 0)])
+    deliver(manager, 1, msg("reject", 0, 1, j0))
+    assert state(manager, 1) == back
+    assert agent.memory.offered is None
+
+
+def test_accept_sends_a_replying_robot_helping_with_the_job_and_slot(host: FakeHost):
+    manager = make(host)
+    j0 = job(0, (0.0, 0.0))
+    deliver(manager, 1, msg("help", 0, TO_OTHERS, j0))
+    deliver(manager, 1, msg("accept", 0, 1, j0, slot=1))
+    assert state(manager, 1) == "HELPING"
+    memory = manager.agents[1].memory
+    assert (memory.job, memory.slot, memory.offered) == (j0, 1, None)
+    assert manager.engine.raise_event(manager.agents[1], Event.parse("C-group-complete"))
+    assert state(manager, 1) == "CARRYING"
+    assert host.grasps == [(1, j0)]
+
+
+def test_select_partner_accepts_the_nearest_and_rejects_the_rest(host: FakeHost):
+    manager = make(host)
+    j0 = job(0, (0.0, 0.0), n_required=3)
+    to_waiting(manager, 0, j0)
+    replies = [
+        msg("reply", 1, 0, j0, position=(9.0, 0.0)),
+        msg("reply", 2, 0, j0, position=(1.0, 0.0)),
+        msg("reply", 3, 0, j0, position=(3.0, 0.0)),
+    ]
+    deliver(manager, 0, *replies)
+    assert host.take() == [
+        ("reject", 0, 1, 100, 0),
+        ("accept", 0, 2, 100, 1),
+        ("accept", 0, 3, 100, 2),
+    ]
+    assert manager.agents[0].memory.partners == [2, 3]
+    assert state(manager, 0) == "WAITING"
+    assert rules(manager) == [(0, "H1"), (0, "H12")]  # one decision for the whole batch
+    # a further reply once the group is full is rejected
+    deliver(manager, 0, msg("reply", 1, 0, j0, position=(0.5, 0.0)))
+    assert host.take() == [("reject", 0, 1, 100, 0)]
+    assert manager.agents[0].memory.partners == [2, 3]
+
+
+def test_select_partner_accepts_all_when_fewer_replies_than_needed(host: FakeHost):
+    manager = make(host)
+    j0 = job(0, (0.0, 0.0), n_required=3)
+    to_waiting(manager, 0, j0)
+    deliver(manager, 0, msg("reply", 2, 0, j0, position=(1.0, 0.0)))
+    deliver(manager, 0, msg("reply", 1, 0, j0, position=(9.0, 0.0)))
+    assert host.take() == [("accept", 0, 2, 100, 1), ("accept", 0, 1, 100, 2)]
+
+
+def test_select_partner_rejects_a_reply_about_another_job(host: FakeHost):
+    manager = make(host)
+    to_waiting(manager, 0, job(0, (0.0, 0.0)))
+    other = job(3, (5.0, 5.0))
+    deliver(manager, 0, msg("reply", 1, 0, other, position=(1.0, 0.0)))
+    assert host.take() == [("reject", 0, 1, 103, 0)]
+    assert manager.agents[0].memory.partners == []
+
+
+def test_late_reply_is_rejected_outside_waiting_and_blocked(host: FakeHost):
+    manager = make(host)
+    j2 = job(2, (20.0, 0.0))
+    deliver(manager, 1, msg("reply", 3, 1, j2, position=(5.0, 5.0)))
+    assert host.take() == [("reject", 1, 3, 102, 0)]
+    assert state(manager, 1) == "SEARCHING"
+    assert rules(manager) == [(1, "X10")]
+
+
+def test_reply_kept_in_blocked_is_handled_on_entering_waiting(host: FakeHost):
+    manager = make(host)
+    j0 = job(0, (0.0, 0.0))
+    to_waiting(manager, 0, j0)
+    assert manager.engine.raise_event(manager.agents[0], WAIT_TIMEOUT)
+    assert host.take() == [("isblocked", 0, TO_OTHERS, 100, 0)]
+    reply = msg("reply", 1, 0, j0, position=(10.0, 0.0))
+    deliver(manager, 0, reply)
+    assert host.take() == []
+    assert manager.agents[0].deferred == [reply]
+    deliver(manager, 0, msg("notblocked", 2, 0))
+    assert state(manager, 0) == "WAITING"
+    assert host.take() == [("accept", 0, 1, 100, 1)]
+    assert manager.agents[0].deferred == []
+    assert rules(manager) == [(0, "H1"), (0, "H13"), (0, "H15"), (0, "H12")]
+
+
+def test_reply_dropped_where_no_keep_applies(host: FakeHost):
+    manager = make(host, "hcp-no-deadlock-handling")
+    # the same message in a state of another script without a keep line is not held
+    manager.agents[1].enter(State("HELPING"), 0)
+    deliver(manager, 1, msg("accept", 0, 1, job(0, (0.0, 0.0))))
+    assert manager.agents[1].deferred == []
+    assert state(manager, 1) == "HELPING"
+
+
+# -- deadlock handling ---------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("script", "answers"), [("hcp", []), ("hcp-literal", [("notblocked", 1, 0, 100, 0)])]
+)
+def test_h14_blocked_robot_answers_isblocked_only_in_the_literal_script(
+    host: FakeHost, script: str, answers: list[tuple[str, int, int, int | None, int]]
+):
+    manager = make(host, script)
+    to_blocked(manager, 1, job(1, (10.0, 0.0)))
+    deliver(manager, 1, msg("isblocked", 0, TO_OTHERS, job(0, (0.0, 0.0))))
+    assert host.take() == answers
+    assert state(manager, 1) == "BLOCKED"
+    # a robot that is neither WAITING nor BLOCKED answers in both scripts
+    deliver(manager, 2, msg("isblocked", 0, TO_OTHERS, job(0, (0.0, 0.0))))
+    assert host.take() == [("notblocked", 2, 0, 100, 0)]
+    # a WAITING robot does not answer in either
+    to_waiting(manager, 3, job(3, (5.0, 5.0)))
+    deliver(manager, 3, msg("isblocked", 0, TO_OTHERS, job(0, (0.0, 0.0))))
+    assert host.take() == []
+
+
+def test_literal_h14_makes_two_blocked_robots_unblock_each_other(host: FakeHost):
+    """Defect 1 of protocol.md: under hcp-literal two robots that time out together answer
+    each other notblocked and both return to WAITING; under hcp both stay BLOCKED."""
+    for script, expected in (("hcp-literal", "WAITING"), ("hcp", "BLOCKED")):
+        h = FakeHost(positions=dict(POSITIONS))
+        manager = make(h, script)
+        j0, j1 = job(0, (0.0, 0.0)), job(1, (10.0, 0.0))
+        to_blocked(manager, 0, j0)
+        to_blocked(manager, 1, j1)
+        deliver(manager, 0, msg("isblocked", 1, TO_OTHERS, j1))
+        deliver(manager, 1, msg("isblocked", 0, TO_OTHERS, j0))
+        for m in h.take():
+            deliver(manager, m[2], msg(m[0], m[1], m[2]))
+        assert (state(manager, 0), state(manager, 1)) == (expected, expected), script
+
+
+def test_blocked_timeout_broadcasts_blocked_to_all(host: FakeHost):
+    manager = make(host)
+    to_blocked(manager, 0, job(0, (0.0, 0.0)))
+    assert manager.engine.raise_event(manager.agents[0], Event.parse("C-blocked-timeout"))
+    assert host.take() == [("blocked", 0, TO_ALL, 100, 0)]
+    assert state(manager, 0) == "BLOCKED"
+
+
+def test_resolution_lower_priority_replies_to_highest_which_waits(host: FakeHost):
+    manager = make(host)
+    j0, j1 = job(0, (0.0, 0.0)), job(1, (10.0, 0.0))
+    to_blocked(manager, 0, j0)
+    to_blocked(manager, 1, j1)
+    # robot 1 (lower priority by index) hears robot 0's blocked: it offers help to robot 0
+    deliver(manager, 1, msg("blocked", 0, TO_ALL, j0))
+    assert host.take() == [("reply", 1, 0, 100, 0)]
+    assert state(manager, 1) == "BLOCKED"
+    assert manager.agents[1].memory.offered == j0
+    # ... once per stay in BLOCKED
+    deliver(manager, 1, msg("blocked", 0, TO_ALL, j0))
+    assert host.take() == []
+    # robot 0 (the highest) hears robot 1's blocked: it goes back to WAITING
+    deliver(manager, 0, msg("blocked", 1, TO_ALL, j1))
+    assert host.take() == []
+    assert state(manager, 0) == "WAITING"
+    assert rules(manager)[-1] == (0, "H17")
+    # robot 1's reply reaches robot 0 in WAITING; the accept sends robot 1 HELPING with job 0
+    deliver(manager, 0, msg("reply", 1, 0, j0, position=(10.0, 0.0)))
+    (accept,) = host.sent
+    assert host.take() == [("accept", 0, 1, 100, 1)]
+    deliver(manager, 1, accept)
+    assert state(manager, 1) == "HELPING"
+    assert manager.agents[1].memory.job == j0
+    assert rules(manager) == [(0, "H12"), (1, "H18")]
+
+
+def test_resolution_leaving_own_job_rejects_accepted_partners(host: FakeHost):
+    manager = make(host)
+    j1 = job(1, (10.0, 0.0), n_required=3)
+    to_waiting(manager, 1, j1)
+    deliver(manager, 1, msg("reply", 3, 1, j1, position=(5.0, 5.0)))
+    assert host.take() == [("accept", 1, 3, 101, 1)]
+    assert manager.engine.raise_event(manager.agents[1], WAIT_TIMEOUT)
+    host.take()
+    j0 = job(0, (0.0, 0.0))
+    deliver(manager, 1, msg("accept", 0, 1, j0, slot=1))
+    assert state(manager, 1) == "HELPING"
+    assert host.take() == [("reject", 1, 3, 101, 0)]
+    assert manager.agents[1].memory.partners == []
+    # the rejected partner, HELPING robot 1's old job, goes back to its own work (X11/X12)
+    helper = manager.agents[3]
+    helper.enter(State("HELPING"), 0)
+    helper.memory.job = j1
+    host.unfinished = False
+    deliver(manager, 3, msg("reject", 1, 3, j1))
+    assert state(manager, 3) == "I-RETURNING"
+    assert helper.memory.job is None
+
+
+def test_resolution_with_priority_by_object_size(host: FakeHost):
+    manager = make(host, priority="object-size")
+    j0, j1 = job(0, (0.0, 0.0), n_required=2), job(1, (10.0, 0.0), n_required=3)
+    to_blocked(manager, 0, j0)
+    to_blocked(manager, 1, j1)
+    deliver(manager, 0, msg("blocked", 1, TO_ALL, j1))
+    assert host.take() == [("reply", 0, 1, 101, 0)]
+    deliver(manager, 1, msg("blocked", 0, TO_ALL, j0))
+    assert state(manager, 1) == "WAITING"
+
+
+# -- order, guards -------------------------------------------------------------------------
+def test_firing_order_follows_send_order(host: FakeHost):
+    manager = make(host)
+    deliver(
+        manager,
+        1,
+        msg("isblocked", 2, TO_OTHERS, job(2, (20.0, 0.0))),
+        msg("reply", 3, 1, job(3, (5.0, 5.0))),
+        msg("isblocked", 0, TO_OTHERS, job(0, (0.0, 0.0))),
+    )
+    assert rules(manager) == [(1, "H14"), (1, "X10"), (1, "H14")]
+    assert host.take() == [
+        ("notblocked", 1, 2, 102, 0),
+        ("reject", 1, 3, 103, 0),
+        ("notblocked", 1, 0, 100, 0),
+    ]
+
+
+def test_each_message_sees_the_state_the_previous_one_left(host: FakeHost):
+    manager = make(host)
+    j0, j2 = job(0, (0.0, 0.0)), job(2, (20.0, 0.0))
+    deliver(manager, 1, msg("help", 0, TO_OTHERS, j0))
+    host.take()
+    rules(manager)
+    deliver(manager, 1, msg("reject", 0, 1, j0), msg("help", 2, TO_OTHERS, j2))
+    assert [(f.state, f.rule, f.next_state) for f in manager.engine.firings] == [
+        ("S-REPLY", "H9", "SEARCHING"),
+        ("SEARCHING", "H2", "S-REPLY"),
+    ]
+    assert host.take() == [("reply", 1, 2, 102, 0)]
+
+
+@pytest.mark.parametrize(
+    ("unfinished", "after", "label"), [(True, "RETURNING", "X6"), (False, "I-RETURNING", "X7")]
+)
+def test_guarded_alternatives_pick_by_the_guard(
+    host: FakeHost, unfinished: bool, after: str, label: str
+):
+    manager = make(host)
+    small = job(0, (1.0, 1.0), n_required=1)
+    assert manager.engine.raise_event(manager.agents[0], Event.parse("D-small-object"), job=small)
+    assert state(manager, 0) == "CARRYING"
+    assert host.grasps == [(0, small)]
+    host.unfinished = unfinished
+    assert manager.engine.raise_event(manager.agents[0], Event.parse("C-delivered"))
+    assert state(manager, 0) == after
+    assert rules(manager) == [(0, "X1"), (0, label)]
+    assert host.releases == [0]
+    assert manager.agents[0].memory.job is None
+
+
+# -- the manager ---------------------------------------------------------------------------
+def test_switching_protocol_changes_which_rule_fires(host: FakeHost):
+    manager = make(host)
+    manager.add(load("hcp-literal").default)
+    for robot in (1, 2):
+        to_blocked(manager, robot, job(robot, POSITIONS[robot]))
+    manager.activate("hcp-literal", [1])
+    assert manager.agents[1].protocol.name == "hcp-literal"
+    assert manager.agents[2].protocol.name == "hcp"
+    assert state(manager, 1) == "BLOCKED"  # the state survives the switch
+    for robot in (1, 2):
+        deliver(manager, robot, msg("isblocked", 0, TO_OTHERS, job(0, (0.0, 0.0))))
+    assert host.take() == [("notblocked", 1, 0, 100, 0)]
+    manager.activate("hcp")
+    deliver(manager, 1, msg("isblocked", 0, TO_OTHERS, job(0, (0.0, 0.0))))
+    assert host.take() == []
+    with pytest.raises(ValueError, match="already loaded"):
+        manager.add(load("hcp-literal").default)
+
+
+def test_switching_to_a_set_without_the_state_enters_its_initial(host: FakeHost):
+    manager = make(host)
+    manager.add(load("hcp-no-deadlock-handling").default)
+    to_blocked(manager, 0, job(0, (0.0, 0.0)))
+    manager.activate("hcp-no-deadlock-handling", [0])
+    assert state(manager, 0) == "SEARCHING"
+
+
+def test_delete_refuses_an_active_protocol_set(host: FakeHost):
+    manager = make(host)
+    with pytest.raises(ValueError, match=r"protocol set 'hcp' is active on robots \[0, 1, 2, 3\]"):
+        manager.delete("hcp")
+    manager.add(load("hcp-literal").default)
+    manager.activate("hcp-literal", [0])
+    with pytest.raises(ValueError, match=r"active on robots \[0\]"):
+        manager.delete("hcp-literal")
+    manager.activate("hcp", [0])
+    manager.delete("hcp-literal")
+    assert set(manager.library) == {"hcp"}
+    with pytest.raises(ValueError, match="unknown protocol set 'hcp-literal'; loaded: hcp"):
+        manager.activate("hcp-literal")
+
+
+def test_external_decider_parks_the_decision_until_answered(host: FakeHost):
+    manager = make(host)
+    manager.bind(1, "cooperation", "external")
+    assert manager.binding(1, "cooperation") == "external"
+    assert manager.binding(1, "search") == "scripted"
+    j0 = job(0, (0.0, 0.0))
+    request = msg("help", 0, TO_OTHERS, j0)
+    deliver(manager, 1, request)
+    (pending,) = manager.pending
+    assert (pending.robot, pending.module, pending.decision) == (1, "cooperation", "offer-help")
+    assert pending.options == (request,)
+    assert pending.message is request and pending.rule.label == "H2"
+    assert state(manager, 1) == "SEARCHING"
+    assert host.take() == []
+    assert manager.engine.firings == []
+    # while the decision is pending, further messages wait and events do not fire
+    query = msg("isblocked", 2, TO_OTHERS, job(2, (20.0, 0.0)))
+    deliver(manager, 1, query)
+    assert query in manager.agents[1].deferred
+    assert host.take() == []
+    assert manager.engine.raise_event(manager.agents[1], LARGE, job=job(1, (9, 0))) is False
+    with pytest.raises(ValueError, match="pending decision"):
+        manager.activate("hcp", [1])
+    # bad answers raise and leave it pending
+    for bad in (1, -1, "0", True, 0.0):
+        with pytest.raises(ValueError, match=r"choice must be an option index in 0\.\.0"):
+            manager.answer(pending.id, bad)
+        assert manager.pending == [pending]
+    with pytest.raises(ValueError, match=rf"no pending decision 999; pending: \[{pending.id}\]"):
+        manager.answer(999, 0)
+    assert state(manager, 1) == "SEARCHING" and host.take() == []
+    # a good answer sends the reply, enters S-REPLY, and handles what waited
+    manager.answer(pending.id, 0)
+    assert manager.pending == []
+    assert state(manager, 1) == "S-REPLY"
+    assert host.take() == [("reply", 1, 0, 100, 0), ("notblocked", 1, 2, 102, 0)]
+    assert manager.agents[1].deferred == []
+    assert rules(manager) == [(1, "H2"), (1, "H14")]
+    manager.bind(1, "cooperation", "scripted")
+    assert manager.binding(1, "cooperation") == "scripted"
+
+
+def test_external_decision_declined_handles_what_waited(host: FakeHost):
+    manager = make(host)
+    manager.bind(1, "cooperation", "external")
+    request = msg("help", 0, TO_OTHERS, job(0, (0.0, 0.0)))
+    deliver(manager, 1, request)
+    (pending,) = manager.pending
+    deliver(
+        manager,
+        1,
+        msg("isblocked", 2, TO_OTHERS, job(2, (20.0, 0.0))),
+        msg("accept", 3, 1, job(3, (5.0, 5.0)), slot=1),  # no rule in SEARCHING: dropped
+    )
+    assert len(manager.agents[1].deferred) == 2
+    manager.answer(pending.id, None)  # decline: no reply, stay SEARCHING
+    assert state(manager, 1) == "SEARCHING"
+    assert manager.pending == []
+    # the request stays deferred; the message that waited for the decision is answered now
+    assert host.take() == [("notblocked", 1, 2, 102, 0)]
+    assert manager.agents[1].deferred == [request]
+
+
+def test_external_select_partner_choice_is_validated(host: FakeHost):
+    manager = make(host)
+    j0 = job(0, (0.0, 0.0), n_required=2)
+    to_waiting(manager, 0, j0)
+    manager.bind(0, "cooperation", "external")
+    deliver(
+        manager,
+        0,
+        msg("reply", 1, 0, j0, position=(9.0, 0.0)),
+        msg("reply", 2, 0, j0, position=(1.0, 0.0)),
+    )
+    (pending,) = manager.pending
+    assert [m.sender for m in pending.options] == [1, 2]  # type: ignore[attr-defined]
+    with pytest.raises(ValueError, match="2 accepted but only 1 helpers are needed"):
+        manager.answer(pending.id, (0, 1))
+    with pytest.raises(ValueError, match="tuple of distinct option indices"):
+        manager.answer(pending.id, (0, 0))
+    assert host.take() == []
+    manager.answer(pending.id, (0,))  # the farther one, by choice
+    assert host.take() == [("accept", 0, 1, 100, 1), ("reject", 0, 2, 100, 0)]
+
+
+# -- bad input to the manager --------------------------------------------------------------
+@pytest.mark.parametrize("n", [0, -1, 1.5, "2"])
+def test_manager_rejects_bad_robot_counts(host: FakeHost, n: object):
+    with pytest.raises(ValueError, match="n_robots must be a positive int"):
+        ProtocolManager(load("hcp"), n, host)  # type: ignore[arg-type]
+
+
+def test_manager_rejects_unknown_priority(host: FakeHost):
+    with pytest.raises(
+        ValueError, match="unknown priority rule 'size'; valid: index, object-size, discovery-time"
+    ):
+        make(host, priority="size")
+
+
+def test_bind_rejects_unknown_module_and_decider(host: FakeHost):
+    manager = make(host)
+    with pytest.raises(
+        ValueError, match=r"unknown module 'vision'.*'search', 'motion', 'cooperation'"
+    ):
+        manager.bind(0, "vision", "external")
+    with pytest.raises(ValueError, match="decider must be 'scripted' or 'external', got 'human'"):
+        manager.bind(0, "search", "human")
+
+
+@pytest.mark.parametrize("robots", [[4], [-1], [0, 9]])
+def test_robot_indices_out_of_range(host: FakeHost, robots: list[int]):
+    manager = make(host)
+    bad = [r for r in robots if not 0 <= r < 4]
+    with pytest.raises(
+        ValueError, match=rf"unknown robots \{bad}; valid: 0\.\.3".replace(" ", " ")
+    ):
+        manager.activate("hcp", robots)
+    with pytest.raises(ValueError, match=r"valid: 0\.\.3"):
+        manager.bind(robots[-1], "search", "external")
+
+
+def test_script_assigning_robots_beyond_the_count(host: FakeHost, tmp_path: Path):
+    path = tmp_path / "two.ost"
+    path.write_text(
+        'include "hcp"\nprotocol other = ost-search, ost-motion, hcp-cooperation\n'
+        "robots 1, 5 use other\n",
+        encoding="utf-8",
+    )
+    script = load(path)
+    with pytest.raises(ValueError, match=r"robots \[5\], but there are only 3 robots \(0\.\.2\)"):
+        ProtocolManager(script, 3, host)
+    manager = ProtocolManager(script, 6, host)
+    assert [a.protocol.name for a in manager.agents] == [
+        "hcp",
+        "other",
+        "hcp",
+        "hcp",
+        "hcp",
+        "other",
+    ]
+
+
+def test_agent_starts_in_the_initial_state(host: FakeHost):
+    ps = load("hcp").default
+    agent = Agent(0, ps, tick=7)
+    assert (agent.state, agent.entered_tick, agent.pending) == (ps.initial, 7, None)
+    assert agent.handles(LARGE) and not agent.handles(WAIT_TIMEOUT)
