@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ost_env.capabilities.sensing import Method, SpatialHash, _use_dense, pairs_within
+from ost_env.capabilities.sensing import Method, SpatialHash, _use_dense
 from ost_env.world.params import PhysicsParams
 
 __all__ = ["SWIRL", "approach_point", "navigate"]
@@ -51,7 +51,8 @@ def navigate(
 
     ``object_mask`` marks the objects that are obstacles (e.g. not delivered); ``goal_objects[i]``
     is the object robot i is approaching (never repelled by it) or -1. All robots repel active
-    ones, whether active themselves or not.
+    ones, whether active themselves or not. The dense and hash paths agree to rounding (~1e-15);
+    ``auto`` picks by size, so a given scene always takes the same path.
     """
     pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
     goal = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
@@ -62,23 +63,25 @@ def navigate(
             f"positions {pos.shape}, goals {goal.shape} and active {act.shape} must agree"
         )
     p = params
-    out = np.zeros((n, 2), dtype=np.float64)
     if not act.any():
-        return out
+        return np.zeros((n, 2), dtype=np.float64)
 
     to_goal = goal - pos
     dist = np.hypot(to_goal[:, 0], to_goal[:, 1])
     slow = 3.0 * p.step_length
     # speed * min(1, dist / slow) along the unit vector to the goal; zero on the goal.
     gain = np.zeros(n)
-    np.divide(p.speed * np.minimum(dist, slow) / slow, dist, out=gain, where=dist > 0)
-    out += to_goal * gain[:, None]
+    np.divide(np.minimum(dist, slow), dist, out=gain, where=dist > 0)
+    out = to_goal * (gain * (p.speed / slow))[:, None]
 
-    push = _robot_repulsion(pos, goal, p, method)
-    if object_positions is not None and len(object_positions):
-        push += _object_repulsion(
-            pos, goal, p, object_positions, object_radii, object_mask, goal_objects, method
-        )
+    centres, radii, skip = _discs(pos, p, object_positions, object_radii, object_mask)
+    own = None if goal_objects is None else np.asarray(goal_objects, dtype=np.intp).reshape(-1)
+    if own is not None and own.shape != (n,):
+        raise ValueError(f"goal_objects must have shape ({n},), got {own.shape}")
+    if _use_dense(method, n, len(centres)):
+        push = _disc_push_dense(pos, goal, centres, radii, skip, own, p)
+    else:
+        push = _disc_push_hash(pos, goal, centres, radii, skip, own, p)
     if swirl:
         out[:, 0] -= swirl * push[:, 1]
         out[:, 1] += swirl * push[:, 0]
@@ -87,7 +90,8 @@ def navigate(
 
     spd = np.hypot(out[:, 0], out[:, 1])
     fast = spd > p.speed
-    out[fast] *= (p.speed / spd[fast])[:, None]
+    if fast.any():
+        out[fast] *= (p.speed / spd[fast])[:, None]
     out[~act] = 0.0
     return out
 
@@ -121,90 +125,116 @@ def approach_point(
     return ox + ring * math.cos(angle), oy + ring * math.sin(angle)
 
 
-def _falloff(gap: NDArray[np.float64], reach: NDArray[np.float64], p: PhysicsParams) -> NDArray:
-    """Repulsion magnitude: avoid_gain * speed * (1 - gap / reach) inside reach, else 0."""
-    out = np.zeros_like(gap)
-    np.divide(gap, reach, out=out, where=reach > 0)
-    np.subtract(1.0, out, out=out)
-    out[(gap >= reach) | (reach <= 0)] = 0.0
-    out *= p.avoid_gain * p.speed
-    return out
-
-
-def _robot_repulsion(
-    pos: NDArray[np.float64], goal: NDArray[np.float64], p: PhysicsParams, method: Method
-) -> NDArray[np.float64]:
-    n = len(pos)
-    push = np.zeros((n, 2), dtype=np.float64)
-    diam = 2.0 * p.robot_radius
-    i, j = pairs_within(pos, p.avoid_range + diam, method=method)
-    if not len(i):
-        return push
-    d = pos[i] - pos[j]
-    dist = np.hypot(d[:, 0], d[:, 1])
-    gap = dist - diam
-    # Unit vector from j to i; coincident robots push along +x so the force is never NaN.
-    u = np.zeros_like(d)
-    u[:, 0] = 1.0
-    np.divide(d, dist[:, None], out=u, where=dist[:, None] > 0)
-    for me, other, sign in ((i, j, 1.0), (j, i, -1.0)):
-        g = goal[me] - pos[other]
-        reach = np.minimum(p.avoid_range, np.hypot(g[:, 0], g[:, 1]) - diam)
-        f = _falloff(gap, reach, p) * sign
-        push[:, 0] += np.bincount(me, weights=f * u[:, 0], minlength=n)
-        push[:, 1] += np.bincount(me, weights=f * u[:, 1], minlength=n)
-    return push
-
-
-def _object_repulsion(
+def _discs(
     pos: NDArray[np.float64],
-    goal: NDArray[np.float64],
     p: PhysicsParams,
-    object_positions: NDArray[np.float64],
+    object_positions: NDArray[np.float64] | None,
     object_radii: NDArray[np.float64] | None,
     object_mask: NDArray[np.bool_] | None,
-    goal_objects: NDArray[np.intp] | None,
-    method: Method,
-) -> NDArray[np.float64]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.intp]]:
+    """Every disc obstacle: the N robots first, then the M objects.
+
+    Returns centres (N + M, 2), radii and ``skip``, the object ids (offset by N) that are no
+    obstacle; robots and objects obey one repulsion formula.
+    """
     n = len(pos)
-    push = np.zeros((n, 2), dtype=np.float64)
-    obj = np.asarray(object_positions, dtype=np.float64).reshape(-1, 2)
+    if object_positions is None or not len(object_positions):
+        return pos, np.full(n, p.robot_radius), np.zeros(0, dtype=np.intp)
     if object_radii is None:
         raise ValueError("object_radii is required with object_positions")
+    obj = np.asarray(object_positions, dtype=np.float64).reshape(-1, 2)
     rad = np.asarray(object_radii, dtype=np.float64).reshape(-1)
-    ids = np.arange(len(obj)) if object_mask is None else np.flatnonzero(object_mask)
-    if not len(ids):
-        return push
-    cutoff = p.avoid_range + p.robot_radius + float(rad[ids].max())
-    dense = _use_dense(method, n, len(ids))
-    if dense:
-        ri, kk = np.nonzero(np.ones((n, len(ids)), dtype=bool))
-    else:
-        grid = SpatialHash(cutoff)
-        grid.build(obj[ids])
-        ri, kk = grid.candidates(pos)
-    k = ids[kk]
-    d = pos[ri] - obj[k]
-    dist = np.hypot(d[:, 0], d[:, 1])
-    keep = dist < cutoff
-    if goal_objects is not None:
-        keep &= np.asarray(goal_objects).reshape(-1)[ri] != k
-    ri, k, d, dist = ri[keep], k[keep], d[keep], dist[keep]
-    if not dense:
-        # bincount sums in pair order: put the hash's pairs in the dense path's (robot, object)
-        # order so both paths give bit-identical velocities.
-        order = np.argsort(ri.astype(np.int64) * len(obj) + k, kind="stable")
-        ri, k, d, dist = ri[order], k[order], d[order], dist[order]
-    gap = dist - p.robot_radius - rad[k]
-    g = goal[ri] - obj[k]
-    reach = np.minimum(p.avoid_range, np.hypot(g[:, 0], g[:, 1]) - p.robot_radius - rad[k])
-    f = _falloff(gap, reach, p)
-    u = np.zeros_like(d)
-    u[:, 0] = 1.0
-    np.divide(d, dist[:, None], out=u, where=dist[:, None] > 0)
-    push[:, 0] = np.bincount(ri, weights=f * u[:, 0], minlength=n)
-    push[:, 1] = np.bincount(ri, weights=f * u[:, 1], minlength=n)
-    return push
+    centres = np.concatenate((pos, obj))
+    radii = np.concatenate((np.full(n, p.robot_radius), rad))
+    skip = np.zeros(0, dtype=np.intp)
+    if object_mask is not None:
+        skip = n + np.flatnonzero(~np.asarray(object_mask, dtype=bool))
+    return centres, radii, skip
+
+
+def _falloff_terms(
+    dx: NDArray[np.float64],
+    dy: NDArray[np.float64],
+    gap: NDArray[np.float64],
+    reach: NDArray[np.float64],
+    dist: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Per-pair weight w with push = w * (dx, dy): (1 - gap / reach) / dist inside reach, else 0.
+
+    Coincident centres (dist 0) push nothing: the solver separates them.
+    """
+    on = np.maximum(gap, 0.0) < reach  # also false wherever reach <= 0
+    w = np.zeros_like(gap)
+    np.divide(gap, reach, out=w, where=on)
+    np.subtract(1.0, w, out=w, where=on)
+    np.divide(w, dist, out=w, where=on & (dist > 0))
+    w[on & (dist <= 0)] = 0.0
+    return w
+
+
+def _disc_push_dense(
+    pos: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    centres: NDArray[np.float64],
+    radii: NDArray[np.float64],
+    skip: NDArray[np.intp],
+    own: NDArray[np.intp] | None,
+    p: PhysicsParams,
+) -> NDArray[np.float64]:
+    n = len(pos)
+    dx = pos[:, 0, None] - centres[None, :, 0]
+    dy = pos[:, 1, None] - centres[None, :, 1]
+    dist = np.hypot(dx, dy)
+    touch = radii + p.robot_radius
+    gap = dist - touch
+    reach = np.hypot(goal[:, 0, None] - centres[None, :, 0], goal[:, 1, None] - centres[None, :, 1])
+    reach -= touch
+    np.minimum(reach, p.avoid_range, out=reach)
+    # A zero reach switches a pair off: a robot and itself, non-obstacles, its own goal object.
+    np.fill_diagonal(reach[:, :n], 0.0)
+    if len(skip):
+        reach[:, skip] = 0.0
+    if own is not None:
+        rows = np.flatnonzero(own >= 0)
+        reach[rows, n + own[rows]] = 0.0
+    w = _falloff_terms(dx, dy, gap, reach, dist)
+    scale = p.avoid_gain * p.speed
+    return np.stack(((w * dx).sum(axis=1), (w * dy).sum(axis=1)), axis=1) * scale
+
+
+def _disc_push_hash(
+    pos: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    centres: NDArray[np.float64],
+    radii: NDArray[np.float64],
+    skip: NDArray[np.intp],
+    own: NDArray[np.intp] | None,
+    p: PhysicsParams,
+) -> NDArray[np.float64]:
+    n = len(pos)
+    grid = SpatialHash(p.avoid_range + p.robot_radius + float(radii.max()))
+    grid.build(centres)
+    i, k = grid.candidates(pos)
+    keep = i != k
+    if len(skip):
+        keep &= ~np.isin(k, skip)
+    if own is not None:
+        keep &= k != n + own[i]
+    i, k = i[keep], k[keep]
+    dx = pos[i, 0] - centres[k, 0]
+    dy = pos[i, 1] - centres[k, 1]
+    dist = np.hypot(dx, dy)
+    touch = radii[k] + p.robot_radius
+    gap = dist - touch
+    reach = np.hypot(goal[i, 0] - centres[k, 0], goal[i, 1] - centres[k, 1])
+    reach -= touch
+    np.minimum(reach, p.avoid_range, out=reach)
+    w = _falloff_terms(dx, dy, gap, reach, dist)
+    scale = p.avoid_gain * p.speed
+    push = np.empty((n, 2), dtype=np.float64)
+    push[:, 0] = np.bincount(i, weights=w * dx, minlength=n)
+    push[:, 1] = np.bincount(i, weights=w * dy, minlength=n)
+    return push * scale
 
 
 def _wall_repulsion(
@@ -212,9 +242,14 @@ def _wall_repulsion(
 ) -> NDArray[np.float64]:
     r = p.robot_radius
     # Gaps to the left, bottom, right and top walls, of the robot and of its goal.
-    gaps = np.stack((pos[:, 0] - r, pos[:, 1] - r, p.area_width - r - pos[:, 0],
-                     p.area_height - r - pos[:, 1]), axis=1)  # fmt: skip
-    goal_gaps = np.stack((goal[:, 0] - r, goal[:, 1] - r, p.area_width - r - goal[:, 0],
-                          p.area_height - r - goal[:, 1]), axis=1)  # fmt: skip
-    f = _falloff(gaps, np.minimum(p.avoid_range, goal_gaps), p)
-    return np.stack((f[:, 0] - f[:, 2], f[:, 1] - f[:, 3]), axis=1)
+    far = np.array([-r, -r, p.area_width - r, p.area_height - r])
+    sign = np.array([1.0, 1.0, -1.0, -1.0])
+    gaps = np.concatenate((pos, pos), axis=1) * sign + far * sign
+    reach = np.concatenate((goal, goal), axis=1) * sign + far * sign
+    np.minimum(reach, p.avoid_range, out=reach)
+    on = np.maximum(gaps, 0.0) < reach
+    f = np.zeros_like(gaps)
+    np.divide(gaps, reach, out=f, where=on)
+    np.subtract(1.0, f, out=f, where=on)
+    f *= p.avoid_gain * p.speed
+    return f[:, :2] - f[:, 2:]

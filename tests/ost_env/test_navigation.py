@@ -104,4 +104,6 @@ def test_navigation_paths_agree() -> None:
               goal_objects=rng.integers(-1, 150, size=200))  # fmt: skip
     dense = navigate(pos, goals, np.ones(200, bool), p, method="dense", **kw)  # type: ignore[arg-type]
     hashed = navigate(pos, goals, np.ones(200, bool), p, method="hash", **kw)  # type: ignore[arg-type]
-    assert np.array_equal(dense, hashed)
+    # Row sums and bincount add in different orders: equal up to rounding, not bit for bit.
+    np.testing.assert_allclose(dense, hashed, rtol=0, atol=1e-12)
+    assert np.abs(dense).max() > 0.1
