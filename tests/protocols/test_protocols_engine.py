@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -599,9 +600,7 @@ def test_bind_rejects_unknown_module_and_decider(host: FakeHost):
 def test_robot_indices_out_of_range(host: FakeHost, robots: list[int]):
     manager = make(host)
     bad = [r for r in robots if not 0 <= r < 4]
-    with pytest.raises(
-        ValueError, match=rf"unknown robots \{bad}; valid: 0\.\.3".replace(" ", " ")
-    ):
+    with pytest.raises(ValueError, match=re.escape(f"unknown robots {bad}; valid: 0..3")):
         manager.activate("hcp", robots)
     with pytest.raises(ValueError, match=r"valid: 0\.\.3"):
         manager.bind(robots[-1], "search", "external")
