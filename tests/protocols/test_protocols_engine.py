@@ -632,3 +632,21 @@ def test_agent_starts_in_the_initial_state(host: FakeHost):
     agent = Agent(0, ps, tick=7)
     assert (agent.state, agent.entered_tick, agent.pending) == (ps.initial, 7, None)
     assert agent.handles(LARGE) and not agent.handles(WAIT_TIMEOUT)
+
+
+def test_resolution_helps_the_highest_blocked_robot_it_has_heard_of(host: FakeHost):
+    manager = make(host)
+    j0, j1, j2 = job(0, (0.0, 0.0)), job(1, (10.0, 0.0)), job(2, (20.0, 0.0))
+    to_blocked(manager, 2, j2)
+    # robot 2 heard robot 0's isblocked earlier; robot 1's blocked then reaches it
+    deliver(manager, 2, msg("isblocked", 0, TO_OTHERS, j0))
+    assert manager.agents[2].memory.blocked_peers == {0: j0}
+    deliver(manager, 2, msg("blocked", 1, TO_ALL, j1))
+    assert host.take() == [("reply", 2, 0, 100, 0)]
+    # any other message from robot 0 means it is no longer blocked: it is forgotten
+    manager.agents[2].enter(State("BLOCKED"), 0)
+    deliver(manager, 2, msg("help", 0, TO_OTHERS, j0))
+    assert 0 not in manager.agents[2].memory.blocked_peers
+    host.take()
+    deliver(manager, 2, msg("blocked", 1, TO_ALL, j1))
+    assert host.take() == [("reply", 2, 1, 101, 0)]
