@@ -650,3 +650,74 @@ def test_resolution_helps_the_highest_blocked_robot_it_has_heard_of(host: FakeHo
     host.take()
     deliver(manager, 2, msg("blocked", 1, TO_ALL, j1))
     assert host.take() == [("reply", 2, 1, 101, 0)]
+
+
+def test_duplicate_reply_from_an_accepted_partner_is_ignored(host: FakeHost):
+    manager = make(host)
+    j0 = job(0, (0.0, 0.0), n_required=3)
+    to_waiting(manager, 0, j0)
+    deliver(manager, 0, msg("reply", 2, 0, j0, position=(1.0, 0.0)))
+    assert host.take() == [("accept", 0, 2, 100, 1)]
+    deliver(manager, 0, msg("reply", 2, 0, j0, position=(1.0, 0.0)))
+    assert host.take() == []  # no second accept, and no reject that would send it away
+    assert manager.agents[0].memory.partners == [2]
+
+
+KEEP_SCRIPT = """\
+states A, B, C
+initial A
+send S-ping to others
+keep R-later in A
+moduleset m for core raises D-go, R-later {
+  (A, D-go, -, B)
+  (B, D-go, -, C)
+  (C, R-later, S-ping, A)
+}
+protocol p = m
+"""
+
+
+def test_kept_message_waits_through_states_without_a_rule(host: FakeHost, tmp_path: Path):
+    path = tmp_path / "keep.ost"
+    path.write_text(KEEP_SCRIPT, encoding="utf-8")
+    manager = ProtocolManager(load(path), 1, host, record=True)
+    agent, go = manager.agents[0], Event.parse("D-go")
+    later = msg("later", 0, 0)
+    deliver(manager, 0, later)
+    assert agent.deferred == [later]  # kept in A
+    assert manager.engine.raise_event(agent, go)  # B: no rule for it, stays kept
+    assert agent.deferred == [later] and host.take() == []
+    assert manager.engine.raise_event(agent, go)  # C: handled on entering
+    assert agent.deferred == []
+    assert host.take() == [("ping", 0, TO_OTHERS, None, 0)]
+    assert state(manager, 0) == "A"
+    # not kept in B: dropped there
+    assert manager.engine.raise_event(agent, go)
+    deliver(manager, 0, msg("later", 0, 0))
+    assert agent.deferred == []
+
+
+class _EnterHelping:
+    """A decision that breaks its script's contract: it enters a state not declared for it."""
+
+    def options(self, ctx: object) -> tuple[object, ...]:
+        return ()
+
+    def choose(self, ctx: object, options: tuple[object, ...]) -> object:
+        return None
+
+    def apply(self, ctx: object, options: tuple[object, ...], choice: object) -> object:
+        return State("HELPING")
+
+
+def test_a_decision_may_only_enter_the_states_the_script_declares(host: FakeHost):
+    import dataclasses
+
+    from protocols.catalog import default_catalog
+
+    base = default_catalog()
+    catalog = dataclasses.replace(base, decisions={**base.decisions, "resolution": _EnterHelping})
+    manager = ProtocolManager(load("hcp"), 2, host, catalog=catalog)  # type: ignore[arg-type]
+    to_blocked(manager, 1, job(1, (10.0, 0.0)))
+    with pytest.raises(RuntimeError, match=r"M-resolution chose to enter HELPING.*\['WAITING'\]"):
+        deliver(manager, 1, msg("blocked", 0, TO_ALL, job(0, (0.0, 0.0))))

@@ -210,3 +210,20 @@ def test_show_a_script_given_by_path(capsys: pytest.CaptureFixture[str]):
     assert main(["show", str(path), "--format", "mermaid", "--module", "search"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("stateDiagram-v2\n") and "SEARCHING --> WAITING: H1:" in out
+
+
+def test_self_loops_and_stays_draw_no_edge(tmp_path: Path):
+    path = tmp_path / "loop.ost"
+    path.write_text(
+        "states A, B\ninitial A\nterminal B\nmoduleset m for core raises D-go, D-stay {\n"
+        "  s1: (A, D-stay, -, A)\n  s2: (A, D-go, -, B)\n  s3: (B, D-stay, -, -)\n}\n"
+        "protocol p = m\n",
+        encoding="utf-8",
+    )
+    graph = graph_of(load(path).default)
+    assert [(e.source, e.target, e.labels) for e in graph.edges] == [("A", "B", ("s2: D-go / -",))]
+    assert graph.terminal == ("B",)
+    text = mermaid(graph)
+    assert text.endswith("    A --> B: s2: D-go / -\n    B --> [*]\n")
+    assert '"B" [peripheries=2];' in dot(graph)
+    assert len(graph.rows) == 3  # the table still lists every rule
