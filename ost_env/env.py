@@ -75,6 +75,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         self.state_space = spaces.Box(0.0 if size == 0 else -1.0, 1.0, (size,), np.float32)
         self._behaviour = {s: BEHAVIOURS[s.name] for s in self.states}
         self._reset_done = False
+        self.seed_used: int | None = None
         self._renderer: Any = None
         self._observations: dict[str, NDArray[np.float32]] | None = None
 
@@ -88,6 +89,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
     def reset(self, seed: int | None = None, options: Mapping[str, Any] | None = None) -> tuple[
             dict[str, NDArray[np.float32]], dict[str, dict[str, Any]]]:
         cfg = self.config
+        self.seed_used = seed
         self.rng = np.random.default_rng(seed)
         params = cfg.physics
         rects = partition(cfg.n_robots, params.area_width, params.area_height)
@@ -98,6 +100,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             objects = generate_objects(self.rng, cfg.n_objects, cfg.n_max, params, starts,
                                        depots=cfg.depots)
         self.rects = rects
+        self._objects = tuple(objects)
         self.world = World(params, starts, objects)
         self.channel = Channel(cfg.n_robots, cfg.latency, record=cfg.record_trace)
         self.search = SearchModule(params, rects)
@@ -183,6 +186,16 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
 
             self._renderer = Renderer(self.render_mode, self.config)
         return self._renderer.draw(self)
+
+    def scene(self) -> tuple[Any, ...]:
+        """The object specs of this episode (explicit or generated), as built by reset()."""
+        return self._objects
+
+    def trace(self) -> list[dict[str, Any]]:
+        """Every fired rule and message so far (needs ``record_trace=True``)."""
+        from ost_env.trace import records
+
+        return records(self)
 
     def close(self) -> None:
         if self._renderer is not None:

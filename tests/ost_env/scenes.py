@@ -1,0 +1,18 @@
+"""Hand-built scenes shared by the env tests."""
+
+from __future__ import annotations
+
+from ost_env.config import OSTConfig
+from ost_env.world.generator import ObjectSpec, robot_starts
+from ost_env.world.layout import partition
+
+
+def twin_deadlock() -> list[ObjectSpec]:
+    """N = 2: one object needing 2 robots right beside each robot's start, so that both robots
+    find theirs on the first tick and wait for help at the same time (the smallest deadlock)."""
+    params = OSTConfig(n_robots=2, n_max=2).physics
+    starts = robot_starts(params, partition(2, params.area_width, params.area_height))
+    return [
+        ObjectSpec((float(x) + 1.0, float(y) + 0.6), (float(x) + 1.0, 15.0), 2)
+        for x, y in starts
+    ]
