@@ -15,7 +15,7 @@ ENV_ID = "ost/object_sorting-v0"
 
 def _register() -> None:
     try:
-        from pettingzoo import register  # type: ignore[attr-defined]
+        from pettingzoo import register
     except ImportError:  # a PettingZoo without a registry: direct imports still work
         return
     register("parallel", ENV_ID, entry_point="ost_env.ost_v0:parallel_env")

@@ -187,7 +187,8 @@ def _spec(item: object, index: int) -> ObjectSpec:
         return item
     try:
         location, destination, n = item  # type: ignore[misc]
-        return ObjectSpec(tuple(map(float, location)), tuple(map(float, destination)), n)
+        (x, y), (dx, dy) = location, destination
+        return ObjectSpec((float(x), float(y)), (float(dx), float(dy)), n)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"objects[{index}] must be an ObjectSpec or a (location, destination, "
                          f"n) triple, got {item!r}: {exc}") from None

@@ -87,9 +87,15 @@ class Agent:
         self.memory.replied_while_blocked.clear()
 
     def switch(self, protocol: ProtocolSet, tick: int) -> None:
-        """Load another protocol set; keep the state if the new set has it, else its initial."""
+        """Load another protocol set. The state is kept, with its time in state, when the new
+        set has it; otherwise the robot starts the new set's initial state."""
         self.protocol = protocol
-        self.enter(self.state if self.state in protocol.states else protocol.initial, tick)
+        if self.state in protocol.states:
+            entered = self.entered_tick
+            self.enter(self.state, tick)
+            self.entered_tick = entered
+        else:
+            self.enter(protocol.initial, tick)
 
     def handles(self, event: Event) -> bool:
         """Whether a rule for ``event`` exists in the current state."""

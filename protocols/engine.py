@@ -99,6 +99,11 @@ class Engine:
         """Handle a sensed or condition event; return whether a rule fired."""
         return self._dispatch(agent, event, None, job, [])
 
+    def flush(self, agent: Agent) -> None:
+        """Re-raise the deferred messages the agent's current state has a rule for (after its
+        protocol set was switched, say)."""
+        self._flush(agent, [])
+
     @property
     def pending(self) -> list[PendingDecision]:
         """Decision points waiting for an external decider, oldest first."""

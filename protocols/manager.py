@@ -33,7 +33,7 @@ class ProtocolManager:
         priority: str = "index",
         record: bool = False,
     ) -> None:
-        if not isinstance(n_robots, int) or n_robots < 1:
+        if isinstance(n_robots, bool) or not isinstance(n_robots, int) or n_robots < 1:
             raise ValueError(f"n_robots must be a positive int, got {n_robots!r}")
         if priority not in PRIORITY_RULES:
             raise ValueError(
@@ -79,6 +79,7 @@ class ProtocolManager:
                 raise ValueError(f"robot {robot} has a pending decision; answer it first")
         for robot in chosen:
             self.agents[robot].switch(protocol, self.host.tick)
+            self.engine.flush(self.agents[robot])
 
     # -- module slots ----------------------------------------------------------------------
     def bind(self, robot: int, module: str, decider: str) -> None:

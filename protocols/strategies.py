@@ -129,23 +129,19 @@ class SelectPartner:
     """M-select-partner: accept the nearest n - i replies, reject the others.
 
     n = n_required - 1 helpers are needed, i have been accepted. Options: the replies about the
-    robot's own job (the trigger and the others available now), duplicates from partners
-    dropped. Choice: a tuple of option indices to accept (at most n - i); the rest are rejected.
-    Replies about any other job are rejected outright.
+    robot's own job (the trigger and the others available now), repeats from partners and from
+    one sender left out. Choice: a tuple of option indices to accept (at most n - i). Carrying it
+    out consumes every reply available now: the chosen are accepted, every other sender is
+    rejected once (replies about another job too), repeats from partners are ignored.
     """
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         memory = ctx.agent.memory
-        replies = [ctx.message] if ctx.message is not None else []
-        replies += ctx.batch
-        for m in ctx.batch:
-            ctx.consume(m)
         fresh: list[Message] = []
-        for m in replies:
+        for m in _replies(ctx):
             if m.sender in memory.partners or any(f.sender == m.sender for f in fresh):
                 continue
             if memory.job is None or m.job is None or m.job.object_id != memory.job.object_id:
-                ctx.host.send(ctx.agent.robot, m.sender, "reject", m.job)
                 continue
             fresh.append(m)
         return tuple(fresh)
@@ -181,14 +177,19 @@ class SelectPartner:
                 f"{self.needed(ctx)} helpers are needed"
             )
         memory = ctx.agent.memory
-        for i, option in enumerate(options):
-            m = _msg(option)
-            if i in accepted:
+        chosen = {id(_msg(options[i])) for i in accepted}
+        replies = _replies(ctx)
+        for m in ctx.batch:
+            ctx.consume(m)
+        rejected: set[int] = set()
+        for m in replies:
+            if id(m) in chosen:
                 memory.partners.append(m.sender)
                 ctx.host.send(
                     ctx.agent.robot, m.sender, "accept", memory.job, slot=len(memory.partners)
                 )
-            else:
+            elif m.sender not in memory.partners and m.sender not in rejected:
+                rejected.add(m.sender)
                 ctx.host.send(ctx.agent.robot, m.sender, "reject", m.job)
         return None
 
@@ -225,6 +226,10 @@ class Resolution:
             agent.memory.offered = job
             ctx.host.send(agent.robot, robot, "reply", job)
         return None
+
+
+def _replies(ctx: DecisionContext) -> list[Message]:
+    return ([ctx.message] if ctx.message is not None else []) + list(ctx.batch)
 
 
 def _index(choice: object, n: int, who: str) -> int:

@@ -145,7 +145,7 @@ def test_paper_typo_with_the_stray_paren_is_a_syntax_error():
         )
     ((loc, message),) = info.value.problems
     assert (loc.file, loc.line, loc.column) == ("typo.ost", 2, 37)
-    assert "unexpected ')'" in message and "expected ," in message
+    assert "unexpected ')'" in message and "expected ','" in message
 
 
 def test_paper_rules_build_with_typed_fields(paper: ProtocolSet):

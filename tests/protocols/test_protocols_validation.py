@@ -63,7 +63,7 @@ def test_base_script_is_valid(tmp_path: Path):
 def test_syntax_error_names_what_was_expected(tmp_path: Path):
     text = BASE.replace("(A, D-go, S-ping, B)", "(A, D-go S-ping, B)")
     message = _only(tmp_path, text, 5, 16)
-    assert message == "unexpected 'S-ping'; expected ,"
+    assert message == "unexpected 'S-ping'; expected ','"
 
 
 def test_syntax_error_at_end_of_file(tmp_path: Path):
