@@ -309,7 +309,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             raise RuntimeError("the episode has ended; call reset() before step()")
         if not isinstance(actions, Mapping):
             raise TypeError(f"actions must be a dict agent -> action, got {type(actions)}")
-        unknown = sorted(set(actions) - set(self.agents))
+        unknown = sorted(set(actions) - set(self.agents), key=repr)
         if unknown:
             raise ValueError(f"unknown agents {unknown}; agents are {self.agents}")
         missing = sorted(set(self.agents) - set(actions))
