@@ -320,7 +320,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             ok = isinstance(action, int | np.integer) and not isinstance(action, bool | np.bool_)
             if isinstance(action, np.ndarray) and action.shape == () and action.dtype.kind in "iu":
                 ok, action = True, int(action)
-            if isinstance(action, float) and math.isnan(action):
+            if isinstance(action, float | np.floating) and math.isnan(action):
                 raise ValueError(f"action of {name} is NaN; valid: {space}")
             if not ok or not space.contains(np.int64(action)):
                 raise ValueError(f"action of {name} is {action!r}, not in {space} "
