@@ -322,7 +322,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
                 ok, action = True, int(action)
             if isinstance(action, float | np.floating) and math.isnan(action):
                 raise ValueError(f"action of {name} is NaN; valid: {space}")
-            if not ok or not space.contains(np.int64(action)):
+            if not ok or not -(2**63) <= action < 2**63 or not space.contains(np.int64(action)):
                 raise ValueError(f"action of {name} is {action!r}, not in {space} "
                                  f"(every module is scripted: the only action is 0)")
 
