@@ -1,0 +1,64 @@
+"""The main job: one episode of the default scenario with a scripted protocol.
+
+``python -m baselines.episode [--script hcp] [--seed 0] [--out out]`` plays one episode with every
+module scripted, prints the episode record, and writes into ``--out``: ``episode.gif`` (the
+episode), ``episode.json`` (the record), ``SCRIPT-rules.md`` (the rule table and Mermaid state
+diagram) and ``SCRIPT.dot`` (Graphviz). Every file is written atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+from ost_env import ost_v0
+from ost_env.atomic import write_text
+from ost_env.gif import record_episode
+from protocols.graph import graph_of
+from protocols.loader import load
+from protocols.render import dot, mermaid, table
+
+
+def write_rule_diagram(script: str, out: Path) -> list[Path]:
+    """The rule table + Mermaid diagram (Markdown) and the DOT diagram of a script."""
+    protocol = load(script).default
+    graph = graph_of(protocol)
+    markdown = f"{table(graph)}\n```mermaid\n{mermaid(graph)}```\n"
+    name = Path(script).stem
+    return [write_text(out / f"{name}-rules.md", markdown),
+            write_text(out / f"{name}.dot", dot(graph))]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m baselines.episode", description=__doc__)
+    parser.add_argument("--script", default="hcp", help="shipped script name or .ost path")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("out"))
+    parser.add_argument("--every", type=int, default=10, help="keep every k-th frame in the GIF")
+    parser.add_argument("--no-gif", action="store_true", help="skip the GIF (faster)")
+    args = parser.parse_args(argv)
+    out: Path = args.out
+    written = write_rule_diagram(args.script, out)
+    if args.no_gif:
+        env = ost_v0.parallel_env(script=args.script)
+        env.reset(seed=args.seed)
+        infos: dict = {}
+        while env.agents:
+            _, _, _, _, infos = env.step({a: 0 for a in env.agents})
+        record = infos["robot_0"]["episode"]
+    else:
+        gif = out / "episode.gif"
+        record = record_episode(ost_v0.parallel_env(script=args.script, render_mode="rgb_array"),
+                                gif, seed=args.seed, every=args.every)
+        written.append(gif)
+    written.append(write_text(out / "episode.json", json.dumps(record, indent=2) + "\n"))
+    print(json.dumps(record, indent=2))
+    for path in written:
+        print(f"wrote {path}")
+    return 0 if record["completed"] else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,52 @@
+"""Rewrite the generated blocks of README.md from the code: ``python docs/sync_readme.py``.
+
+``tests/test_readme.py`` fails when the README and the code disagree.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+from ost_env.atomic import write_text
+from ost_env.observation import robot_layout
+from protocols.graph import graph_of
+from protocols.loader import load
+from protocols.render import mermaid, table
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def blocks() -> dict[str, str]:
+    hcp = load("hcp").default
+    graph = graph_of(hcp)
+    return {
+        "hcp-table": table(graph),
+        "hcp-mermaid": f"```mermaid\n{mermaid(graph)}```\n",
+        "observation-table": robot_layout(tuple(s.name for s in hcp.states)).markdown(),
+    }
+
+
+def synced(text: str) -> str:
+    for name, body in blocks().items():
+        pattern = re.compile(
+            rf"(<!-- BEGIN generated: {re.escape(name)} -->\n).*?(<!-- END generated: "
+            rf"{re.escape(name)} -->)", re.S)
+        if not pattern.search(text):
+            raise ValueError(f"README.md has no generated block {name!r}")
+        text = pattern.sub(lambda m: m.group(1) + body + m.group(2), text)
+    return text
+
+
+def main() -> int:
+    text = README.read_text(encoding="utf-8")
+    new = synced(text)
+    if new != text:
+        write_text(README, new)
+        print("README.md updated")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
