@@ -111,7 +111,9 @@ class OSTConfig:
                 raise ValueError(f"{name} must be a finite number, got {value!r}")
         if self.extra:
             raise ValueError(f"extra must be empty, got {dict(self.extra)!r}")
-        self.physics  # noqa: B018 - validates the physical settings now, naming the field
+        physics = self.physics  # validates the physical settings now, naming the field
+        if self.objects is not None:
+            _check_scene(self.objects, physics)
         if self.wait_timeout is not None:
             _check_int(self, "wait_timeout", 1)
         if self.blocked_timeout is not None:
@@ -180,6 +182,27 @@ def _check_int(config: OSTConfig, name: str, low: int) -> None:
     value = getattr(config, name)
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
         raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
+
+
+def _check_scene(objects: tuple[ObjectSpec, ...], p: PhysicsParams) -> None:
+    """Every object and destination inside the area, no two objects overlapping."""
+    w, h = p.area_width, p.area_height
+    for i, o in enumerate(objects):
+        r = p.object_radius(int(o.n_required))
+        for name, (x, y) in (("location", o.location), ("destination", o.destination)):
+            if not (r <= x <= w - r and r <= y <= h - r):
+                raise ValueError(f"objects[{i}].{name} {(x, y)} must lie in [{r:g}, {w - r:g}] x "
+                                 f"[{r:g}, {h - r:g}] (inside the area, radius {r:g} from its walls)")
+        if math.dist(o.location, o.destination) <= p.delivery_tolerance:
+            raise ValueError(f"objects[{i}] lies within the delivery tolerance "
+                             f"({p.delivery_tolerance} m) of its destination; move one of them")
+        for k in range(i):
+            other = objects[k]
+            gap = math.dist(o.location, other.location) - r - p.object_radius(
+                int(other.n_required))
+            if gap < 0:
+                raise ValueError(f"objects[{i}] at {o.location} overlaps objects[{k}] at "
+                                 f"{other.location}")
 
 
 def _spec(item: object, index: int) -> ObjectSpec:

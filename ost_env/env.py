@@ -6,7 +6,7 @@ import copy
 import math
 from collections import Counter
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
@@ -48,7 +48,7 @@ CONDITIONS = tuple(Event(EventKind.CONDITION, n) for n in (
 
 
 class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
-    metadata = {"render_modes": ["human", "rgb_array"], "name": "object_sorting_v0",
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "name": "object_sorting_v0",
                 "is_parallelizable": True, "render_fps": 10}
 
     def __init__(self, **config: Any) -> None:

@@ -1,4 +1,9 @@
-"""Builds the observation vectors and the global state from the world and the robots' FSAs."""
+"""Builds the observation vectors and the global state from the world and the robots' FSAs.
+
+Every field is filled for all robots at once with array operations; only robots holding
+deferred messages take a per-robot step. Sensed objects come from one ``objects_within`` call,
+ranked per robot by distance with one sort over all hits.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +15,7 @@ from numpy.typing import NDArray
 from ost_env.capabilities.sensing import objects_within
 from ost_env.modules.search import SearchModule
 from ost_env.observation import SENSED_SLOTS, Layout, object_fields
-from ost_env.world.physics import World
+from ost_env.world.physics import DELIVERED, World
 from protocols.agent import Agent
 from protocols.model import State
 
@@ -24,63 +29,88 @@ class Observer:
         self.wait_ticks = max(wait_ticks, 1)
         self.n_robots = n_robots
         s = layout.slices
-        self._s = (s["position"], s["velocity"], s["state"], s["time_in_state"], s["sensed"],
-                   s["job"], s["partners"], s["help_requests"], s["replies"], s["holding"],
-                   s["subarea_progress"])
+        self.cols = {name: s[name].start for name in s}
         self.object_size = sum(f.size for f in object_fields())
+        self._rows = np.arange(n_robots)
 
     def observe(self, world: World, agents: Sequence[Agent], search: SearchModule,
                 tick: int) -> NDArray[np.float32]:
-        """One row per robot, float32, clipped into the layout's bounds."""
+        """One row per robot, float32, clipped into the layout's bounds (a fresh array)."""
         p = world.params
         n = world.n_robots
-        scale = np.array([p.area_width, p.area_height])
+        c = self.cols
         out = np.zeros((n, self.layout.size), dtype=np.float64)
-        (pos_s, vel_s, state_s, time_s, sensed_s, job_s, partners_s, help_s, replies_s,
-         holding_s, progress_s) = self._s
         positions = world.robot_positions
-        out[:, pos_s] = positions / scale
-        out[:, vel_s] = world.robot_velocities / p.speed
-        out[:, progress_s.start] = search.progress()
-        live = world.object_status != 2
-        hits = objects_within(positions, world.object_positions, world.object_radii,
-                              p.sensing_radius, live)
-        obj_pos = world.object_positions
-        obj_n = world.object_n
+        out[:, c["position"]] = positions[:, 0] / p.area_width
+        out[:, c["position"] + 1] = positions[:, 1] / p.area_height
+        out[:, c["velocity"]: c["velocity"] + 2] = world.robot_velocities / p.speed
+        out[:, c["subarea_progress"]] = search.progress()
+        out[:, c["holding"]] = world.robot_holding >= 0
+        index = self.state_index
+        state = [index.get(a.state, 0) for a in agents]
+        entered = [a.entered_tick for a in agents]
+        out[self._rows, c["state"] + np.array(state)] = 1.0
+        out[:, c["time_in_state"]] = (tick - np.array(entered)) / self.wait_ticks
+        jobs = [(r, a.memory.job, len(a.memory.partners)) for r, a in enumerate(agents)
+                if a.memory.job is not None or a.memory.partners]
+        if jobs:
+            rows = np.array([r for r, _, _ in jobs])
+            table = np.array([(0.0, 0.0, 0.0, 0.0) if j is None else
+                              (1.0, j.location[0], j.location[1], j.n_required)
+                              for _, j, _ in jobs])
+            base = c["job"]
+            present = table[:, 0] > 0
+            out[rows, base] = table[:, 0]
+            out[rows, base + 1] = np.where(present, (table[:, 1] - positions[rows, 0])
+                                           / p.area_width, 0.0)
+            out[rows, base + 2] = np.where(present, (table[:, 2] - positions[rows, 1])
+                                           / p.area_height, 0.0)
+            out[rows, base + 3] = table[:, 3] / self.n_max
+            out[rows, c["partners"]] = np.array([k for _, _, k in jobs]) / max(1, self.n_max - 1)
+        self._sensed(out, world, positions)
         for r, agent in enumerate(agents):
-            row = out[r]
-            row[state_s.start + self.state_index.get(agent.state, 0)] = 1.0
-            row[time_s.start] = min(1.0, (tick - agent.entered_tick) / self.wait_ticks)
-            ids = hits.of(r)
-            if len(ids):
-                d = obj_pos[ids] - positions[r]
-                order = np.argsort(d[:, 0] ** 2 + d[:, 1] ** 2, kind="stable")[:SENSED_SLOTS]
-                for k, idx in enumerate(order):
-                    base = sensed_s.start + 4 * k
-                    row[base] = 1.0
-                    row[base + 1: base + 3] = d[idx] / p.sensing_radius
-                    row[base + 3] = obj_n[ids[idx]] / self.n_max
-            memory = agent.memory
-            if memory.job is not None:
-                j = memory.job
-                row[job_s.start] = 1.0
-                row[job_s.start + 1] = (j.location[0] - positions[r, 0]) / p.area_width
-                row[job_s.start + 2] = (j.location[1] - positions[r, 1]) / p.area_height
-                row[job_s.start + 3] = j.n_required / self.n_max
-            row[partners_s.start] = len(memory.partners) / max(1, self.n_max - 1)
             if agent.deferred:
-                helps = [m for m in agent.deferred if m.kind == "help" and m.job is not None]
-                replies = sum(1 for m in agent.deferred if m.kind == "reply")
-                row[replies_s.start] = replies / self.n_robots
-                if helps:
-                    row[help_s.start] = len(helps) / self.n_robots
-                    locs = np.array([m.job.location for m in helps if m.job is not None])
-                    d = locs - positions[r]
-                    k = int(np.argmin(d[:, 0] ** 2 + d[:, 1] ** 2))
-                    row[help_s.start + 1: help_s.start + 3] = d[k] / scale
-            row[holding_s.start] = 1.0 if world.holding(r) is not None else 0.0
+                self._deferred(out[r], agent, positions[r], p.area_width, p.area_height)
         np.clip(out, self.layout.low, self.layout.high, out=out)
         return out.astype(np.float32)
+
+    def _sensed(self, out: NDArray[np.float64], world: World,
+                positions: NDArray[np.float64]) -> None:
+        if not world.n_objects:
+            return
+        p = world.params
+        hits = objects_within(positions, world.object_positions, world.object_radii,
+                              p.sensing_radius, world.object_status != DELIVERED)
+        counts = hits.counts()
+        if not counts.any():
+            return
+        rows = np.repeat(np.arange(len(counts)), counts)
+        ids = hits.indices
+        d = world.object_positions[ids] - positions[rows]
+        order = np.lexsort((ids, d[:, 0] ** 2 + d[:, 1] ** 2, rows))
+        rows, ids, d = rows[order], ids[order], d[order]
+        starts = np.repeat(np.cumsum(counts) - counts, counts)
+        rank = np.arange(len(rows)) - starts
+        keep = rank < SENSED_SLOTS
+        rows, ids, d, rank = rows[keep], ids[keep], d[keep], rank[keep]
+        base = self.cols["sensed"] + 4 * rank
+        out[rows, base] = 1.0
+        out[rows, base + 1] = d[:, 0] / p.sensing_radius
+        out[rows, base + 2] = d[:, 1] / p.sensing_radius
+        out[rows, base + 3] = world.object_n[ids] / self.n_max
+
+    def _deferred(self, row: NDArray[np.float64], agent: Agent, here: NDArray[np.float64],
+                  width: float, height: float) -> None:
+        c = self.cols
+        helps = [m.job.location for m in agent.deferred if m.kind == "help" and m.job is not None]
+        replies = sum(1 for m in agent.deferred if m.kind == "reply")
+        row[c["replies"]] = replies / self.n_robots
+        if helps:
+            row[c["help_requests"]] = len(helps) / self.n_robots
+            d = np.array(helps) - here
+            k = int(np.argmin(d[:, 0] ** 2 + d[:, 1] ** 2))
+            row[c["help_requests"] + 1] = d[k, 0] / width
+            row[c["help_requests"] + 2] = d[k, 1] / height
 
     def objects(self, world: World) -> NDArray[np.float32]:
         """One row per object: location, destination, n_i / n_max, status one-hot."""

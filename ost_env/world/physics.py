@@ -149,6 +149,7 @@ class World:
         self._ro_obj_n = _readonly(self._obj_n)
         self._ro_status = _readonly(self._status)
         self._ro_moving = _readonly(self._moving)
+        self._ro_held = _readonly(self._held)
 
     # ----------------------------------------------------------------- construction helpers
     def _add_walls(self, w: float, h: float) -> None:
@@ -230,6 +231,11 @@ class World:
     def holders(self, obj: int) -> frozenset[int]:
         """Robots currently holding object ``obj``."""
         return frozenset(self._holders[self._obj_id(obj)])
+
+    @property
+    def robot_holding(self) -> NDArray[np.int64]:
+        """(N,) the object each robot holds, or -1 (read-only view)."""
+        return self._ro_held
 
     def holding(self, robot: int) -> int | None:
         """Object that ``robot`` holds, or None."""
