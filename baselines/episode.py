@@ -27,8 +27,10 @@ def write_rule_diagram(script: str, out: Path) -> list[Path]:
     graph = graph_of(protocol)
     markdown = f"{table(graph)}\n```mermaid\n{mermaid(graph)}```\n"
     name = Path(script).stem
-    return [write_text(out / f"{name}-rules.md", markdown),
-            write_text(out / f"{name}.dot", dot(graph))]
+    return [
+        write_text(out / f"{name}-rules.md", markdown),
+        write_text(out / f"{name}.dot", dot(graph)),
+    ]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -50,8 +52,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         record = infos["robot_0"]["episode"]
     else:
         gif = out / "episode.gif"
-        record = record_episode(ost_v0.parallel_env(script=args.script, render_mode="rgb_array"),
-                                gif, seed=args.seed, every=args.every)
+        record = record_episode(
+            ost_v0.parallel_env(script=args.script, render_mode="rgb_array"),
+            gif,
+            seed=args.seed,
+            every=args.every,
+        )
         written.append(gif)
     written.append(write_text(out / "episode.json", json.dumps(record, indent=2) + "\n"))
     print(json.dumps(record, indent=2))

@@ -22,8 +22,12 @@ def scenario(n_robots: int) -> dict[str, Any]:
     if n_robots == 4:
         return {}
     side = 20.0 * math.sqrt(n_robots / 4)
-    return {"n_robots": n_robots, "n_objects": 2 * n_robots, "area_width": side,
-            "area_height": side}
+    return {
+        "n_robots": n_robots,
+        "n_objects": 2 * n_robots,
+        "area_width": side,
+        "area_height": side,
+    }
 
 
 def steps_per_second(config: dict[str, Any], steps: int, seed: int = 0) -> float:

@@ -32,10 +32,12 @@ def synced(text: str) -> str:
     for name, body in blocks().items():
         pattern = re.compile(
             rf"(<!-- BEGIN generated: {re.escape(name)} -->\n).*?(<!-- END generated: "
-            rf"{re.escape(name)} -->)", re.S)
+            rf"{re.escape(name)} -->)",
+            re.S,
+        )
         if not pattern.search(text):
             raise ValueError(f"README.md has no generated block {name!r}")
-        text = pattern.sub(lambda m: m.group(1) + body + m.group(2), text)
+        text = pattern.sub(lambda m, body=body: m.group(1) + body + m.group(2), text)
     return text
 
 

@@ -28,13 +28,21 @@ class Channel:
         self._inboxes: list[list[Message]] = [[] for _ in range(n_robots)]
 
     def send(
-        self, sender: int, receiver: int, kind: str, tick: int,
-        position: tuple[float, float] | None = None, job: Job | None = None, slot: int = 0,
+        self,
+        sender: int,
+        receiver: int,
+        kind: str,
+        tick: int,
+        position: tuple[float, float] | None = None,
+        job: Job | None = None,
+        slot: int = 0,
     ) -> Message:
         """Queue a message sent at ``tick``; it is delivered at ``tick + latency``."""
         if receiver not in (TO_ALL, TO_OTHERS) and not 0 <= receiver < self.n_robots:
-            raise ValueError(f"receiver must be a robot 0..{self.n_robots - 1}, TO_ALL or "
-                             f"TO_OTHERS, got {receiver}")
+            raise ValueError(
+                f"receiver must be a robot 0..{self.n_robots - 1}, TO_ALL or "
+                f"TO_OTHERS, got {receiver}"
+            )
         message = Message(self._next_id, kind, sender, receiver, tick, job, position, slot)
         self._next_id += 1
         self._in_flight.append(message)

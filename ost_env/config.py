@@ -88,25 +88,30 @@ class OSTConfig:
             _check_int(self, "n_objects", 0)
         else:
             if isinstance(self.objects, str | bytes) or not isinstance(self.objects, Sequence):
-                raise ValueError(f"objects must be a sequence of ObjectSpec or (location, "
-                                 f"destination, n) triples, got {self.objects!r}")
-            object.__setattr__(self, "objects", tuple(_spec(o, i)
-                                                      for i, o in enumerate(self.objects)))
+                raise ValueError(
+                    f"objects must be a sequence of ObjectSpec or (location, "
+                    f"destination, n) triples, got {self.objects!r}"
+                )
+            object.__setattr__(
+                self, "objects", tuple(_spec(o, i) for i, o in enumerate(self.objects))
+            )
         for name in ("depots", "allow_unsolvable", "record_trace"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if not isinstance(self.script, str) or not self.script:
-            raise ValueError(f"script must be a shipped script name or a path, got "
-                             f"{self.script!r}")
+            raise ValueError(f"script must be a shipped script name or a path, got {self.script!r}")
         if self.render_mode is not None and self.render_mode not in RENDER_MODES:
-            raise ValueError(f"render_mode must be None or one of {RENDER_MODES}, got "
-                             f"{self.render_mode!r}")
+            raise ValueError(
+                f"render_mode must be None or one of {RENDER_MODES}, got {self.render_mode!r}"
+            )
         if self.priority not in PRIORITY_RULES:
             raise ValueError(f"priority must be one of {PRIORITY_RULES}, got {self.priority!r}")
         for name in ("delivery_reward", "tick_cost"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
-                value
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not math.isfinite(value)
             ):
                 raise ValueError(f"{name} must be a finite number, got {value!r}")
         if self.extra:
@@ -119,15 +124,19 @@ class OSTConfig:
         if self.blocked_timeout is not None:
             _check_int(self, "blocked_timeout", 1)
             if self.blocked_timeout <= 2 * self.latency:
-                raise ValueError(f"blocked_timeout must exceed the message round trip "
-                                 f"2 x latency = {2 * self.latency} ticks, got "
-                                 f"{self.blocked_timeout}")
+                raise ValueError(
+                    f"blocked_timeout must exceed the message round trip "
+                    f"2 x latency = {2 * self.latency} ticks, got "
+                    f"{self.blocked_timeout}"
+                )
         needed = self.largest_n
         if needed > self.n_robots and not self.allow_unsolvable:
-            raise ValueError(f"n_robots={self.n_robots} is less than the {needed} robots the "
-                             f"largest object needs (n_max or an explicit object): the task "
-                             f"cannot be completed; pass allow_unsolvable=True to build it "
-                             f"anyway")
+            raise ValueError(
+                f"n_robots={self.n_robots} is less than the {needed} robots the "
+                f"largest object needs (n_max or an explicit object): the task "
+                f"cannot be completed; pass allow_unsolvable=True to build it "
+                f"anyway"
+            )
 
     @property
     def largest_n(self) -> int:
@@ -138,8 +147,12 @@ class OSTConfig:
     @property
     def physics(self) -> PhysicsParams:
         return PhysicsParams(
-            area_width=self.area_width, area_height=self.area_height, speed=self.speed,
-            carry_speed=self.carry_speed, sensing_radius=self.sensing_radius, dt=self.dt,
+            area_width=self.area_width,
+            area_height=self.area_height,
+            speed=self.speed,
+            carry_speed=self.carry_speed,
+            sensing_radius=self.sensing_radius,
+            dt=self.dt,
             robot_radius=self.robot_radius,
         )
 
@@ -167,8 +180,9 @@ class OSTConfig:
         out = asdict(self)
         out.pop("extra")
         if self.objects is not None:
-            out["objects"] = [[list(o.location), list(o.destination), o.n_required]
-                              for o in self.objects]
+            out["objects"] = [
+                [list(o.location), list(o.destination), o.n_required] for o in self.objects
+            ]
         return out
 
     def digest(self) -> str:
@@ -191,27 +205,34 @@ def _check_scene(objects: tuple[ObjectSpec, ...], p: PhysicsParams) -> None:
         r = p.object_radius(int(o.n_required))
         for name, (x, y) in (("location", o.location), ("destination", o.destination)):
             if not (r <= x <= w - r and r <= y <= h - r):
-                raise ValueError(f"objects[{i}].{name} {(x, y)} must lie in [{r:g}, {w - r:g}] x "
-                                 f"[{r:g}, {h - r:g}] (inside the area, radius {r:g} from its walls)")
+                raise ValueError(
+                    f"objects[{i}].{name} {(x, y)} must lie in [{r:g}, {w - r:g}] x "
+                    f"[{r:g}, {h - r:g}] (inside the area, radius {r:g} from its walls)"
+                )
         if math.dist(o.location, o.destination) <= p.delivery_tolerance:
-            raise ValueError(f"objects[{i}] lies within the delivery tolerance "
-                             f"({p.delivery_tolerance} m) of its destination; move one of them")
+            raise ValueError(
+                f"objects[{i}] lies within the delivery tolerance "
+                f"({p.delivery_tolerance} m) of its destination; move one of them"
+            )
         for k in range(i):
             other = objects[k]
-            gap = math.dist(o.location, other.location) - r - p.object_radius(
-                int(other.n_required))
+            gap = math.dist(o.location, other.location) - r - p.object_radius(int(other.n_required))
             if gap < 0:
-                raise ValueError(f"objects[{i}] at {o.location} overlaps objects[{k}] at "
-                                 f"{other.location}")
+                raise ValueError(
+                    f"objects[{i}] at {o.location} overlaps objects[{k}] at {other.location}"
+                )
 
 
 def _spec(item: object, index: int) -> ObjectSpec:
     if isinstance(item, ObjectSpec):
         return item
     try:
-        location, destination, n = item  # type: ignore[misc]
+        parts: Any = item
+        location, destination, n = parts
         (x, y), (dx, dy) = location, destination
         return ObjectSpec((float(x), float(y)), (float(dx), float(dy)), n)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"objects[{index}] must be an ObjectSpec or a (location, destination, "
-                         f"n) triple, got {item!r}: {exc}") from None
+        raise ValueError(
+            f"objects[{index}] must be an ObjectSpec or a (location, destination, "
+            f"n) triple, got {item!r}: {exc}"
+        ) from None

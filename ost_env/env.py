@@ -42,14 +42,28 @@ ConditionFn = Callable[[int, Agent], bool]
 LARGE = Event(EventKind.SENSED, "large-object")
 SMALL = Event(EventKind.SENSED, "small-object")
 TIMERS = (Event(EventKind.CONDITION, "wait-timeout"), Event(EventKind.CONDITION, "blocked-timeout"))
-CONDITIONS = tuple(Event(EventKind.CONDITION, n) for n in (
-    "subarea-searched", "at-home", "at-resume-point", "partners-arrived", "group-complete",
-    "delivered", "wait-timeout", "blocked-timeout"))
+CONDITIONS = tuple(
+    Event(EventKind.CONDITION, n)
+    for n in (
+        "subarea-searched",
+        "at-home",
+        "at-resume-point",
+        "partners-arrived",
+        "group-complete",
+        "delivered",
+        "wait-timeout",
+        "blocked-timeout",
+    )
+)
 
 
 class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "name": "object_sorting_v0",
-                "is_parallelizable": True, "render_fps": 10}
+    metadata: ClassVar[dict[str, Any]] = {
+        "render_modes": ["human", "rgb_array"],
+        "name": "object_sorting_v0",
+        "is_parallelizable": True,
+        "render_fps": 10,
+    }
 
     def __init__(self, **config: Any) -> None:
         self.config = OSTConfig.from_dict(config)
@@ -86,8 +100,9 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
     def action_space(self, agent: str) -> spaces.Space[Any]:
         return self.action_spaces[agent]
 
-    def reset(self, seed: int | None = None, options: Mapping[str, Any] | None = None) -> tuple[
-            dict[str, NDArray[np.float32]], dict[str, dict[str, Any]]]:
+    def reset(
+        self, seed: int | None = None, options: Mapping[str, Any] | None = None
+    ) -> tuple[dict[str, NDArray[np.float32]], dict[str, dict[str, Any]]]:
         cfg = self.config
         self.seed_used = seed
         self.rng = np.random.default_rng(seed)
@@ -97,22 +112,30 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         if cfg.objects is not None:
             objects = list(cfg.objects)
         else:
-            objects = generate_objects(self.rng, cfg.n_objects, cfg.n_max, params, starts,
-                                       depots=cfg.depots)
+            objects = generate_objects(
+                self.rng, cfg.n_objects, cfg.n_max, params, starts, depots=cfg.depots
+            )
         self.rects = rects
         self._objects = tuple(objects)
         self.world = World(params, starts, objects)
         self.channel = Channel(cfg.n_robots, cfg.latency, record=cfg.record_trace)
         self.search = SearchModule(params, rects)
         self.motion = MotionModule(self.world, self.search)
-        self.cooperation = CooperationModule(cfg.n_robots, cfg.wait_timeout_ticks,
-                                             cfg.blocked_timeout_ticks)
+        self.cooperation = CooperationModule(
+            cfg.n_robots, cfg.wait_timeout_ticks, cfg.blocked_timeout_ticks
+        )
         self.services = Services(self.world, self.channel, self.motion, self.search)
-        self.manager = ProtocolManager(self.script, cfg.n_robots, self.services,
-                                       priority=cfg.priority, record=cfg.record_trace)
+        self.manager = ProtocolManager(
+            self.script, cfg.n_robots, self.services, priority=cfg.priority, record=cfg.record_trace
+        )
         self.robots = self.manager.agents
-        self.observer = Observer(self.layout, self.states, cfg.largest_n or cfg.n_max,
-                                 cfg.wait_timeout_ticks, cfg.n_robots)
+        self.observer = Observer(
+            self.layout,
+            self.states,
+            cfg.largest_n or cfg.n_max,
+            cfg.wait_timeout_ticks,
+            cfg.n_robots,
+        )
         self.oracle = DeadlockOracle(self.world.n_objects)
         self._conditions = self._condition_table()
         self._cond_cache: dict[tuple[int, State], tuple[tuple[Event, ConditionFn], ...]] = {}
@@ -128,9 +151,15 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             self.render()
         return observations, infos
 
-    def step(self, actions: Mapping[str, Any]) -> tuple[
-            dict[str, NDArray[np.float32]], dict[str, float], dict[str, bool], dict[str, bool],
-            dict[str, dict[str, Any]]]:
+    def step(
+        self, actions: Mapping[str, Any]
+    ) -> tuple[
+        dict[str, NDArray[np.float32]],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
         self._check_actions(actions)
         self.tick += 1
         self.services.set_tick(self.tick)
@@ -149,9 +178,11 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         rewards = {a: float(reward) for a in names}
         terminations = {a: bool(done) for a in names}
         truncations = {a: bool(truncated) for a in names}
-        components = {"delivered": delivered_now,
-                      "delivery_reward": delivered_now * self.config.delivery_reward,
-                      "tick_cost": -self.config.tick_cost}
+        components = {
+            "delivered": delivered_now,
+            "delivery_reward": delivered_now * self.config.delivery_reward,
+            "tick_cost": -self.config.tick_cost,
+        }
         infos = {}
         for i, a in enumerate(names):
             info = self._robot_info(i)
@@ -264,8 +295,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             job = agent.memory.job
             if job is None:
                 return False
-            return motion.group_ready(job.object_id, robots,
-                                      [behaviour[a.state] for a in robots])
+            return motion.group_ready(job.object_id, robots, [behaviour[a.state] for a in robots])
 
         names: dict[str, ConditionFn] = {
             "subarea-searched": lambda r, a: search.finished(r),
@@ -293,14 +323,18 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         for ps in script.protocol_sets.values():
             unknown_states = [s.name for s in ps.states if s.name not in BEHAVIOURS]
             if unknown_states:
-                raise ValueError(f"script {script.name!r} uses states {unknown_states} that this "
-                                 f"environment has no behaviour for; known: "
-                                 f"{', '.join(BEHAVIOURS)}")
+                raise ValueError(
+                    f"script {script.name!r} uses states {unknown_states} that this "
+                    f"environment has no behaviour for; known: "
+                    f"{', '.join(BEHAVIOURS)}"
+                )
             for event in ps.events:
                 if event.kind is not EventKind.RECEIVED and event not in supported:
-                    raise ValueError(f"script {script.name!r} declares event {event}, which this "
-                                     f"environment cannot raise; it raises "
-                                     f"{', '.join(sorted(str(e) for e in supported))}")
+                    raise ValueError(
+                        f"script {script.name!r} declares event {event}, which this "
+                        f"environment cannot raise; it raises "
+                        f"{', '.join(sorted(str(e) for e in supported))}"
+                    )
 
     def _check_actions(self, actions: Mapping[str, Any]) -> None:
         if not self._reset_done:
@@ -309,6 +343,10 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             raise RuntimeError("the episode has ended; call reset() before step()")
         if not isinstance(actions, Mapping):
             raise TypeError(f"actions must be a dict agent -> action, got {type(actions)}")
+        if len(actions) == len(self.agents) and all(
+            type(actions.get(a, None)) is int and actions[a] == 0 for a in self.agents
+        ):
+            return  # the common case, checked without building sets or numpy scalars
         unknown = sorted(set(actions) - set(self.agents), key=repr)
         if unknown:
             raise ValueError(f"unknown agents {unknown}; agents are {self.agents}")
@@ -323,8 +361,10 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             if isinstance(action, float | np.floating) and math.isnan(action):
                 raise ValueError(f"action of {name} is NaN; valid: {space}")
             if not ok or not -(2**63) <= action < 2**63 or not space.contains(np.int64(action)):
-                raise ValueError(f"action of {name} is {action!r}, not in {space} "
-                                 f"(every module is scripted: the only action is 0)")
+                raise ValueError(
+                    f"action of {name} is {action!r}, not in {space} "
+                    f"(every module is scripted: the only action is 0)"
+                )
 
     # -- infos and records -----------------------------------------------------------------
     def _robot_info(self, robot: int) -> dict[str, Any]:

@@ -43,8 +43,10 @@ class Layout:
         lines = ["| slice | field | size | range | meaning |", "|---|---|---|---|---|"]
         for f in self.fields:
             s = self.slices[f.name]
-            lines.append(f"| {s.start}:{s.stop} | `{f.name}` | {f.size} | [{f.low:g}, {f.high:g}]"
-                         f" | {f.description} |")
+            lines.append(
+                f"| {s.start}:{s.stop} | `{f.name}` | {f.size} | [{f.low:g}, {f.high:g}]"
+                f" | {f.description} |"
+            )
         return "\n".join(lines) + "\n"
 
 
@@ -54,22 +56,39 @@ SENSED_SLOTS = 3
 
 def robot_layout(states: tuple[str, ...]) -> Layout:
     """The per-robot layout for a protocol whose states are ``states`` (in script order)."""
-    return Layout([
-        Field("position", 2, 0.0, 1.0, "own x, y divided by the area's width, height"),
-        Field("velocity", 2, -1.0, 1.0, "own velocity divided by top speed"),
-        Field("state", len(states), 0.0, 1.0, "one-hot FSA state: " + ", ".join(states)),
-        Field("time_in_state", 1, 0.0, 1.0, "ticks in the current state / wait timeout, capped"),
-        Field("sensed", 4 * SENSED_SLOTS, -1.0, 1.0, f"for the {SENSED_SLOTS} nearest objects "
-              "within sensing range: present, dx, dy (/ sensing radius), n_i / n_max"),
-        Field("job", 4, -1.0, 1.0, "committed object: present, dx, dy (/ area size), "
-              "n_i / n_max"),
-        Field("partners", 1, 0.0, 1.0, "helpers accepted for own job / (n_max - 1)"),
-        Field("help_requests", 3, -1.0, 1.0, "deferred help requests: count / N, nearest "
-              "requester's object dx, dy (/ area size)"),
-        Field("replies", 1, 0.0, 1.0, "replies waiting to be handled / N"),
-        Field("holding", 1, 0.0, 1.0, "1 if holding an object"),
-        Field("subarea_progress", 1, 0.0, 1.0, "fraction of own sweep waypoints passed"),
-    ])
+    return Layout(
+        [
+            Field("position", 2, 0.0, 1.0, "own x, y divided by the area's width, height"),
+            Field("velocity", 2, -1.0, 1.0, "own velocity divided by top speed"),
+            Field("state", len(states), 0.0, 1.0, "one-hot FSA state: " + ", ".join(states)),
+            Field(
+                "time_in_state", 1, 0.0, 1.0, "ticks in the current state / wait timeout, capped"
+            ),
+            Field(
+                "sensed",
+                4 * SENSED_SLOTS,
+                -1.0,
+                1.0,
+                f"for the {SENSED_SLOTS} nearest objects "
+                "within sensing range: present, dx, dy (/ sensing radius), n_i / n_max",
+            ),
+            Field(
+                "job", 4, -1.0, 1.0, "committed object: present, dx, dy (/ area size), n_i / n_max"
+            ),
+            Field("partners", 1, 0.0, 1.0, "helpers accepted for own job / (n_max - 1)"),
+            Field(
+                "help_requests",
+                3,
+                -1.0,
+                1.0,
+                "deferred help requests: count / N, nearest "
+                "requester's object dx, dy (/ area size)",
+            ),
+            Field("replies", 1, 0.0, 1.0, "replies waiting to be handled / N"),
+            Field("holding", 1, 0.0, 1.0, "1 if holding an object"),
+            Field("subarea_progress", 1, 0.0, 1.0, "fraction of own sweep waypoints passed"),
+        ]
+    )
 
 
 def object_fields() -> list[Field]:

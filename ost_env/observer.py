@@ -21,8 +21,9 @@ from protocols.model import State
 
 
 class Observer:
-    def __init__(self, layout: Layout, states: Sequence[State], n_max: int, wait_ticks: int,
-                 n_robots: int) -> None:
+    def __init__(
+        self, layout: Layout, states: Sequence[State], n_max: int, wait_ticks: int, n_robots: int
+    ) -> None:
         self.layout = layout
         self.state_index = {s: i for i, s in enumerate(states)}
         self.n_max = max(n_max, 1)
@@ -33,8 +34,9 @@ class Observer:
         self.object_size = sum(f.size for f in object_fields())
         self._rows = np.arange(n_robots)
 
-    def observe(self, world: World, agents: Sequence[Agent], search: SearchModule,
-                tick: int) -> NDArray[np.float32]:
+    def observe(
+        self, world: World, agents: Sequence[Agent], search: SearchModule, tick: int
+    ) -> NDArray[np.float32]:
         """One row per robot, float32, clipped into the layout's bounds (a fresh array)."""
         p = world.params
         n = world.n_robots
@@ -43,7 +45,7 @@ class Observer:
         positions = world.robot_positions
         out[:, c["position"]] = positions[:, 0] / p.area_width
         out[:, c["position"] + 1] = positions[:, 1] / p.area_height
-        out[:, c["velocity"]: c["velocity"] + 2] = world.robot_velocities / p.speed
+        out[:, c["velocity"] : c["velocity"] + 2] = world.robot_velocities / p.speed
         out[:, c["subarea_progress"]] = search.progress()
         out[:, c["holding"]] = world.robot_holding >= 0
         index = self.state_index
@@ -51,20 +53,30 @@ class Observer:
         entered = [a.entered_tick for a in agents]
         out[self._rows, c["state"] + np.array(state)] = 1.0
         out[:, c["time_in_state"]] = (tick - np.array(entered)) / self.wait_ticks
-        jobs = [(r, a.memory.job, len(a.memory.partners)) for r, a in enumerate(agents)
-                if a.memory.job is not None or a.memory.partners]
+        jobs = [
+            (r, a.memory.job, len(a.memory.partners))
+            for r, a in enumerate(agents)
+            if a.memory.job is not None or a.memory.partners
+        ]
         if jobs:
             rows = np.array([r for r, _, _ in jobs])
-            table = np.array([(0.0, 0.0, 0.0, 0.0) if j is None else
-                              (1.0, j.location[0], j.location[1], j.n_required)
-                              for _, j, _ in jobs])
+            table = np.array(
+                [
+                    (0.0, 0.0, 0.0, 0.0)
+                    if j is None
+                    else (1.0, j.location[0], j.location[1], j.n_required)
+                    for _, j, _ in jobs
+                ]
+            )
             base = c["job"]
             present = table[:, 0] > 0
             out[rows, base] = table[:, 0]
-            out[rows, base + 1] = np.where(present, (table[:, 1] - positions[rows, 0])
-                                           / p.area_width, 0.0)
-            out[rows, base + 2] = np.where(present, (table[:, 2] - positions[rows, 1])
-                                           / p.area_height, 0.0)
+            out[rows, base + 1] = np.where(
+                present, (table[:, 1] - positions[rows, 0]) / p.area_width, 0.0
+            )
+            out[rows, base + 2] = np.where(
+                present, (table[:, 2] - positions[rows, 1]) / p.area_height, 0.0
+            )
             out[rows, base + 3] = table[:, 3] / self.n_max
             out[rows, c["partners"]] = np.array([k for _, _, k in jobs]) / max(1, self.n_max - 1)
         self._sensed(out, world, positions)
@@ -74,13 +86,19 @@ class Observer:
         np.clip(out, self.layout.low, self.layout.high, out=out)
         return out.astype(np.float32)
 
-    def _sensed(self, out: NDArray[np.float64], world: World,
-                positions: NDArray[np.float64]) -> None:
+    def _sensed(
+        self, out: NDArray[np.float64], world: World, positions: NDArray[np.float64]
+    ) -> None:
         if not world.n_objects:
             return
         p = world.params
-        hits = objects_within(positions, world.object_positions, world.object_radii,
-                              p.sensing_radius, world.object_status != DELIVERED)
+        hits = objects_within(
+            positions,
+            world.object_positions,
+            world.object_radii,
+            p.sensing_radius,
+            world.object_status != DELIVERED,
+        )
         counts = hits.counts()
         if not counts.any():
             return
@@ -99,8 +117,14 @@ class Observer:
         out[rows, base + 2] = d[:, 1] / p.sensing_radius
         out[rows, base + 3] = world.object_n[ids] / self.n_max
 
-    def _deferred(self, row: NDArray[np.float64], agent: Agent, here: NDArray[np.float64],
-                  width: float, height: float) -> None:
+    def _deferred(
+        self,
+        row: NDArray[np.float64],
+        agent: Agent,
+        here: NDArray[np.float64],
+        width: float,
+        height: float,
+    ) -> None:
         c = self.cols
         helps = [m.job.location for m in agent.deferred if m.kind == "help" and m.job is not None]
         replies = sum(1 for m in agent.deferred if m.kind == "reply")

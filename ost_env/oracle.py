@@ -21,8 +21,9 @@ class DeadlockOracle:
         self.resolved = 0
         self.ticks = 0  # ticks spent deadlocked
 
-    def update(self, committed: NDArray[np.int64], needed: NDArray[np.int64],
-               moving: NDArray[np.bool_]) -> bool:
+    def update(
+        self, committed: NDArray[np.int64], needed: NDArray[np.int64], moving: NDArray[np.bool_]
+    ) -> bool:
         """``committed[r]``: object robot r is committed to, or -1. Returns the verdict."""
         now = bool(len(committed)) and bool((committed >= 0).all()) and not bool(moving.any())
         if now:

@@ -29,14 +29,32 @@ def records(env: OSTParallelEnv) -> list[dict[str, Any]]:
         out.append((firing.tick, 0, {"type": "rule", **asdict(firing), "seq": i}))
     for message in env.channel.log:
         job = None if message.job is None else asdict(message.job)
-        out.append((message.sent_tick, 1, {
-            "type": "message", "tick": message.sent_tick, "id": message.id, "kind": message.kind,
-            "sender": message.sender, "receiver": message.receiver, "job": job,
-            "position": message.position, "slot": message.slot, "seq": message.id,
-        }))
+        out.append(
+            (
+                message.sent_tick,
+                1,
+                {
+                    "type": "message",
+                    "tick": message.sent_tick,
+                    "id": message.id,
+                    "kind": message.kind,
+                    "sender": message.sender,
+                    "receiver": message.receiver,
+                    "job": job,
+                    "position": message.position,
+                    "slot": message.slot,
+                    "seq": message.id,
+                },
+            )
+        )
     out.sort(key=lambda item: (item[0], item[1], item[2]["seq"]))
-    header = {"type": "header", "config": env.config.to_dict(), "seed": env.seed_used,
-              "script": env.script.name, "ticks": env.tick}
+    header = {
+        "type": "header",
+        "config": env.config.to_dict(),
+        "seed": env.seed_used,
+        "script": env.script.name,
+        "ticks": env.tick,
+    }
     return [header] + [record for _, _, record in out]
 
 

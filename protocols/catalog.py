@@ -94,9 +94,13 @@ def _answered(agent: Agent, host: Host, message: Message | None, job: Job | None
     memory = agent.memory
     memory.offered = None
     helped = memory.job
-    if message is not None and helped is not None and helped.owner != agent.robot:
-        if message.sender == helped.owner:
-            memory.job, memory.slot = None, 0
+    if (
+        message is not None
+        and helped is not None
+        and helped.owner != agent.robot
+        and message.sender == helped.owner
+    ):
+        memory.job, memory.slot = None, 0
 
 
 def _learn(agent: Agent, message: Message) -> None:

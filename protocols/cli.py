@@ -1,4 +1,4 @@
-"""``python -m protocols show|check SCRIPT``: render or check a script (a shipped name or a path)."""
+"""``python -m protocols show|check SCRIPT``: render or check a script (shipped name or path)."""
 
 from __future__ import annotations
 

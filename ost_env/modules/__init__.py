@@ -11,5 +11,11 @@ from ost_env.modules.motion import MotionModule
 from ost_env.modules.search import SearchModule
 from ost_env.modules.services import Services
 
-__all__ = ["BEHAVIOURS", "Behaviour", "CooperationModule", "MotionModule", "SearchModule",
-           "Services"]
+__all__ = [
+    "BEHAVIOURS",
+    "Behaviour",
+    "CooperationModule",
+    "MotionModule",
+    "SearchModule",
+    "Services",
+]

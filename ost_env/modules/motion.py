@@ -30,8 +30,7 @@ class MotionModule:
         self._ready: dict[int, bool] = {}
 
     # -- behaviour -------------------------------------------------------------------------
-    def plan(self, agents: Sequence[Agent], behaviours: Sequence[Behaviour]) -> NDArray[
-            np.float64]:
+    def plan(self, agents: Sequence[Agent], behaviours: Sequence[Behaviour]) -> NDArray[np.float64]:
         """Desired velocities for this tick; grasps for carriers that have reached their place."""
         world, search = self.world, self.search
         positions = world.robot_positions
@@ -55,9 +54,14 @@ class MotionModule:
             else:
                 active[robot] = False
         return navigate(
-            positions, goals, active, world.params,
-            object_positions=world.object_positions, object_radii=world.object_radii,
-            object_mask=world.object_status != DELIVERED, goal_objects=goal_objects,
+            positions,
+            goals,
+            active,
+            world.params,
+            object_positions=world.object_positions,
+            object_radii=world.object_radii,
+            object_mask=world.object_status != DELIVERED,
+            goal_objects=goal_objects,
         )
 
     def _carrying(self, robot: int) -> bool:
@@ -78,9 +82,12 @@ class MotionModule:
             return cached[2]
         world = self.world
         point = approach_point(
-            world.robot_positions[robot], world.object_positions[obj],
-            float(world.object_radii[obj]), world.params.robot_radius,
-            min(slot, n_slots - 1), n_slots,
+            world.robot_positions[robot],
+            world.object_positions[obj],
+            float(world.object_radii[obj]),
+            world.params.robot_radius,
+            min(slot, n_slots - 1),
+            n_slots,
         )
         self._places[robot] = (obj, slot, point)
         return point
@@ -93,8 +100,9 @@ class MotionModule:
     def new_tick(self) -> None:
         self._ready.clear()
 
-    def group_ready(self, obj: int, agents: Sequence[Agent],
-                    behaviours: Sequence[Behaviour]) -> bool:
+    def group_ready(
+        self, obj: int, agents: Sequence[Agent], behaviours: Sequence[Behaviour]
+    ) -> bool:
         """Whether n_i robots committed to ``obj`` are at it (able to grasp, or holding it)."""
         ready = self._ready.get(obj)
         if ready is None:

@@ -49,8 +49,9 @@ class SearchModule:
                     self.goal[robot] = self.waypoints[robot][k]
             self.resume[robot] = positions[robot]
 
-    def sensed(self, world: World, robots: NDArray[np.intp], claimed: NDArray[np.bool_]) -> list[
-            int]:
+    def sensed(
+        self, world: World, robots: NDArray[np.intp], claimed: NDArray[np.bool_]
+    ) -> list[int]:
         """For each robot in ``robots``, the nearest unclaimed object lying at its origin that it
         senses, or -1. Objects another robot has committed to are not reported."""
         if not len(robots):
@@ -59,8 +60,9 @@ class SearchModule:
         if not mask.any():
             return [-1] * len(robots)
         pos = world.robot_positions[robots]
-        hits = objects_within(pos, world.object_positions, world.object_radii,
-                              self.params.sensing_radius, mask)
+        hits = objects_within(
+            pos, world.object_positions, world.object_radii, self.params.sensing_radius, mask
+        )
         out = []
         for row in range(len(robots)):
             ids = hits.of(row)

@@ -13,8 +13,9 @@ class Services:
     """What the rule engine's actions use. ``grasp`` records the intent; the motion module
     grasps once the robot is at its place around the object."""
 
-    def __init__(self, world: World, channel: Channel, motion: MotionModule,
-                 search: SearchModule) -> None:
+    def __init__(
+        self, world: World, channel: Channel, motion: MotionModule, search: SearchModule
+    ) -> None:
         self.world = world
         self.channel = channel
         self.motion = motion
@@ -32,8 +33,9 @@ class Services:
         p = self.world.robot_positions[robot]
         return (float(p[0]), float(p[1]))
 
-    def send(self, sender: int, receiver: int, kind: str, job: Job | None = None,
-             slot: int = 0) -> None:
+    def send(
+        self, sender: int, receiver: int, kind: str, job: Job | None = None, slot: int = 0
+    ) -> None:
         self.channel.send(sender, receiver, kind, self._tick, self.position(sender), job, slot)
 
     def grasp(self, robot: int, job: Job) -> None:

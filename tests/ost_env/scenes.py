@@ -13,6 +13,5 @@ def twin_deadlock() -> list[ObjectSpec]:
     params = OSTConfig(n_robots=2, n_max=2).physics
     starts = robot_starts(params, partition(2, params.area_width, params.area_height))
     return [
-        ObjectSpec((float(x) + 1.0, float(y) + 0.6), (float(x) + 1.0, 15.0), 2)
-        for x, y in starts
+        ObjectSpec((float(x) + 1.0, float(y) + 0.6), (float(x) + 1.0, 15.0), 2) for x, y in starts
     ]
