@@ -13,6 +13,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
+from ost_env.capabilities.sensing import objects_within
 from ost_env.channel import Channel
 from ost_env.config import OSTConfig
 from ost_env.modules import (
@@ -29,7 +30,7 @@ from ost_env.observer import Observer
 from ost_env.oracle import DeadlockOracle
 from ost_env.world.generator import generate_objects, robot_starts
 from ost_env.world.layout import partition
-from ost_env.world.physics import World
+from ost_env.world.physics import DELIVERED, World
 from protocols.agent import Agent
 from protocols.errors import ScriptError
 from protocols.loader import load
@@ -200,7 +201,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
     def state(self) -> NDArray[np.float32]:
         if not self._reset_done:
             raise RuntimeError("call reset() before state()")
-        robots = self.observer.observe(self.world, self.robots, self.search, self.tick)
+        robots = self.observer.observe(self.world, self.robots, self.search, self.tick, self._seen)
         objects = self.observer.objects(self.world)
         return np.concatenate([robots.ravel(), objects.ravel()]).astype(np.float32)
 
@@ -254,18 +255,22 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
                 self.motion.new_tick()
 
     def _sense(self, robot: int, agent: Agent) -> None:
-        claimed = np.zeros(self.world.n_objects, dtype=bool)
-        for other in self.robots:
-            job = other.memory.job
-            if job is not None and self._behaviour[other.state] in COMMITTED:
-                claimed[job.object_id] = True
-        (obj,) = self.search.sensed(self.world, np.array([robot]), claimed)
+        obj = self.search.sensed(self.world, robot, self._seen, self._claimed)
         if obj < 0:
             return
         n = int(self.world.object_n[obj])
-        loc = self.world.object_positions[obj]
-        job = Job(obj, (float(loc[0]), float(loc[1])), n, robot, self.tick)
+        x, y = self.world.object_positions[obj].tolist()
+        job = Job(obj, (x, y), n, robot, self.tick)
         self.manager.engine.raise_event(agent, LARGE if n > 1 else SMALL, job)
+
+    def _claimed(self) -> set[int]:
+        """Objects some robot is committed to now."""
+        behaviour = self._behaviour
+        return {
+            a.memory.job.object_id
+            for a in self.robots
+            if a.memory.job is not None and behaviour[a.state] in COMMITTED
+        }
 
     def _simulate(self) -> None:
         behaviours = [self._behaviour[a.state] for a in self.robots]
@@ -283,7 +288,17 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         self.oracle.update(committed, self.world.object_n, self.world.object_moving)
 
     def _observe(self) -> dict[str, NDArray[np.float32]]:
-        rows = self.observer.observe(self.world, self.robots, self.search, self.tick)
+        world = self.world
+        # What every robot senses now; the search module uses it on the next tick, before the
+        # world moves again.
+        self._seen = objects_within(
+            world.robot_positions,
+            world.object_positions,
+            world.object_radii,
+            world.params.sensing_radius,
+            world.object_status != DELIVERED,
+        )
+        rows = self.observer.observe(world, self.robots, self.search, self.tick, self._seen)
         return {a: rows[i].copy() for i, a in enumerate(self.possible_agents)}
 
     # -- events ----------------------------------------------------------------------------

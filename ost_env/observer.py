@@ -1,8 +1,8 @@
 """Builds the observation vectors and the global state from the world and the robots' FSAs.
 
 Every field is filled for all robots at once with array operations; only robots holding
-deferred messages take a per-robot step. Sensed objects come from one ``objects_within`` call,
-ranked per robot by distance with one sort over all hits.
+deferred messages take a per-robot step. Sensed objects come from the env's one sensing query of
+the tick, ranked per robot by distance with one sort over all hits.
 """
 
 from __future__ import annotations
@@ -12,10 +12,10 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ost_env.capabilities.sensing import objects_within
+from ost_env.capabilities.sensing import Neighbours
 from ost_env.modules.search import SearchModule
 from ost_env.observation import SENSED_SLOTS, Layout, object_fields
-from ost_env.world.physics import DELIVERED, World
+from ost_env.world.physics import World
 from protocols.agent import Agent
 from protocols.model import State
 
@@ -35,7 +35,12 @@ class Observer:
         self._rows = np.arange(n_robots)
 
     def observe(
-        self, world: World, agents: Sequence[Agent], search: SearchModule, tick: int
+        self,
+        world: World,
+        agents: Sequence[Agent],
+        search: SearchModule,
+        tick: int,
+        seen: Neighbours,
     ) -> NDArray[np.float32]:
         """One row per robot, float32, clipped into the layout's bounds (a fresh array)."""
         p = world.params
@@ -79,7 +84,7 @@ class Observer:
             )
             out[rows, base + 3] = table[:, 3] / self.n_max
             out[rows, c["partners"]] = np.array([k for _, _, k in jobs]) / max(1, self.n_max - 1)
-        self._sensed(out, world, positions)
+        self._sensed(out, world, positions, seen)
         for r, agent in enumerate(agents):
             if agent.deferred:
                 self._deferred(out[r], agent, positions[r], p.area_width, p.area_height)
@@ -87,18 +92,15 @@ class Observer:
         return out.astype(np.float32)
 
     def _sensed(
-        self, out: NDArray[np.float64], world: World, positions: NDArray[np.float64]
+        self,
+        out: NDArray[np.float64],
+        world: World,
+        positions: NDArray[np.float64],
+        hits: Neighbours,
     ) -> None:
         if not world.n_objects:
             return
         p = world.params
-        hits = objects_within(
-            positions,
-            world.object_positions,
-            world.object_radii,
-            p.sensing_radius,
-            world.object_status != DELIVERED,
-        )
         counts = hits.counts()
         if not counts.any():
             return

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
-from ost_env.capabilities.sensing import objects_within
+from ost_env.capabilities.sensing import Neighbours
 from ost_env.world.layout import sweep_waypoints
 from ost_env.world.params import PhysicsParams
 from ost_env.world.physics import AT_ORIGIN, World
@@ -50,25 +53,23 @@ class SearchModule:
             self.resume[robot] = positions[robot]
 
     def sensed(
-        self, world: World, robots: NDArray[np.intp], claimed: NDArray[np.bool_]
-    ) -> list[int]:
-        """For each robot in ``robots``, the nearest unclaimed object lying at its origin that it
-        senses, or -1. Objects another robot has committed to are not reported."""
-        if not len(robots):
-            return []
-        mask = (world.object_status == AT_ORIGIN) & ~world.object_moving & ~claimed
-        if not mask.any():
-            return [-1] * len(robots)
-        pos = world.robot_positions[robots]
-        hits = objects_within(
-            pos, world.object_positions, world.object_radii, self.params.sensing_radius, mask
-        )
-        out = []
-        for row in range(len(robots)):
-            ids = hits.of(row)
-            if len(ids) == 0:
-                out.append(-1)
+        self, world: World, robot: int, seen: Neighbours, claimed: Callable[[], set[int]]
+    ) -> int:
+        """The nearest object ``robot`` senses that lies at its origin, unmoved, and that no
+        other robot has committed to (``claimed``, asked only when something is in range), or
+        -1. ``seen`` is this tick's sensing of every not-delivered object (see the env)."""
+        ids = seen.of(robot)
+        if not len(ids):
+            return -1
+        status, moving = world.object_status, world.object_moving
+        taken = claimed()
+        px, py = world.robot_positions[robot].tolist()
+        best, best_d = -1, math.inf
+        for obj in ids.tolist():
+            if status[obj] != AT_ORIGIN or moving[obj] or obj in taken:
                 continue
-            d = world.object_positions[ids] - pos[row]
-            out.append(int(ids[int(np.argmin(d[:, 0] ** 2 + d[:, 1] ** 2))]))
-        return out
+            ox, oy = world.object_positions[obj].tolist()
+            d = (ox - px) ** 2 + (oy - py) ** 2
+            if d < best_d:
+                best, best_d = obj, d
+        return best
