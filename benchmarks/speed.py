@@ -1,20 +1,40 @@
-"""Env steps per second of the OST environment, every module scripted.
+"""Speed of the OST environment, every module scripted, against its floor and its peers.
 
-``python -m benchmarks.speed [--robots 4 8 16] [--steps 2000] [--repeats 3]`` plays the default
-scenario (M = 2N objects at N != 4, the area growing with N to keep the density) with no-op
-actions, resetting when an episode ends, and prints env steps/s and robot-steps/s, the best of
-interleaved repeats. Figures move 30-40 % with machine load: compare rows of one run only.
+``python -m benchmarks.speed`` prints, from interleaved repeats (best of each):
+
+- env steps/s and robot-steps/s for N robots (M = 2N objects, area growing with N so the density
+  of the default 4-robot scene is kept; N = 4 is the default scenario itself);
+- the floor: the bare pymunk space holding the same bodies, stepped with the same substeps, plus
+  a null PettingZoo step that only builds the five result dicts and N observation arrays;
+- the cost split of a step by phase (protocol modules, navigation, physics, observation, rest);
+- reset cost in steps, memory per instance, whole episodes per second with one process per core;
+- with ``--peers``, the peer environments that are installed (lbforaging, rware, mpe2), in the
+  same run.
+
+Figures move 30-40 % with machine load: compare rows of one run only. ``--quick`` runs a tiny
+version (for CI: it checks the harness, not the machine).
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import math
+import platform
 import time
-from collections.abc import Sequence
+import tracemalloc
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
+import numpy as np
+import pymunk
+
+from benchmarks.peers import PEERS, peer_steps_per_second
 from ost_env import ost_v0
+from ost_env.env import OSTParallelEnv
+
+PHASES = ("modules", "navigation", "physics", "observation")
 
 
 def scenario(n_robots: int) -> dict[str, Any]:
@@ -22,12 +42,8 @@ def scenario(n_robots: int) -> dict[str, Any]:
     if n_robots == 4:
         return {}
     side = 20.0 * math.sqrt(n_robots / 4)
-    return {
-        "n_robots": n_robots,
-        "n_objects": 2 * n_robots,
-        "area_width": side,
-        "area_height": side,
-    }
+    return {"n_robots": n_robots, "n_objects": 2 * n_robots, "area_width": side,
+            "area_height": side}
 
 
 def steps_per_second(config: dict[str, Any], steps: int, seed: int = 0) -> float:
@@ -43,19 +59,210 @@ def steps_per_second(config: dict[str, Any], steps: int, seed: int = 0) -> float
     return steps / (time.perf_counter() - start)
 
 
+class TimedEnv(OSTParallelEnv):
+    """The env with a stopwatch around each phase of ``step`` (the env itself has none)."""
+
+    def __init__(self, **config: Any) -> None:
+        super().__init__(**config)
+        self.spent = dict.fromkeys(PHASES, 0.0)
+
+    def _run_modules(self) -> None:
+        t = time.perf_counter()
+        super()._run_modules()
+        self.spent["modules"] += time.perf_counter() - t
+
+    def _simulate(self) -> None:
+        motion, world = self.motion, self.world
+        plan, step = motion.plan, world.step
+
+        def timed_plan(*args: Any) -> Any:
+            t = time.perf_counter()
+            out = plan(*args)
+            self.spent["navigation"] += time.perf_counter() - t
+            return out
+
+        def timed_step(v: Any) -> None:
+            t = time.perf_counter()
+            step(v)
+            self.spent["physics"] += time.perf_counter() - t
+
+        motion.plan, world.step = timed_plan, timed_step  # type: ignore[method-assign]
+        try:
+            super()._simulate()
+        finally:
+            del motion.plan, world.step
+
+    def _observe(self) -> dict[str, Any]:
+        t = time.perf_counter()
+        out = super()._observe()
+        self.spent["observation"] += time.perf_counter() - t
+        return out
+
+
+def cost_split(config: dict[str, Any], steps: int) -> dict[str, float]:
+    """Microseconds per step in each phase, and the rest of ``step``."""
+    env = TimedEnv(**config)
+    env.reset(seed=0)
+    noop = {a: 0 for a in env.possible_agents}
+    for key in env.spent:
+        env.spent[key] = 0.0
+    seed, start = 0, time.perf_counter()
+    for _ in range(steps):
+        if not env.agents:
+            seed += 1
+            env.reset(seed=seed)
+        env.step(noop)
+    total = time.perf_counter() - start
+    out = {k: v / steps * 1e6 for k, v in env.spent.items()}
+    out["rest"] = total / steps * 1e6 - sum(out.values())
+    return out
+
+
+def bare_pymunk_steps_per_second(config: dict[str, Any], steps: int) -> float:
+    """The same robots and objects in a bare space with walls, stepped with the same substeps."""
+    env = ost_v0.parallel_env(**config)
+    env.reset(seed=0)
+    world = env.world
+    p = world.params
+    space = pymunk.Space()
+    w, h = p.area_width, p.area_height
+    for a, b in (((0, 0), (w, 0)), ((w, 0), (w, h)), ((w, h), (0, h)), ((0, h), (0, 0))):
+        space.add(pymunk.Segment(space.static_body, a, b, 0.1))
+    bodies = []
+    for x, y in world.robot_positions.tolist():
+        body = pymunk.Body(1.0, math.inf)
+        body.position = (x, y)
+        space.add(body, pymunk.Circle(body, p.robot_radius))
+        bodies.append(body)
+    for (x, y), r in zip(world.object_positions.tolist(), world.object_radii.tolist(),
+                         strict=True):
+        body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        body.position = (x, y)
+        space.add(body, pymunk.Circle(body, r))
+    rng = np.random.default_rng(0)
+    velocities = [tuple(v) for v in rng.uniform(-0.5, 0.5, (len(bodies), 2)).tolist()]
+    sub = p.dt / p.substeps
+    start = time.perf_counter()
+    for _ in range(steps):
+        for body, v in zip(bodies, velocities, strict=True):
+            body.velocity = v
+        for _ in range(p.substeps):
+            space.step(sub)
+    return steps / (time.perf_counter() - start)
+
+
+def null_step_per_second(n_robots: int, obs_size: int, steps: int) -> float:
+    """A step that only builds the five result dicts and the observation arrays."""
+    agents = [f"robot_{i}" for i in range(n_robots)]
+    start = time.perf_counter()
+    for _ in range(steps):
+        rows = np.zeros((n_robots, obs_size), dtype=np.float32)
+        obs = {a: rows[i].copy() for i, a in enumerate(agents)}
+        rewards = {a: 0.0 for a in agents}
+        terms = {a: False for a in agents}
+        truncs = {a: False for a in agents}
+        infos: dict[str, dict[str, Any]] = {a: {} for a in agents}
+        del obs, rewards, terms, truncs, infos
+    return steps / (time.perf_counter() - start)
+
+
+def reset_cost_in_steps(config: dict[str, Any], repeats: int = 20) -> float:
+    env = ost_v0.parallel_env(**config)
+    env.reset(seed=0)
+    start = time.perf_counter()
+    for seed in range(repeats):
+        env.reset(seed=seed)
+    reset_s = (time.perf_counter() - start) / repeats
+    return reset_s * steps_per_second(config, 300)
+
+
+def megabytes_per_instance(config: dict[str, Any], count: int) -> float:
+    gc.collect()
+    tracemalloc.start()
+    envs = []
+    for seed in range(count):
+        env = ost_v0.parallel_env(**config)
+        env.reset(seed=seed)
+        envs.append(env)
+    current, _ = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    del envs
+    return current / count / 2**20
+
+
+def _episode(seed: int) -> int:
+    env = ost_v0.parallel_env()
+    env.reset(seed=seed)
+    noop = {a: 0 for a in env.possible_agents}
+    while env.agents:
+        env.step(noop)
+    return env.tick
+
+
+def episodes_per_second(episodes: int, workers: int) -> float:
+    start = time.perf_counter()
+    with ProcessPoolExecutor(workers) as pool:
+        list(pool.map(_episode, range(episodes)))
+    return episodes / (time.perf_counter() - start)
+
+
+def best_of(repeats: int, jobs: dict[str, Callable[[], float]]) -> dict[str, float]:
+    """Run every job once per round, interleaved, and keep each job's best."""
+    best = dict.fromkeys(jobs, 0.0)
+    for _ in range(repeats):
+        for key, job in jobs.items():
+            best[key] = max(best[key], job())
+    return best
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.speed", description=__doc__)
-    parser.add_argument("--robots", type=int, nargs="+", default=[4, 8])
-    parser.add_argument("--steps", type=int, default=2000)
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.speed", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--robots", type=int, nargs="+", default=[4, 8, 16, 32, 64, 128, 256])
+    parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--peers", action="store_true", help="also run installed peers")
+    parser.add_argument("--episodes", type=int, default=8, help="episodes for the sweep figure")
+    parser.add_argument("--quick", action="store_true", help="a tiny run that checks the harness")
     args = parser.parse_args(argv)
-    best: dict[int, float] = {}
-    for _ in range(args.repeats):  # interleaved: every size once per round
-        for n in args.robots:
-            best[n] = max(best.get(n, 0.0), steps_per_second(scenario(n), args.steps))
-    print(f"{'N':>5} {'env steps/s':>12} {'robot-steps/s':>14}")
+    if args.quick:
+        args.robots, args.steps, args.repeats, args.episodes = [4, 8], 50, 1, 2
+    print(f"# {time.strftime('%Y-%m-%d %H:%M')}, {platform.processor() or platform.machine()}, "
+          f"python {platform.python_version()}, numpy {np.__version__}, pymunk {pymunk.version}")
+    jobs: dict[str, Callable[[], float]] = {}
     for n in args.robots:
-        print(f"{n:>5} {best[n]:>12,.0f} {best[n] * n:>14,.0f}")
+        steps = max(args.steps * 8 // max(n, 8), 20)
+        jobs[f"env {n}"] = lambda n=n, s=steps: steps_per_second(scenario(n), s)
+        jobs[f"bare {n}"] = lambda n=n, s=steps: bare_pymunk_steps_per_second(scenario(n), s)
+        jobs[f"null {n}"] = lambda n=n, s=steps: null_step_per_second(n, 40, s * 10)
+    if args.peers:
+        for name in PEERS:
+            jobs[f"peer {name}"] = lambda name=name: peer_steps_per_second(name, args.steps)
+    best = best_of(args.repeats, jobs)
+    print("\n| N | env steps/s | robot-steps/s | us/robot-step | floor steps/s (pymunk + null) "
+          "| env / floor |")
+    print("|---|---|---|---|---|---|")
+    for n in args.robots:
+        env = best[f"env {n}"]
+        floor = 1.0 / (1.0 / best[f"bare {n}"] + 1.0 / best[f"null {n}"])
+        print(f"| {n} | {env:,.0f} | {env * n:,.0f} | {1e6 / (env * n):.1f} | {floor:,.0f} "
+              f"| {floor / env:.1f}x |")
+    if args.peers:
+        print("\n| peer (8 agents unless named) | env steps/s |\n|---|---|")
+        for name in PEERS:
+            value = best[f"peer {name}"]
+            print(f"| {name} | {'not installed' if value <= 0 else f'{value:,.0f}'} |")
+    split_n = 8 if 8 in args.robots else args.robots[0]
+    split = cost_split(scenario(split_n), args.steps)
+    print(f"\nCost split at N = {split_n}, us per step: "
+          + ", ".join(f"{k} {v:.0f}" for k, v in split.items()))
+    print(f"reset of the default scenario costs {reset_cost_in_steps({}):.1f} steps")
+    count = 8 if args.quick else 64
+    print(f"memory: {megabytes_per_instance({}, count):.2f} MB per instance "
+          f"({count} default instances in one process)")
+    workers = 2
+    print(f"sweep: {episodes_per_second(args.episodes, workers):.2f} default episodes/s "
+          f"with {workers} processes")
     return 0
 
 
