@@ -1,8 +1,9 @@
 """Builds the observation vectors and the global state from the world and the robots' FSAs.
 
-Every field is filled for all robots at once with array operations; only robots holding
-deferred messages take a per-robot step. Sensed objects come from the env's one sensing query of
-the tick, ranked per robot by distance with one sort over all hits.
+A robot's row is filled on Python floats (each robot costs the same whatever N is, and on
+teams of a few robots this is several times cheaper than numpy's per-call overhead), then the
+rows become one array, clipped into the layout's bounds, in two numpy calls. Sensed objects
+come from the env's one sensing query of the tick.
 """
 
 from __future__ import annotations
@@ -29,10 +30,8 @@ class Observer:
         self.n_max = max(n_max, 1)
         self.wait_ticks = max(wait_ticks, 1)
         self.n_robots = n_robots
-        s = layout.slices
-        self.cols = {name: s[name].start for name in s}
+        self.cols = {name: sl.start for name, sl in layout.slices.items()}
         self.object_size = sum(f.size for f in object_fields())
-        self._rows = np.arange(n_robots)
 
     def observe(
         self,
@@ -44,99 +43,84 @@ class Observer:
     ) -> NDArray[np.float32]:
         """One row per robot, float32, clipped into the layout's bounds (a fresh array)."""
         p = world.params
-        n = world.n_robots
         c = self.cols
-        out = np.zeros((n, self.layout.size), dtype=np.float64)
-        positions = world.robot_positions
-        out[:, c["position"]] = positions[:, 0] / p.area_width
-        out[:, c["position"] + 1] = positions[:, 1] / p.area_height
-        out[:, c["velocity"] : c["velocity"] + 2] = world.robot_velocities / p.speed
-        out[:, c["subarea_progress"]] = search.progress()
-        out[:, c["holding"]] = world.robot_holding >= 0
-        index = self.state_index
-        state = [index.get(a.state, 0) for a in agents]
-        entered = [a.entered_tick for a in agents]
-        out[self._rows, c["state"] + np.array(state)] = 1.0
-        out[:, c["time_in_state"]] = (tick - np.array(entered)) / self.wait_ticks
-        jobs = [
-            (r, a.memory.job, len(a.memory.partners))
-            for r, a in enumerate(agents)
-            if a.memory.job is not None or a.memory.partners
-        ]
-        if jobs:
-            rows = np.array([r for r, _, _ in jobs])
-            table = np.array(
-                [
-                    (0.0, 0.0, 0.0, 0.0)
-                    if j is None
-                    else (1.0, j.location[0], j.location[1], j.n_required)
-                    for _, j, _ in jobs
-                ]
-            )
-            base = c["job"]
-            present = table[:, 0] > 0
-            out[rows, base] = table[:, 0]
-            out[rows, base + 1] = np.where(
-                present, (table[:, 1] - positions[rows, 0]) / p.area_width, 0.0
-            )
-            out[rows, base + 2] = np.where(
-                present, (table[:, 2] - positions[rows, 1]) / p.area_height, 0.0
-            )
-            out[rows, base + 3] = table[:, 3] / self.n_max
-            out[rows, c["partners"]] = np.array([k for _, _, k in jobs]) / max(1, self.n_max - 1)
-        self._sensed(out, world, positions, seen)
+        width, height, speed, sense = p.area_width, p.area_height, p.speed, p.sensing_radius
+        c_state, c_time, c_sensed, c_job = c["state"], c["time_in_state"], c["sensed"], c["job"]
+        c_partners, c_progress, c_holding = c["partners"], c["subarea_progress"], c["holding"]
+        n_max, partner_scale = self.n_max, max(1, self.n_max - 1)
+        wait, index, size = self.wait_ticks, self.state_index, self.layout.size
+        positions = world.robot_positions.tolist()
+        velocities = world.robot_velocities.tolist()
+        holding = world.robot_holding.tolist()
+        passed = search.next.tolist()
+        lanes = search.n_waypoints.tolist()
+        indptr = seen.indptr.tolist()
+        sensed_ids = seen.indices.tolist()
+        object_xy = world.object_positions.tolist() if sensed_ids else []
+        object_n = world.object_n.tolist() if sensed_ids else []
+        rows = []
         for r, agent in enumerate(agents):
+            row = [0.0] * size
+            x, y = positions[r]
+            row[0], row[1] = x / width, y / height
+            vx, vy = velocities[r]
+            row[2], row[3] = vx / speed, vy / speed
+            row[c_state + index.get(agent.state, 0)] = 1.0
+            row[c_time] = (tick - agent.entered_tick) / wait
+            lo, hi = indptr[r], indptr[r + 1]
+            if hi > lo:
+                near = []
+                for obj in sensed_ids[lo:hi]:
+                    ox, oy = object_xy[obj]
+                    dx, dy = ox - x, oy - y
+                    near.append((dx * dx + dy * dy, obj, dx, dy))
+                near.sort()
+                for k, (_, obj, dx, dy) in enumerate(near[:SENSED_SLOTS]):
+                    base = c_sensed + 4 * k
+                    row[base] = 1.0
+                    row[base + 1], row[base + 2] = dx / sense, dy / sense
+                    row[base + 3] = object_n[obj] / n_max
+            memory = agent.memory
+            job = memory.job
+            if job is not None:
+                row[c_job] = 1.0
+                row[c_job + 1] = (job.location[0] - x) / width
+                row[c_job + 2] = (job.location[1] - y) / height
+                row[c_job + 3] = job.n_required / n_max
+            if memory.partners:
+                row[c_partners] = len(memory.partners) / partner_scale
             if agent.deferred:
-                self._deferred(out[r], agent, positions[r], p.area_width, p.area_height)
+                self._deferred(row, agent, x, y, width, height)
+            row[c_holding] = 1.0 if holding[r] >= 0 else 0.0
+            row[c_progress] = passed[r] / max(lanes[r], 1)
+            rows.append(row)
+        out = np.array(rows, dtype=np.float64).reshape(len(agents), size)
         np.clip(out, self.layout.low, self.layout.high, out=out)
         return out.astype(np.float32)
 
-    def _sensed(
-        self,
-        out: NDArray[np.float64],
-        world: World,
-        positions: NDArray[np.float64],
-        hits: Neighbours,
-    ) -> None:
-        if not world.n_objects:
-            return
-        p = world.params
-        counts = hits.counts()
-        if not counts.any():
-            return
-        rows = np.repeat(np.arange(len(counts)), counts)
-        ids = hits.indices
-        d = world.object_positions[ids] - positions[rows]
-        order = np.lexsort((ids, d[:, 0] ** 2 + d[:, 1] ** 2, rows))
-        rows, ids, d = rows[order], ids[order], d[order]
-        starts = np.repeat(np.cumsum(counts) - counts, counts)
-        rank = np.arange(len(rows)) - starts
-        keep = rank < SENSED_SLOTS
-        rows, ids, d, rank = rows[keep], ids[keep], d[keep], rank[keep]
-        base = self.cols["sensed"] + 4 * rank
-        out[rows, base] = 1.0
-        out[rows, base + 1] = d[:, 0] / p.sensing_radius
-        out[rows, base + 2] = d[:, 1] / p.sensing_radius
-        out[rows, base + 3] = world.object_n[ids] / self.n_max
-
     def _deferred(
-        self,
-        row: NDArray[np.float64],
-        agent: Agent,
-        here: NDArray[np.float64],
-        width: float,
-        height: float,
+        self, row: list[float], agent: Agent, x: float, y: float, width: float, height: float
     ) -> None:
         c = self.cols
-        helps = [m.job.location for m in agent.deferred if m.kind == "help" and m.job is not None]
-        replies = sum(1 for m in agent.deferred if m.kind == "reply")
+        helps = 0
+        replies = 0
+        best_d = best_dx = best_dy = 0.0
+        for m in agent.deferred:
+            kind = m.kind
+            if kind == "reply":
+                replies += 1
+            elif kind == "help" and m.job is not None:
+                hx, hy = m.job.location
+                dx, dy = hx - x, hy - y
+                d = dx * dx + dy * dy
+                if not helps or d < best_d:  # the first of the nearest, as argmin picks it
+                    best_d, best_dx, best_dy = d, dx, dy
+                helps += 1
         row[c["replies"]] = replies / self.n_robots
         if helps:
-            row[c["help_requests"]] = len(helps) / self.n_robots
-            d = np.array(helps) - here
-            k = int(np.argmin(d[:, 0] ** 2 + d[:, 1] ** 2))
-            row[c["help_requests"] + 1] = d[k, 0] / width
-            row[c["help_requests"] + 2] = d[k, 1] / height
+            row[c["help_requests"]] = helps / self.n_robots
+            row[c["help_requests"] + 1] = best_dx / width
+            row[c["help_requests"] + 2] = best_dy / height
 
     def objects(self, world: World) -> NDArray[np.float32]:
         """One row per object: location, destination, n_i / n_max, status one-hot."""
