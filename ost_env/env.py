@@ -280,12 +280,16 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         self.world.step(velocities)
 
     def _update_oracle(self) -> None:
-        committed = np.full(len(self.robots), -1, dtype=np.int64)
-        for r, agent in enumerate(self.robots):
+        behaviour = self._behaviour
+        committed = []
+        for agent in self.robots:
             job = agent.memory.job
-            if job is not None and self._behaviour[agent.state] in COMMITTED:
-                committed[r] = job.object_id
-        self.oracle.update(committed, self.world.object_n, self.world.object_moving)
+            if job is None or behaviour[agent.state] not in COMMITTED:
+                self.oracle.update_free()  # a free robot: no deadlock, nothing to count
+                return
+            committed.append(job.object_id)
+        world = self.world
+        self.oracle.update(np.array(committed, dtype=np.int64), world.object_n, world.object_moving)
 
     def _observe(self) -> dict[str, NDArray[np.float32]]:
         world = self.world
@@ -308,9 +312,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
 
         def group(robot: int, agent: Agent) -> bool:
             job = agent.memory.job
-            if job is None:
-                return False
-            return motion.group_ready(job.object_id, robots, [behaviour[a.state] for a in robots])
+            return job is not None and motion.group_ready(job.object_id, robots, behaviour)
 
         names: dict[str, ConditionFn] = {
             "subarea-searched": lambda r, a: search.finished(r),

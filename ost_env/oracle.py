@@ -38,6 +38,12 @@ class DeadlockOracle:
         self.ticks += int(now)
         return now
 
+    def update_free(self) -> None:
+        """The verdict for a tick at which some robot is committed to nothing: not deadlocked."""
+        if self.deadlocked:
+            self.resolved += 1
+            self.deadlocked = False
+
     @property
     def unresolved(self) -> int:
         return int(self.deadlocked)

@@ -54,18 +54,34 @@ class Location:
         return f"{self.file}:{self.line}:{self.column}"
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class State:
     name: str
+
+    # States are dict keys on the engine's hot path: hash the (cached) hash of the name only.
+    def __eq__(self, other: object) -> bool:
+        return self is other or (isinstance(other, State) and other.name == self.name)
+
+    def __hash__(self) -> int:
+        return hash(self.name)
 
     def __str__(self) -> str:
         return self.name
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Event:
     kind: EventKind
     name: str  # without the kind prefix: "large-object" for D-large-object
+
+    # Events are looked up in every robot's rule table each tick: keep hashing cheap.
+    def __eq__(self, other: object) -> bool:
+        return self is other or (
+            isinstance(other, Event) and other.name == self.name and other.kind is self.kind
+        )
+
+    def __hash__(self) -> int:
+        return hash(self.name)
 
     @property
     def label(self) -> str:

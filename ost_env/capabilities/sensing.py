@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 __all__ = ["DENSE_MAX_PAIRS", "Neighbours", "SpatialHash", "objects_within", "pairs_within"]
 
-Method = Literal["auto", "dense", "hash"]
+Method = Literal["auto", "dense", "hash", "python"]
 
 DENSE_MAX_PAIRS = 4096
 """``auto`` uses the dense path while (queries x points) is at most this (measured crossover)."""
@@ -123,6 +123,8 @@ def objects_within(
         raise ValueError(f"object_radii has {len(rad)} entries for {len(obj)} objects")
     reach = radius + rad
     keep = np.ones(len(obj), dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+    if method == "python" or (method == "auto" and len(pos) * len(obj) <= PYTHON_MAX_PAIRS):
+        return _within_python(pos, obj, reach, keep)
     if _use_dense(method, len(pos), len(obj)):
         dx = pos[:, None, 0] - obj[None, :, 0]
         dy = pos[:, None, 1] - obj[None, :, 1]
@@ -170,6 +172,37 @@ def pairs_within(
     near = dx * dx + dy * dy <= c2
     key = np.sort(i[near].astype(np.int64) * n + j[near])
     return (key // n).astype(np.intp), (key % n).astype(np.intp)
+
+
+PYTHON_MAX_PAIRS = 512
+"""Up to this many robot-object pairs, ``objects_within`` loops on Python floats: on a few
+robots that is cheaper than numpy's per-call overhead, with the same comparisons."""
+
+
+def _within_python(
+    pos: NDArray[np.float64],
+    obj: NDArray[np.float64],
+    reach: NDArray[np.float64],
+    keep: NDArray[np.bool_],
+) -> Neighbours:
+    points = [
+        (k, x, y, r * r)
+        for k, ((x, y), r, ok) in enumerate(
+            zip(obj.tolist(), reach.tolist(), keep.tolist(), strict=True)
+        )
+        if ok
+    ]
+    indptr = [0]
+    indices: list[int] = []
+    for px, py in pos.tolist():
+        for k, x, y, rr in points:
+            dx, dy = px - x, py - y
+            if dx * dx + dy * dy <= rr:
+                indices.append(k)
+        indptr.append(len(indices))
+    return Neighbours(
+        indptr=np.array(indptr, dtype=np.intp), indices=np.array(indices, dtype=np.intp)
+    )
 
 
 def _use_dense(method: Method, n_queries: int, n_points: int) -> bool:

@@ -3,7 +3,7 @@ conditions it raises (arrivals, group complete, delivered)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -13,6 +13,7 @@ from ost_env.modules.behaviour import COMMITTED, Behaviour
 from ost_env.modules.search import REACHED, SearchModule
 from ost_env.world.physics import DELIVERED, World
 from protocols.agent import Agent
+from protocols.model import State
 
 
 class MotionModule:
@@ -101,7 +102,7 @@ class MotionModule:
         self._ready.clear()
 
     def group_ready(
-        self, obj: int, agents: Sequence[Agent], behaviours: Sequence[Behaviour]
+        self, obj: int, agents: Sequence[Agent], behaviour_of: Mapping[State, Behaviour]
     ) -> bool:
         """Whether n_i robots committed to ``obj`` are at it (able to grasp, or holding it)."""
         ready = self._ready.get(obj)
@@ -110,7 +111,11 @@ class MotionModule:
             count = 0
             for robot, agent in enumerate(agents):
                 job = agent.memory.job
-                if job is None or job.object_id != obj or behaviours[robot] not in COMMITTED:
+                if (
+                    job is None
+                    or job.object_id != obj
+                    or behaviour_of[agent.state] not in COMMITTED
+                ):
                     continue
                 if world.holding(robot) == obj or world.can_grasp(robot, obj):
                     count += 1

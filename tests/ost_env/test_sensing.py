@@ -35,7 +35,7 @@ def test_objects_within_matches_brute_force(seed: int, n: int, m: int) -> None:
         obj[0] = pos[0] + [1.5 + rad[0], 0.0]
     want = _brute(pos, obj, rad, 1.5, mask)
     results = []
-    for method in ("dense", "hash", "auto"):
+    for method in ("dense", "hash", "python", "auto"):
         got = objects_within(pos, obj, rad, 1.5, mask, method=method)
         assert got.to_lists() == want, method
         assert len(got) == n
