@@ -15,3 +15,14 @@ def twin_deadlock() -> list[ObjectSpec]:
     return [
         ObjectSpec((float(x) + 1.0, float(y) + 0.6), (float(x) + 1.0, 15.0), 2) for x, y in starts
     ]
+
+
+def two_incomplete_groups() -> list[ObjectSpec]:
+    """N = 3: robots 0 and 1 each find an object needing all 3 robots on their first ticks;
+    robot 2 helps one of them, and both groups stay incomplete."""
+    params = OSTConfig(n_robots=3, n_max=3).physics
+    starts = robot_starts(params, partition(3, params.area_width, params.area_height))
+    return [
+        ObjectSpec((float(x) + 1.0, float(y) + 0.8), (float(x) + 1.0, 15.0), 3)
+        for x, y in starts[:2]
+    ]

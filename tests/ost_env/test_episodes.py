@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scenes import twin_deadlock
+from scenes import twin_deadlock, two_incomplete_groups
 
 from ost_env import ost_v0
 from ost_env.world.physics import AT_ORIGIN, CARRIED, DELIVERED
@@ -144,4 +144,24 @@ def test_twin_deadlock_livelocks_under_literal_h14():
     rounds = 3000 // (env.config.wait_timeout_ticks + 2)
     assert record["messages"]["isblocked"] == 2 * rounds
     assert record["messages"]["notblocked"] == 2 * rounds
+    assert "blocked" not in record["messages"]
+
+
+def test_incomplete_groups_are_resolved_by_hcp():
+    """The helper waiting at robot 0's object does not answer isblocked under hcp, so both
+    requesters block, the deadlock is declared and robot 1 joins robot 0's group."""
+    env = ost_v0.parallel_env(n_robots=3, objects=two_incomplete_groups(), max_cycles=4000)
+    record = run(env, 0)
+    assert record["completed"] and record["delivered"] == 2
+    assert record["deadlocks_entered"] == record["deadlocks_resolved"] == 1
+    assert record["messages"]["blocked"] >= 1 and "notblocked" not in record["messages"]
+
+
+def test_incomplete_groups_livelock_under_literal_h14():
+    env = ost_v0.parallel_env(
+        n_robots=3, objects=two_incomplete_groups(), max_cycles=4000, script="hcp-literal"
+    )
+    record = run(env, 0)
+    assert not record["completed"] and record["deadlocks_unresolved"] == 1
+    assert record["messages"]["notblocked"] >= 2 * record["messages"]["isblocked"] > 0
     assert "blocked" not in record["messages"]

@@ -269,13 +269,15 @@ def test_hcp_literal_is_the_paper_plus_the_documented_rows():
 def test_hcp_differs_from_literal_exactly_in_h14_and_x11_x12():
     literal, fixed = _rows(load("hcp-literal").default), _rows(load("hcp").default)
     h14_literal = ("H14", "~WAITING", "R-isblocked", "S-notblocked", "-")
-    h14_fixed = ("H14", "~{WAITING, BLOCKED}", "R-isblocked", "S-notblocked", "-")
+    h14_fixed = ("H14", "~{WAITING, BLOCKED, HELPING}", "R-isblocked", "S-notblocked", "-")
     x11 = ("X11", "HELPING", "R-reject", "-", "RETURNING")
     x12 = ("X12", "HELPING", "R-reject", "-", "I-RETURNING")
     assert literal - fixed == {h14_literal}
     assert fixed - literal == {h14_fixed, x11, x12}
     hcp = load("hcp").default
-    assert State("BLOCKED") not in {r.state for r in _by_label(hcp, "H14")}
+    answering = {r.state for r in _by_label(hcp, "H14")}
+    assert State("BLOCKED") not in answering and State("HELPING") not in answering
+    assert len(answering) == len(ALL_STATES) - 3
     assert [r.guard for r in hcp.table[State("HELPING")][Event.parse("R-reject")]] == [
         "subarea-unfinished",
         None,

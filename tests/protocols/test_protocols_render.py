@@ -143,7 +143,7 @@ def test_check_hcp_exits_0():
     assert (result.returncode, result.stderr) == (0, "")
     assert result.stdout == (
         "hcp: protocol set hcp: ok (3 module sets search, motion, cooperation; "
-        "57 rules after expansion; 12 states)\n"
+        "56 rules after expansion; 12 states)\n"
     )
 
 
