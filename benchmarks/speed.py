@@ -229,6 +229,36 @@ def best_of(repeats: int, jobs: dict[str, Callable[[], float]]) -> dict[str, flo
     return best
 
 
+def plot_scaling(path: str, robots: Sequence[int], best: dict[str, float]) -> None:
+    """Microseconds per robot-step against N, for the env and for its floor."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ost_env.atomic import write_bytes
+
+    env = [1e6 / (best[f"env {n}"] * n) for n in robots]
+    floor = [1e6 / n * (1 / best[f"bare {n}"] + 1 / best[f"null {n}"]) for n in robots]
+    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=100)
+    ax.plot(robots, env, "o-", label="ost_v0, every module scripted")
+    ax.plot(robots, floor, "s--", label="floor: bare pymunk + null step")
+    ax.set_xscale("log", base=2)
+    ax.set_xticks(list(robots), [str(n) for n in robots])
+    ax.set_xlabel("robots N (M = 2N objects, area grows with N)")
+    ax.set_ylabel("us per robot-step")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    import io
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    plt.close(fig)
+    write_bytes(path, buffer.getvalue())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m benchmarks.speed",
@@ -241,6 +271,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--peers", action="store_true", help="also run installed peers")
     parser.add_argument("--episodes", type=int, default=8, help="episodes for the sweep figure")
     parser.add_argument("--quick", action="store_true", help="a tiny run that checks the harness")
+    parser.add_argument("--plot", help="write the scaling plot (PNG) here (needs matplotlib)")
     args = parser.parse_args(argv)
     if args.quick:
         args.robots, args.steps, args.repeats, args.episodes = [4, 8], 50, 1, 2
@@ -270,6 +301,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"| {n} | {env:,.0f} | {env * n:,.0f} | {1e6 / (env * n):.1f} | {floor:,.0f} "
             f"| {floor / env:.1f}x |"
         )
+    if args.plot:
+        plot_scaling(args.plot, args.robots, best)
+        print(f"\nwrote {args.plot}")
     if args.peers:
         print("\n| peer (8 agents unless named) | env steps/s |\n|---|---|")
         for name in PEERS:
