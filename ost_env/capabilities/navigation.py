@@ -21,14 +21,21 @@ neighbour search uses :mod:`ost_env.capabilities.sensing`, O(N) for large teams.
 from __future__ import annotations
 
 import math
+from bisect import bisect_left, bisect_right
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ost_env.capabilities.sensing import Method, SpatialHash, _use_dense
+from ost_env.capabilities.sensing import DENSE_MAX_PAIRS, SpatialHash
 from ost_env.world.params import PhysicsParams
 
-__all__ = ["SWIRL", "approach_point", "navigate"]
+__all__ = ["PYTHON_MAX_PAIRS", "SWIRL", "NavMethod", "approach_point", "navigate"]
+
+NavMethod = Literal["auto", "dense", "hash", "python"]
+
+PYTHON_MAX_PAIRS = 4096
+"""``auto`` uses the pure-Python path while N * (N + M) is at most this (measured crossover)."""
 
 SWIRL = 0.5
 """Default tangential share of the robot/object repulsion."""
@@ -45,14 +52,14 @@ def navigate(
     object_mask: NDArray[np.bool_] | None = None,
     goal_objects: NDArray[np.intp] | None = None,
     swirl: float = SWIRL,
-    method: Method = "auto",
+    method: NavMethod = "auto",
 ) -> NDArray[np.float64]:
     """Desired velocities (N, 2) that take each active robot to its goal around obstacles.
 
     ``object_mask`` marks the objects that are obstacles (e.g. not delivered); ``goal_objects[i]``
     is the object robot i is approaching (never repelled by it) or -1. All robots repel active
-    ones, whether active themselves or not. The dense and hash paths agree to rounding (~1e-15);
-    ``auto`` picks by size, so a given scene always takes the same path.
+    ones, whether active themselves or not. The dense, hash and python paths agree to rounding
+    (~1e-15); ``auto`` picks by size (N and M) only, so a given scene always takes the same path.
     """
     pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
     goal = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
@@ -62,7 +69,13 @@ def navigate(
         raise ValueError(
             f"positions {pos.shape}, goals {goal.shape} and active {act.shape} must agree"
         )
+    m = 0 if object_positions is None else len(object_positions)
+    path = _pick(method, n, n + m)
     p = params
+    if path == "python":
+        return _navigate_python(
+            pos, goal, act, p, object_positions, object_radii, object_mask, goal_objects, swirl
+        )
     if not act.any():
         return np.zeros((n, 2), dtype=np.float64)
 
@@ -75,10 +88,8 @@ def navigate(
     out = to_goal * (gain * (p.speed / slow))[:, None]
 
     centres, radii, skip = _discs(pos, p, object_positions, object_radii, object_mask)
-    own = None if goal_objects is None else np.asarray(goal_objects, dtype=np.intp).reshape(-1)
-    if own is not None and own.shape != (n,):
-        raise ValueError(f"goal_objects must have shape ({n},), got {own.shape}")
-    if _use_dense(method, n, len(centres)):
+    own = _own(goal_objects, n)
+    if path == "dense":
         push = _disc_push_dense(pos, goal, centres, radii, skip, own, p)
     else:
         push = _disc_push_hash(pos, goal, centres, radii, skip, own, p)
@@ -123,6 +134,27 @@ def approach_point(
     else:
         angle = base_angle + 2.0 * math.pi * slot / n_slots
     return ox + ring * math.cos(angle), oy + ring * math.sin(angle)
+
+
+def _pick(method: NavMethod, n_queries: int, n_discs: int) -> NavMethod:
+    """The path that computes the push; ``auto`` depends on the sizes only (determinism)."""
+    if method in ("dense", "hash", "python"):
+        return method
+    if method != "auto":
+        raise ValueError(f"method must be 'auto', 'dense', 'hash' or 'python', got {method!r}")
+    pairs = n_queries * n_discs
+    if pairs <= PYTHON_MAX_PAIRS:
+        return "python"
+    return "dense" if pairs <= DENSE_MAX_PAIRS else "hash"
+
+
+def _own(goal_objects: NDArray[np.intp] | None, n: int) -> NDArray[np.intp] | None:
+    if goal_objects is None:
+        return None
+    own = np.asarray(goal_objects, dtype=np.intp).reshape(-1)
+    if own.shape != (n,):
+        raise ValueError(f"goal_objects must have shape ({n},), got {own.shape}")
+    return own
 
 
 def _discs(
@@ -219,7 +251,9 @@ def _disc_push_hash(
     if len(skip):
         keep &= ~np.isin(k, skip)
     if own is not None:
-        keep &= k != n + own[i]
+        # -1 (no goal object) must map to no disc, not to disc n - 1, the last robot.
+        own_disc = np.where(own >= 0, n + own, -1)
+        keep &= k != own_disc[i]
     i, k = i[keep], k[keep]
     dx = pos[i, 0] - centres[k, 0]
     dy = pos[i, 1] - centres[k, 1]
@@ -235,6 +269,125 @@ def _disc_push_hash(
     push[:, 0] = np.bincount(i, weights=w * dx, minlength=n)
     push[:, 1] = np.bincount(i, weights=w * dy, minlength=n)
     return push * scale
+
+
+def _navigate_python(
+    pos: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    act: NDArray[np.bool_],
+    p: PhysicsParams,
+    object_positions: NDArray[np.float64] | None,
+    object_radii: NDArray[np.float64] | None,
+    object_mask: NDArray[np.bool_] | None,
+    goal_objects: NDArray[np.intp] | None,
+    swirl: float,
+) -> NDArray[np.float64]:
+    """The whole schema on Python floats: for a few robots numpy's per-call overhead dominates.
+
+    Same formula, term by term and in the same operation order, as the numpy paths; only the
+    order in which a robot's repulsions are summed differs. Candidate pairs come from a strip
+    of the obstacles sorted by x (two bisections per robot): for the sizes ``auto`` sends here
+    that beats a dict-of-cells grid, whose nine lookups per robot cost more than they save.
+    """
+    n = len(pos)
+    active = act.tolist()
+    own = _own(goal_objects, n)
+    if not any(active):
+        return np.zeros((n, 2), dtype=np.float64)
+    r = p.robot_radius
+    cap = p.avoid_range
+    speed = p.speed
+    slow = 3.0 * p.step_length
+    to_speed = speed / slow
+    scale = p.avoid_gain * speed
+    # _wall_repulsion's ``far * sign`` for the right and top walls, so both paths agree.
+    far_x = -(p.area_width - r)
+    far_y = -(p.area_height - r)
+
+    xy = pos.tolist()
+    # Discs (x, y, touch distance, id): robots are 0..n-1, object k is n + k.
+    discs = [(q[0], q[1], r + r, i) for i, q in enumerate(xy)]
+    biggest = r
+    if object_positions is not None and len(object_positions):
+        if object_radii is None:
+            raise ValueError("object_radii is required with object_positions")
+        obj = np.asarray(object_positions, dtype=np.float64).reshape(-1, 2).tolist()
+        rad = np.asarray(object_radii, dtype=np.float64).reshape(-1).tolist()
+        if object_mask is None:
+            discs += [(q[0], q[1], rad[k] + r, n + k) for k, q in enumerate(obj)]
+        else:
+            keep = np.asarray(object_mask, dtype=bool).reshape(-1).tolist()
+            discs += [(q[0], q[1], rad[k] + r, n + k) for k, q in enumerate(obj) if keep[k]]
+        biggest = max(biggest, *rad)
+    discs.sort()
+    xs = [d[0] for d in discs]
+    # A pair pushes only below centre distance avoid_range + touch, at most this.
+    lim = cap + r + biggest
+    owns = [-1] * n if own is None else own.tolist()
+
+    hypot = math.hypot
+    out: list[float] = []
+    for i, (x, y), (gx, gy) in zip(range(n), xy, goal.tolist(), strict=True):
+        if not active[i]:
+            out += (0.0, 0.0)
+            continue
+        tx = gx - x
+        ty = gy - y
+        dist = hypot(tx, ty)
+        gain = (min(dist, slow) / dist if dist > 0 else 0.0) * to_speed
+        vx = tx * gain
+        vy = ty * gain
+
+        itself = (i, n + owns[i] if owns[i] >= 0 else i)
+        px = 0.0
+        py = 0.0
+        for ox, oy, touch, j in discs[bisect_left(xs, x - lim) : bisect_right(xs, x + lim)]:
+            if j in itself:
+                continue
+            dx = x - ox
+            dy = y - oy
+            d = hypot(dx, dy)
+            gap = d - touch
+            # reach <= avoid_range: this skips only pairs that cannot push, before a hypot.
+            if gap >= cap or d <= 0:
+                continue
+            reach = hypot(gx - ox, gy - oy) - touch
+            if reach > cap:
+                reach = cap
+            # max(gap, 0) < reach, the numpy paths' test.
+            if reach > 0.0 and gap < reach:
+                w = (1.0 - gap / reach) / d
+                px += w * dx
+                py += w * dy
+        px *= scale
+        py *= scale
+        if swirl:
+            vx -= swirl * py
+            vy += swirl * px
+        vx += px
+        vy += py
+        vx += _wall_push(x - r, gx - r, cap, scale) - _wall_push(
+            -x + far_x, -gx + far_x, cap, scale
+        )
+        vy += _wall_push(y - r, gy - r, cap, scale) - _wall_push(
+            -y + far_y, -gy + far_y, cap, scale
+        )
+
+        spd = hypot(vx, vy)
+        if spd > speed:
+            f = speed / spd
+            vx *= f
+            vy *= f
+        out += (vx, vy)
+    return np.array(out, dtype=np.float64).reshape(n, 2)
+
+
+def _wall_push(gap: float, goal_gap: float, cap: float, scale: float) -> float:
+    reach = goal_gap if goal_gap < cap else cap
+    # max(gap, 0) < reach, as in _wall_repulsion.
+    if reach > 0.0 and gap < reach:
+        return (1.0 - gap / reach) * scale
+    return 0.0
 
 
 def _wall_repulsion(
