@@ -334,7 +334,7 @@ def _navigate_python(
         tx = gx - x
         ty = gy - y
         dist = hypot(tx, ty)
-        gain = (min(dist, slow) / dist if dist > 0 else 0.0) * to_speed
+        gain = ((dist if dist < slow else slow) / dist if dist > 0 else 0.0) * to_speed
         vx = tx * gain
         vy = ty * gain
 
@@ -366,12 +366,28 @@ def _navigate_python(
             vy += swirl * px
         vx += px
         vy += py
-        vx += _wall_push(x - r, gx - r, cap, scale) - _wall_push(
-            -x + far_x, -gx + far_x, cap, scale
-        )
-        vy += _wall_push(y - r, gy - r, cap, scale) - _wall_push(
-            -y + far_y, -gy + far_y, cap, scale
-        )
+        # Each wall pushes only if its gap is below avoid_range and the goal's gap is positive:
+        # a cheap pre-test that spares four calls for a robot away from the walls.
+        fl = fr = 0.0
+        gap = x - r
+        goal_gap = gx - r
+        if gap < cap and goal_gap > 0.0:
+            fl = _wall_push(gap, goal_gap, cap, scale)
+        gap = -x + far_x
+        goal_gap = -gx + far_x
+        if gap < cap and goal_gap > 0.0:
+            fr = _wall_push(gap, goal_gap, cap, scale)
+        vx += fl - fr
+        fl = fr = 0.0
+        gap = y - r
+        goal_gap = gy - r
+        if gap < cap and goal_gap > 0.0:
+            fl = _wall_push(gap, goal_gap, cap, scale)
+        gap = -y + far_y
+        goal_gap = -gy + far_y
+        if gap < cap and goal_gap > 0.0:
+            fr = _wall_push(gap, goal_gap, cap, scale)
+        vy += fl - fr
 
         spd = hypot(vx, vy)
         if spd > speed:

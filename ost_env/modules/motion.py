@@ -33,28 +33,36 @@ class MotionModule:
     def plan(self, agents: Sequence[Agent], behaviours: Sequence[Behaviour]) -> NDArray[np.float64]:
         """Desired velocities for this tick; grasps for carriers that have reached their place."""
         world, search = self.world, self.search
-        positions = world.robot_positions
         goals, goal_objects, active = self.goals, self.goal_objects, self.active
         goal_objects.fill(-1)
         active.fill(True)
+        # One list read instead of a validated World.holding call per carrier; a grasp below
+        # changes only its own robot's entry, which is not read again this tick.
+        held = world.robot_holding.tolist()
+        sweep, resume, home, carry = (
+            Behaviour.SWEEP,
+            Behaviour.TO_RESUME,
+            Behaviour.TO_HOME,
+            Behaviour.CARRY,
+        )
         for robot, behaviour in enumerate(behaviours):
-            if behaviour is Behaviour.SWEEP:
+            if behaviour is sweep:
                 goals[robot] = search.goal[robot]
-            elif behaviour is Behaviour.TO_RESUME:
+            elif behaviour is resume:
                 goals[robot] = search.resume[robot]
-            elif behaviour is Behaviour.TO_HOME:
+            elif behaviour is home:
                 goals[robot] = search.home[robot]
             elif behaviour in COMMITTED and (job := agents[robot].memory.job) is not None:
-                memory = agents[robot].memory
-                if behaviour is Behaviour.CARRY and self._carrying(robot):
+                if behaviour is carry and (held[robot] >= 0 or self._grasp_intended(robot)):
                     active[robot] = False
                     continue
-                goals[robot] = self._place(robot, job.object_id, memory.slot, job.n_required)
+                slot = agents[robot].memory.slot
+                goals[robot] = self._place(robot, job.object_id, slot, job.n_required)
                 goal_objects[robot] = job.object_id
             else:
                 active[robot] = False
         return navigate(
-            positions,
+            world.robot_positions,
             goals,
             active,
             world.params,
@@ -64,12 +72,9 @@ class MotionModule:
             goal_objects=goal_objects,
         )
 
-    def _carrying(self, robot: int) -> bool:
-        """Whether the robot holds its intended object, grasping it now if it can."""
+    def _grasp_intended(self, robot: int) -> bool:
+        """Grasp the robot's intended object if it can (it holds nothing); whether it did."""
         world = self.world
-        held = world.holding(robot)
-        if held is not None:
-            return True
         obj = int(self.intent[robot])
         if obj >= 0 and world.can_grasp(robot, obj):
             world.grasp(robot, obj)
