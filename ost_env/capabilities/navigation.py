@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_left, bisect_right
+from itertools import compress
 from typing import Literal
 
 import numpy as np
@@ -34,8 +35,13 @@ __all__ = ["PYTHON_MAX_PAIRS", "SWIRL", "NavMethod", "approach_point", "navigate
 
 NavMethod = Literal["auto", "dense", "hash", "python"]
 
-PYTHON_MAX_PAIRS = 4096
-"""``auto`` uses the pure-Python path while N * (N + M) is at most this (measured crossover)."""
+PYTHON_MAX_PAIRS = 8192
+"""``auto`` uses the pure-Python path while N * (N + M) is at most this.
+
+Measured with M = 2N at the default density: python beats both numpy paths up to N ~ 50 (336 vs
+422 us at N = 48) and ties the hash path at N = 64; its cost grows with N times the x-strip, so
+beyond that the hash path wins. Above this bound ``auto`` falls back to the dense/hash rule.
+"""
 
 SWIRL = 0.5
 """Default tangential share of the robot/object repulsion."""
@@ -306,18 +312,20 @@ def _navigate_python(
 
     xy = pos.tolist()
     # Discs (x, y, touch distance, id): robots are 0..n-1, object k is n + k.
-    discs = [(q[0], q[1], r + r, i) for i, q in enumerate(xy)]
+    rr = r + r
+    discs = [(x, y, rr, i) for i, (x, y) in enumerate(xy)]
     biggest = r
     if object_positions is not None and len(object_positions):
         if object_radii is None:
             raise ValueError("object_radii is required with object_positions")
         obj = np.asarray(object_positions, dtype=np.float64).reshape(-1, 2).tolist()
         rad = np.asarray(object_radii, dtype=np.float64).reshape(-1).tolist()
+        ids = range(n, n + len(obj))
+        objs = [(x, y, t + r, j) for (x, y), t, j in zip(obj, rad, ids, strict=True)]
         if object_mask is None:
-            discs += [(q[0], q[1], rad[k] + r, n + k) for k, q in enumerate(obj)]
+            discs += objs
         else:
-            keep = np.asarray(object_mask, dtype=bool).reshape(-1).tolist()
-            discs += [(q[0], q[1], rad[k] + r, n + k) for k, q in enumerate(obj) if keep[k]]
+            discs += compress(objs, np.asarray(object_mask, dtype=bool).reshape(-1).tolist())
         biggest = max(biggest, *rad)
     discs.sort()
     xs = [d[0] for d in discs]

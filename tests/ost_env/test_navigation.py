@@ -107,3 +107,60 @@ def test_navigation_paths_agree() -> None:
     # Row sums and bincount add in different orders: equal up to rounding, not bit for bit.
     np.testing.assert_allclose(dense, hashed, rtol=0, atol=1e-12)
     assert np.abs(dense).max() > 0.1
+
+
+def _random_scene(seed: int, n: int, m: int, side: float) -> tuple[np.ndarray, ...]:
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(-0.2, side + 0.2, size=(n, 2))  # a few robots pressed past a wall
+    goals = rng.uniform(0.0, side, size=(n, 2))
+    if n > 2:
+        pos[1] = pos[0]  # coincident centres push nothing
+        goals[2] = pos[2]  # a robot on its goal
+    obj = rng.uniform(0.0, side, size=(m, 2))
+    rad = rng.uniform(0.3, 0.7, size=m)
+    return pos, goals, obj, rad, rng.random(m) < 0.8, rng.integers(-1, m, size=n), rng.random(n)
+
+
+@pytest.mark.parametrize(("n", "m", "side"), [(1, 0, 5.0), (3, 2, 4.0), (8, 16, 20.0),
+                                              (12, 30, 6.0), (200, 150, 40.0)])  # fmt: skip
+@pytest.mark.parametrize("swirl", [0.5, 0.0])
+def test_python_path_agrees_with_numpy_paths(n: int, m: int, side: float, swirl: float) -> None:
+    p = PhysicsParams(area_width=side, area_height=side)
+    for seed in range(4):
+        pos, goals, obj, rad, mask, own, u = _random_scene(seed, n, m, side)
+        kw = dict(object_positions=obj, object_radii=rad, object_mask=mask, goal_objects=own,
+                  swirl=swirl) if m else {"swirl": swirl}  # fmt: skip
+        act = u < 0.85
+        out = {method: navigate(pos, goals, act, p, method=method, **kw)  # type: ignore[arg-type]
+               for method in ("dense", "hash", "python")}  # fmt: skip
+        for method in ("hash", "python"):
+            np.testing.assert_allclose(out[method], out["dense"], rtol=0, atol=1e-12)
+        assert (out["python"][~act] == 0.0).all()
+
+
+def test_goal_object_minus_one_still_feels_the_last_robot() -> None:
+    # -1 once excluded disc n - 1 (the last robot) on the hash path.
+    pos = np.array([[5.0, 5.0], [9.0, 9.0], [5.6, 5.0]])
+    goals = np.array([[5.0, 8.0], [9.0, 9.0], [5.6, 5.0]])
+    kw = dict(object_positions=np.array([[15.0, 15.0]]), object_radii=np.array([0.4]),
+              goal_objects=np.array([-1, -1, -1]))  # fmt: skip
+    act = np.ones(3, bool)
+    out = {m: navigate(pos, goals, act, P, method=m, **kw)  # type: ignore[arg-type]
+           for m in ("dense", "hash", "python")}  # fmt: skip
+    assert out["dense"][0, 0] < 0  # pushed away from robot 2, on its right
+    for m in ("hash", "python"):
+        np.testing.assert_allclose(out[m], out["dense"], rtol=0, atol=1e-12)
+
+
+def test_auto_picks_by_size_only() -> None:
+    small = _random_scene(1, 8, 16, 20.0)
+    big = _random_scene(1, 200, 150, 40.0)
+    for (pos, goals, obj, rad, mask, own, _), side, path in ((small, 20.0, "python"),
+                                                              (big, 40.0, "hash")):  # fmt: skip
+        p = PhysicsParams(area_width=side, area_height=side)
+        kw = dict(object_positions=obj, object_radii=rad, object_mask=mask, goal_objects=own)
+        act = np.ones(len(pos), bool)
+        auto = navigate(pos, goals, act, p, **kw)  # type: ignore[arg-type]
+        np.testing.assert_array_equal(auto, navigate(pos, goals, act, p, method=path, **kw))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="method"):
+        navigate(small[0], small[1], np.ones(8, bool), P, method="fast")  # type: ignore[arg-type]
