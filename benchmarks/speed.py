@@ -42,8 +42,12 @@ def scenario(n_robots: int) -> dict[str, Any]:
     if n_robots == 4:
         return {}
     side = 20.0 * math.sqrt(n_robots / 4)
-    return {"n_robots": n_robots, "n_objects": 2 * n_robots, "area_width": side,
-            "area_height": side}
+    return {
+        "n_robots": n_robots,
+        "n_objects": 2 * n_robots,
+        "area_width": side,
+        "area_height": side,
+    }
 
 
 def steps_per_second(config: dict[str, Any], steps: int, seed: int = 0) -> float:
@@ -134,8 +138,7 @@ def bare_pymunk_steps_per_second(config: dict[str, Any], steps: int) -> float:
         body.position = (x, y)
         space.add(body, pymunk.Circle(body, p.robot_radius))
         bodies.append(body)
-    for (x, y), r in zip(world.object_positions.tolist(), world.object_radii.tolist(),
-                         strict=True):
+    for (x, y), r in zip(world.object_positions.tolist(), world.object_radii.tolist(), strict=True):
         body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         body.position = (x, y)
         space.add(body, pymunk.Circle(body, r))
@@ -216,8 +219,11 @@ def best_of(repeats: int, jobs: dict[str, Callable[[], float]]) -> dict[str, flo
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.speed", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.speed",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--robots", type=int, nargs="+", default=[4, 8, 16, 32, 64, 128, 256])
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--repeats", type=int, default=3)
@@ -227,8 +233,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.quick:
         args.robots, args.steps, args.repeats, args.episodes = [4, 8], 50, 1, 2
-    print(f"# {time.strftime('%Y-%m-%d %H:%M')}, {platform.processor() or platform.machine()}, "
-          f"python {platform.python_version()}, numpy {np.__version__}, pymunk {pymunk.version}")
+    print(
+        f"# {time.strftime('%Y-%m-%d %H:%M')}, {platform.processor() or platform.machine()}, "
+        f"python {platform.python_version()}, numpy {np.__version__}, pymunk {pymunk.version}"
+    )
     jobs: dict[str, Callable[[], float]] = {}
     for n in args.robots:
         steps = max(args.steps * 8 // max(n, 8), 20)
@@ -239,14 +247,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name in PEERS:
             jobs[f"peer {name}"] = lambda name=name: peer_steps_per_second(name, args.steps)
     best = best_of(args.repeats, jobs)
-    print("\n| N | env steps/s | robot-steps/s | us/robot-step | floor steps/s (pymunk + null) "
-          "| env / floor |")
+    print(
+        "\n| N | env steps/s | robot-steps/s | us/robot-step | floor steps/s (pymunk + null) "
+        "| env / floor |"
+    )
     print("|---|---|---|---|---|---|")
     for n in args.robots:
         env = best[f"env {n}"]
         floor = 1.0 / (1.0 / best[f"bare {n}"] + 1.0 / best[f"null {n}"])
-        print(f"| {n} | {env:,.0f} | {env * n:,.0f} | {1e6 / (env * n):.1f} | {floor:,.0f} "
-              f"| {floor / env:.1f}x |")
+        print(
+            f"| {n} | {env:,.0f} | {env * n:,.0f} | {1e6 / (env * n):.1f} | {floor:,.0f} "
+            f"| {floor / env:.1f}x |"
+        )
     if args.peers:
         print("\n| peer (8 agents unless named) | env steps/s |\n|---|---|")
         for name in PEERS:
@@ -254,15 +266,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"| {name} | {'not installed' if value <= 0 else f'{value:,.0f}'} |")
     split_n = 8 if 8 in args.robots else args.robots[0]
     split = cost_split(scenario(split_n), args.steps)
-    print(f"\nCost split at N = {split_n}, us per step: "
-          + ", ".join(f"{k} {v:.0f}" for k, v in split.items()))
+    print(
+        f"\nCost split at N = {split_n}, us per step: "
+        + ", ".join(f"{k} {v:.0f}" for k, v in split.items())
+    )
     print(f"reset of the default scenario costs {reset_cost_in_steps({}):.1f} steps")
     count = 8 if args.quick else 64
-    print(f"memory: {megabytes_per_instance({}, count):.2f} MB per instance "
-          f"({count} default instances in one process)")
+    print(
+        f"memory: {megabytes_per_instance({}, count):.2f} MB per instance "
+        f"({count} default instances in one process)"
+    )
     workers = 2
-    print(f"sweep: {episodes_per_second(args.episodes, workers):.2f} default episodes/s "
-          f"with {workers} processes")
+    print(
+        f"sweep: {episodes_per_second(args.episodes, workers):.2f} default episodes/s "
+        f"with {workers} processes"
+    )
     return 0
 
 
