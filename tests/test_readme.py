@@ -24,7 +24,7 @@ def test_generated_blocks_are_current():
 
 def test_readme_shows_the_hcp_table_and_diagram():
     text = (ROOT / "README.md").read_text(encoding="utf-8")
-    assert "| H14 | \\~{WAITING, BLOCKED} | R-isblocked | S-notblocked | - |" in text
+    assert "| H14 | \\~{WAITING, BLOCKED, HELPING} | R-isblocked | S-notblocked | - |" in text
     assert "```mermaid\nstateDiagram-v2\n" in text
 
 
