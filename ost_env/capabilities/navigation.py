@@ -306,9 +306,9 @@ def _navigate_python(
     slow = 3.0 * p.step_length
     to_speed = speed / slow
     scale = p.avoid_gain * speed
-    # _wall_repulsion's ``far * sign`` for the right and top walls, so both paths agree.
-    far_x = -(p.area_width - r)
-    far_y = -(p.area_height - r)
+    # Gap to the right (top) wall is (width - r) - x, computed as -x + far_x like the numpy path.
+    far_x = p.area_width - r
+    far_y = p.area_height - r
 
     xy = pos.tolist()
     # Discs (x, y, touch distance, id): robots are 0..n-1, object k is n + k.
@@ -421,8 +421,8 @@ def _wall_repulsion(
     # Gaps to the left, bottom, right and top walls, of the robot and of its goal.
     far = np.array([-r, -r, p.area_width - r, p.area_height - r])
     sign = np.array([1.0, 1.0, -1.0, -1.0])
-    gaps = np.concatenate((pos, pos), axis=1) * sign + far * sign
-    reach = np.concatenate((goal, goal), axis=1) * sign + far * sign
+    gaps = np.concatenate((pos, pos), axis=1) * sign + far
+    reach = np.concatenate((goal, goal), axis=1) * sign + far
     np.minimum(reach, p.avoid_range, out=reach)
     on = np.maximum(gaps, 0.0) < reach
     f = np.zeros_like(gaps)

@@ -164,3 +164,20 @@ def test_auto_picks_by_size_only() -> None:
         np.testing.assert_array_equal(auto, navigate(pos, goals, act, p, method=path, **kw))  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="method"):
         navigate(small[0], small[1], np.ones(8, bool), P, method="fast")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("method", ["python", "dense", "hash"])
+def test_every_wall_repels_a_robot_near_it(method):
+    """A robot 0.25 m from each wall, heading for a goal further from that wall and along it,
+    is pushed away from the wall: its away-from-wall speed exceeds the push-free one."""
+    p = PhysicsParams()
+    w, h = p.area_width, p.area_height
+    pos = np.array([[0.5, 10.0], [w - 0.5, 10.0], [10.0, 0.5], [10.0, h - 0.5]])
+    goals = np.array([[2.0, 15.0], [w - 2.0, 15.0], [15.0, 2.0], [15.0, h - 2.0]])
+    away = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+    active = np.ones(4, dtype=bool)
+    pushed = (navigate(pos, goals, active, p, method=method) * away).sum(axis=1)
+    free = (navigate(pos, goals, active, PhysicsParams(avoid_gain=0.0), method=method) * away).sum(
+        axis=1
+    )
+    assert (pushed > free + 0.05).all(), (pushed, free)
