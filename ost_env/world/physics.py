@@ -48,6 +48,12 @@ _OVERLAP_FIX_PER_SUBSTEP = 0.6
 _NO_COLLISION = pymunk.ShapeFilter(categories=0, mask=0)
 _FREE_ROBOT = pymunk.ShapeFilter()
 _STATE_FIELDS = pmb.BodyFields.POSITION | pmb.BodyFields.VELOCITY
+# Spare floats past the state records: pymunk grows (reallocs) an array it appends to once fewer
+# than three free slots remain, and it must never realloc the numpy memory lent to it.
+_STATE_SPARE = 16
+# Up to this many holders the carrying arithmetic runs on Python floats (about 1 us per holder);
+# beyond it the array path wins, whose ~30 numpy calls cost ~50 us whatever the count.
+_SCALAR_HOLDERS = 24
 
 
 _A = TypeVar("_A", bound=np.ndarray[Any, Any])
@@ -127,7 +133,15 @@ class World:
         self._cmd_rows = self._cmd.reshape(n + m + 1, 2)
         self._cmd_buf = pmb.Buffer()
         self._cmd_buf.set_float_buf(self._cmd)
+        # The state comes back into memory of ours, so reading it costs no conversion: pymunk
+        # appends from the start after clear() and, with spare room, never reallocates.
+        rows = n + m + 1
+        self._state = np.zeros(rows * 4 + _STATE_SPARE, dtype=np.float64)
         self._state_buf = pmb.Buffer()
+        self._state_buf.set_float_buf(self._state)
+        st = self._state[: rows * 4].reshape(rows, 4)
+        self._st_rob_pos, self._st_rob_vel = st[:n, 0:2], st[:n, 2:4]
+        self._st_obj_pos = st[n:-1, 0:2]
 
         self._rob_pos = starts
         self._rob_vel = np.zeros((n, 2), dtype=np.float64)
@@ -140,6 +154,23 @@ class World:
         self._holders: list[set[int]] = [set() for _ in range(m)]
         self._n_holding = 0
         self._delivered_now: list[int] = []
+        # Who carries what changes only on grasp, release and delivery; the step reuses this
+        # digest of it until one of them clears _plan_ok.
+        self._plan_ok = False
+        self._carried_ids: list[int] = []
+        self._pairs: list[tuple[int, int, float, float]] = []
+        self._carried_idx = np.zeros(0, dtype=np.intp)
+        self._carried_dst = np.zeros((0, 2), dtype=np.float64)
+        self._holder_idx = np.zeros(0, dtype=np.intp)
+        self._holder_obj = np.zeros(0, dtype=np.intp)
+        self._holder_off = np.zeros((0, 2), dtype=np.float64)
+        self._moving_ids: list[int] = []
+        # Rounding leaves the squared distance and hypot within ~1e-16 of exact, so outside a
+        # 1e-9 band around tol**2 the square decides as hypot would. Near float's range limits
+        # that no longer holds, and hypot decides every case.
+        tol = params.delivery_tolerance
+        band = (tol * tol * (1.0 - 1e-9), tol * tol * (1.0 + 1e-9))
+        self._tol2_band = band if 1e-100 < tol < 1e100 else (-1.0, math.inf)
         # Views made once: callers get the live buffers but cannot write into them.
         self._ro_rob_pos = _readonly(self._rob_pos)
         self._ro_rob_vel = _readonly(self._rob_vel)
@@ -150,6 +181,7 @@ class World:
         self._ro_status = _readonly(self._status)
         self._ro_moving = _readonly(self._moving)
         self._ro_held = _readonly(self._held)
+        self._check_state_buffer()
 
     # ----------------------------------------------------------------- construction helpers
     def _add_walls(self, w: float, h: float) -> None:
@@ -171,6 +203,20 @@ class World:
                 "pymunk.batch does not iterate bodies in insertion order in this pymunk version; "
                 "World's batched state exchange relies on it"
             )
+
+    def _check_state_buffer(self) -> None:
+        self._state_buf.clear()
+        pmb.get_space_bodies(self.space, _STATE_FIELDS, self._state_buf)
+        got = np.frombuffer(self._state_buf.float_buf(), dtype=np.float64)
+        if got.ctypes.data != self._state.ctypes.data or len(got) + _STATE_SPARE != len(
+            self._state
+        ):
+            raise RuntimeError(
+                "pymunk.batch did not append the body states into the buffer lent to it; "
+                "World's state read relies on it"
+            )
+        if not np.array_equal(self._st_rob_pos, self._rob_pos):
+            raise RuntimeError("pymunk.batch does not lay out the state as position, velocity")
 
     # ----------------------------------------------------------------- read-only state
     @property
@@ -287,6 +333,7 @@ class World:
         self._n_holding += 1
         self._robot_shapes[i].filter = pymunk.ShapeFilter(group=j + 1)
         self._update_status(j)
+        self._plan_ok = False
 
     def release(self, robot: int) -> None:
         """Let go of whatever ``robot`` holds (nothing happens if it holds nothing)."""
@@ -299,6 +346,7 @@ class World:
         self._n_holding -= 1
         self._robot_shapes[i].filter = _FREE_ROBOT
         self._update_status(j)
+        self._plan_ok = False
         if self._status[j] != CARRIED:
             # Stop it now: with no holders left, _command_carriers may not run to zero it.
             self._cmd_rows[self._n + j] = 0.0
@@ -320,78 +368,165 @@ class World:
         v = np.asarray(desired_velocities, dtype=np.float64)
         if v.shape != (self._n, 2):
             raise ValueError(f"desired_velocities must have shape {(self._n, 2)}, got {v.shape}")
-        # hypot neither overflows nor warns; NaN or inf anywhere makes the max non-finite.
+        # hypot neither overflows nor warns, so NaN or inf anywhere leaves a non-finite speed.
         spd = np.hypot(v[:, 0], v[:, 1], out=self._spd)
-        top = float(spd.max())
-        if not math.isfinite(top):
+        speeds = spd.tolist()
+        # Speeds are >= 0 or NaN, so a finite sum proves them all finite; only a sum that
+        # overflowed needs the one-by-one look. max() below would miss a NaN not in front.
+        if not math.isfinite(sum(speeds)) and not all(map(math.isfinite, speeds)):
             raise ValueError("desired_velocities must be finite")
         rob_cmd = self._cmd_rows[: self._n]
         rob_cmd[:] = v
-        if top > p.speed:
+        if max(speeds) > p.speed:
             fast = spd > p.speed
             rob_cmd[fast] *= (p.speed / spd[fast])[:, None]
         self._delivered_now.clear()
         if self._n_holding:
-            self._command_carriers(rob_cmd)
-        else:
-            self._moving[:] = False
+            if not self._plan_ok:
+                self._make_plan()
+            if len(self._pairs) <= _SCALAR_HOLDERS:
+                self._command_carriers_scalar()
+            else:
+                self._command_carriers_array(rob_cmd)
+        elif self._moving_ids:
+            self._set_moving([])
         pmb.set_space_bodies(self.space, pmb.BodyFields.VELOCITY, self._cmd_buf)
         sub = p.substep_dt
         for _ in range(p.substeps):
             self.space.step(sub)
         self._read_state()
-        if self._n_holding:
+        # Only a moving object can arrive, and only a held one moves.
+        if self._moving_ids:
             self._check_deliveries()
 
-    def _command_carriers(self, rob_cmd: NDArray[np.float64]) -> None:
+    def _make_plan(self) -> None:
+        carried = np.flatnonzero(self._status == CARRIED)
+        holders = np.flatnonzero(self._held >= 0)
+        objs = self._held[holders].astype(np.intp)
+        off = self._offset[holders]
+        self._carried_ids = carried.tolist()
+        self._pairs = list(
+            zip(
+                holders.tolist(), objs.tolist(), off[:, 0].tolist(), off[:, 1].tolist(), strict=True
+            )
+        )
+        self._carried_idx, self._carried_dst = carried, self._obj_dst[carried]
+        self._holder_idx, self._holder_obj, self._holder_off = holders, objs, off
+        self._plan_ok = True
+
+    def _set_moving(self, ids: list[int]) -> None:
+        if ids != self._moving_ids:
+            mv = self._moving
+            for j in self._moving_ids:
+                mv[j] = False
+            for j in ids:
+                mv[j] = True
+            self._moving_ids = ids
+
+    def _command_carriers_scalar(self) -> None:
+        # The same float64 operations, in the same order, as _command_carriers_array, so both
+        # give bit-identical commands; Python floats only skip numpy's per-call overhead.
+        p = self.params
+        dt, n, cmd = p.dt, self._n, self._cmd
+        pos, rob = self._obj_pos, self._rob_pos
+        obj_vel: dict[int, tuple[float, float]] = {}
+        moving: list[int] = []
+        carried = self._carried_ids
+        if carried:
+            dst = self._obj_dst
+            dxs = [dst.item(j, 0) - pos.item(j, 0) for j in carried]
+            dys = [dst.item(j, 1) - pos.item(j, 1) for j in carried]
+            # libm's hypot, as the array path uses: math.hypot differs in the last bit at times.
+            dists: list[float] = np.hypot(dxs, dys).tolist()
+            reach = p.carry_speed * dt
+            for j, dx, dy, dist in zip(carried, dxs, dys, dists, strict=True):
+                # Shorten the last stride to land on the destination: never overshoot it.
+                stride = dist if dist < reach else reach
+                scale = stride / (dist * dt) if dist > 0 else 0.0
+                vx, vy = dx * scale, dy * scale
+                cmd[2 * (n + j)], cmd[2 * (n + j) + 1] = vx, vy
+                obj_vel[j] = (vx, vy)
+                if vx != 0.0 or vy != 0.0:
+                    moving.append(j)
+        speed = p.speed
+        top2 = speed * speed
+        rest = (0.0, 0.0)
+        for i, j, ox, oy in self._pairs:
+            cx = (pos.item(j, 0) + ox - rob.item(i, 0)) / dt
+            cy = (pos.item(j, 1) + oy - rob.item(i, 1)) / dt
+            c2 = cx * cx + cy * cy
+            if c2 > top2:
+                f = speed / math.sqrt(c2)
+                cx, cy = cx * f, cy * f
+            vx, vy = obj_vel.get(j, rest)
+            cmd[2 * i], cmd[2 * i + 1] = vx + cx, vy + cy
+        self._set_moving(moving)
+
+    def _command_carriers_array(self, rob_cmd: NDArray[np.float64]) -> None:
         p = self.params
         obj_cmd = self._cmd_rows[self._n : self._n + self._m]
         obj_cmd[:] = 0.0
-        carried = np.flatnonzero(self._status == CARRIED)
+        carried = self._carried_idx
         if len(carried):
-            d = self._obj_dst[carried] - self._obj_pos[carried]
+            d = self._carried_dst - self._obj_pos[carried]
             dist = np.hypot(d[:, 0], d[:, 1])
             # Shorten the last stride to land on the destination: never overshoot it.
             stride = np.minimum(p.carry_speed * p.dt, dist)
             scale = np.zeros_like(dist)
             np.divide(stride, dist * p.dt, out=scale, where=dist > 0)
             obj_cmd[carried] = d * scale[:, None]
-        holders = np.flatnonzero(self._held >= 0)
-        objs = self._held[holders]
+        holders, objs = self._holder_idx, self._holder_obj
         # Ride with the object, plus whatever closes the gap to the grasp offset in one tick,
         # capped at top speed so a blocked holder cannot be flung.
-        err = self._obj_pos[objs] + self._offset[holders] - self._rob_pos[holders]
+        err = self._obj_pos[objs] + self._holder_off - self._rob_pos[holders]
         corr = err / p.dt
         c2 = (corr * corr).sum(axis=1)
         big = c2 > p.speed * p.speed
         if big.any():
             corr[big] *= (p.speed / np.sqrt(c2[big]))[:, None]
         rob_cmd[holders] = obj_cmd[objs] + corr
-        self._moving[:] = (obj_cmd != 0.0).any(axis=1)
+        # Only carried rows can be non-zero: every other object's row is zeroed when it stops.
+        moving = carried[(obj_cmd[carried] != 0.0).any(axis=1)]
+        self._moving[:] = False
+        self._moving[moving] = True
+        self._moving_ids = moving.tolist()
 
     def _read_state(self) -> None:
-        buf = self._state_buf
-        buf.clear()
-        pmb.get_space_bodies(self.space, _STATE_FIELDS, buf)
-        st = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, 4)
-        n = self._n
-        self._rob_pos[:] = st[:n, 0:2]
-        self._rob_vel[:] = st[:n, 2:4]
+        self._state_buf.clear()
+        pmb.get_space_bodies(self.space, _STATE_FIELDS, self._state_buf)
+        np.copyto(self._rob_pos, self._st_rob_pos)
+        np.copyto(self._rob_vel, self._st_rob_vel)
         if self._n_holding:
             # Objects move only while held, so their rows are stale-proof otherwise.
-            self._obj_pos[:] = st[n : n + self._m, 0:2]
+            np.copyto(self._obj_pos, self._st_obj_pos)
 
     def _check_deliveries(self) -> None:
-        moving = np.flatnonzero(self._moving)
-        if not len(moving):
-            return
-        d = self._obj_dst[moving] - self._obj_pos[moving]
-        done = moving[np.hypot(d[:, 0], d[:, 1]) <= self.params.delivery_tolerance]
-        for j in done.tolist():
+        ids = self._moving_ids
+        pos, dst = self._obj_pos, self._obj_dst
+        done: list[int]
+        if len(ids) <= _SCALAR_HOLDERS:
+            lo, hi = self._tol2_band
+            done = []
+            for j in ids:
+                dx, dy = dst.item(j, 0) - pos.item(j, 0), dst.item(j, 1) - pos.item(j, 1)
+                d2 = dx * dx + dy * dy
+                # Outside a thin band around the tolerance the squared distance decides as hypot
+                # would; inside it hypot itself decides, so the outcome is hypot's to the bit.
+                if d2 <= lo or (
+                    d2 < hi and float(np.hypot(dx, dy)) <= self.params.delivery_tolerance
+                ):
+                    done.append(j)
+        else:
+            moving = np.array(ids, dtype=np.intp)
+            d = dst[moving] - pos[moving]
+            done = moving[np.hypot(d[:, 0], d[:, 1]) <= self.params.delivery_tolerance].tolist()
+        for j in done:
             self._status[j] = DELIVERED
             self._obj_shapes[j].filter = _NO_COLLISION
             self._cmd_rows[self._n + j] = 0.0
             self._delivered_now.append(j)
+        if done:
+            self._plan_ok = False
 
     # ----------------------------------------------------------------- id checks
     def _robot_id(self, robot: int) -> int:
