@@ -54,6 +54,8 @@ _STATE_SPARE = 16
 # Up to this many holders the carrying arithmetic runs on Python floats (about 1 us per holder);
 # beyond it the array path wins, whose ~30 numpy calls cost ~50 us whatever the count.
 _SCALAR_HOLDERS = 24
+# Up to this many robots the speed check and clipping run on Python floats as well.
+_SCALAR_ROBOTS = 32
 
 
 _A = TypeVar("_A", bound=np.ndarray[Any, Any])
@@ -157,13 +159,18 @@ class World:
         # Who carries what changes only on grasp, release and delivery; the step reuses this
         # digest of it until one of them clears _plan_ok.
         self._plan_ok = False
-        self._carried_ids: list[int] = []
-        self._pairs: list[tuple[int, int, float, float]] = []
-        self._carried_idx = np.zeros(0, dtype=np.intp)
-        self._carried_dst = np.zeros((0, 2), dtype=np.float64)
-        self._holder_idx = np.zeros(0, dtype=np.intp)
-        self._holder_obj = np.zeros(0, dtype=np.intp)
-        self._holder_off = np.zeros((0, 2), dtype=np.float64)
+        # Scalar path: (cmd index, object, destination x, y, slot) per carried object and
+        # (cmd index, object, offset x, y, robot slot, object slot) per holder, where a slot
+        # indexes the x, y pairs that _plan_xy gathers from the state table.
+        self._carried_plan: list[tuple[int, int, float, float, int]] = []
+        self._pairs: list[tuple[int, int, float, float, int, int]] = []
+        self._plan_xy = np.zeros(0, dtype=np.intp)
+        # Array path: the same digest as index and coordinate vectors (see _make_plan).
+        none, empty = np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.float64)
+        self._plan_x, self._plan_y, self._carried_idx = none, none, none
+        self._cmd_carried_x, self._cmd_holder_x, self._cmd_held_x = none, none, none
+        self._carried_dst_x, self._carried_dst_y = empty, empty
+        self._holder_off_x, self._holder_off_y = empty, empty
         self._moving_ids: list[int] = []
         # Rounding leaves the squared distance and hypot within ~1e-16 of exact, so outside a
         # 1e-9 band around tol**2 the square decides as hypot would. Near float's range limits
@@ -370,16 +377,21 @@ class World:
             raise ValueError(f"desired_velocities must have shape {(self._n, 2)}, got {v.shape}")
         # hypot neither overflows nor warns, so NaN or inf anywhere leaves a non-finite speed.
         spd = np.hypot(v[:, 0], v[:, 1], out=self._spd)
-        speeds = spd.tolist()
-        # Speeds are >= 0 or NaN, so a finite sum proves them all finite; only a sum that
-        # overflowed needs the one-by-one look. max() below would miss a NaN not in front.
-        if not math.isfinite(sum(speeds)) and not all(map(math.isfinite, speeds)):
-            raise ValueError("desired_velocities must be finite")
+        if self._n <= _SCALAR_ROBOTS:
+            speeds = spd.tolist()
+            # Speeds are >= 0 or NaN, so a finite sum proves them all finite; only a sum that
+            # overflowed needs the one-by-one look. max() below would miss a NaN not in front.
+            if not math.isfinite(sum(speeds)) and not all(map(math.isfinite, speeds)):
+                raise ValueError("desired_velocities must be finite")
+            top = max(speeds)
+        else:
+            top = float(spd.max())
+            if not math.isfinite(top):
+                raise ValueError("desired_velocities must be finite")
         rob_cmd = self._cmd_rows[: self._n]
         rob_cmd[:] = v
-        if max(speeds) > p.speed:
-            fast = spd > p.speed
-            rob_cmd[fast] *= (p.speed / spd[fast])[:, None]
+        if top > p.speed:
+            self._clip(spd)
         self._delivered_now.clear()
         if self._n_holding:
             if not self._plan_ok:
@@ -387,7 +399,7 @@ class World:
             if len(self._pairs) <= _SCALAR_HOLDERS:
                 self._command_carriers_scalar()
             else:
-                self._command_carriers_array(rob_cmd)
+                self._command_carriers_array()
         elif self._moving_ids:
             self._set_moving([])
         pmb.set_space_bodies(self.space, pmb.BodyFields.VELOCITY, self._cmd_buf)
@@ -399,19 +411,47 @@ class World:
         if self._moving_ids:
             self._check_deliveries()
 
+    def _clip(self, spd: NDArray[np.float64]) -> None:
+        speed, cmd = self.params.speed, self._cmd
+        fast = np.flatnonzero(spd > speed)
+        if len(fast) <= _SCALAR_ROBOTS:
+            # Navigation leaves a few speeds a rounding above the top: scale those one by one.
+            for i in fast.tolist():
+                f = speed / spd.item(i)
+                cmd[2 * i], cmd[2 * i + 1] = cmd.item(2 * i) * f, cmd.item(2 * i + 1) * f
+        else:
+            rob_cmd = self._cmd_rows[: self._n]
+            rob_cmd[fast] *= (speed / spd[fast])[:, None]
+
     def _make_plan(self) -> None:
+        n = self._n
         carried = np.flatnonzero(self._status == CARRIED)
         holders = np.flatnonzero(self._held >= 0)
         objs = self._held[holders].astype(np.intp)
         off = self._offset[holders]
-        self._carried_ids = carried.tolist()
+        dst = self._obj_dst[carried]
+        nc, nh = len(carried), len(holders)
+        c, h = carried.tolist(), holders.tolist()
+        self._carried_plan = list(
+            zip([2 * (n + j) for j in c], c, dst[:, 0].tolist(), dst[:, 1].tolist(),
+                range(0, 2 * nc, 2), strict=True)
+        )  # fmt: skip
         self._pairs = list(
-            zip(
-                holders.tolist(), objs.tolist(), off[:, 0].tolist(), off[:, 1].tolist(), strict=True
-            )
-        )
-        self._carried_idx, self._carried_dst = carried, self._obj_dst[carried]
-        self._holder_idx, self._holder_obj, self._holder_off = holders, objs, off
+            zip([2 * i for i in h], objs.tolist(), off[:, 0].tolist(), off[:, 1].tolist(),
+                range(2 * nc, 2 * (nc + nh), 2), range(2 * (nc + nh), 2 * (nc + 2 * nh), 2),
+                strict=True)
+        )  # fmt: skip
+        # State-table index of the x of each body the carrying reads: carried objects, then
+        # holders, then the objects they hold; y follows its x.
+        px = 4 * np.concatenate([n + carried, holders, n + objs])
+        self._plan_x, self._plan_y = px, px + 1
+        self._plan_xy = np.stack([px, px + 1], axis=1).ravel()
+        self._carried_idx = carried
+        self._carried_dst_x, self._carried_dst_y = dst[:, 0].copy(), dst[:, 1].copy()
+        self._holder_off_x, self._holder_off_y = off[:, 0].copy(), off[:, 1].copy()
+        # Command-buffer index of the x of carried objects, holders and the holders' objects.
+        self._cmd_carried_x, self._cmd_holder_x = 2 * (n + carried), 2 * holders
+        self._cmd_held_x = 2 * (n + objs)
         self._plan_ok = True
 
     def _set_moving(self, ids: list[int]) -> None:
@@ -425,68 +465,79 @@ class World:
 
     def _command_carriers_scalar(self) -> None:
         # The same float64 operations, in the same order, as _command_carriers_array, so both
-        # give bit-identical commands; Python floats only skip numpy's per-call overhead.
+        # give bit-identical commands; Python floats only skip numpy's per-call overhead. The
+        # state table holds exactly the positions that _read_state copied out.
         p = self.params
-        dt, n, cmd = p.dt, self._n, self._cmd
-        pos, rob = self._obj_pos, self._rob_pos
+        dt, cmd = p.dt, self._cmd
+        xy: list[float] = self._state[self._plan_xy].tolist()
         obj_vel: dict[int, tuple[float, float]] = {}
         moving: list[int] = []
-        carried = self._carried_ids
+        carried = self._carried_plan
         if carried:
-            dst = self._obj_dst
-            dxs = [dst.item(j, 0) - pos.item(j, 0) for j in carried]
-            dys = [dst.item(j, 1) - pos.item(j, 1) for j in carried]
+            dxs = [tx - xy[s] for _, _, tx, _, s in carried]
+            dys = [ty - xy[s + 1] for _, _, _, ty, s in carried]
             # libm's hypot, as the array path uses: math.hypot differs in the last bit at times.
             dists: list[float] = np.hypot(dxs, dys).tolist()
             reach = p.carry_speed * dt
-            for j, dx, dy, dist in zip(carried, dxs, dys, dists, strict=True):
+            for (c, j, _, _, _), dx, dy, dist in zip(carried, dxs, dys, dists, strict=True):
                 # Shorten the last stride to land on the destination: never overshoot it.
                 stride = dist if dist < reach else reach
                 scale = stride / (dist * dt) if dist > 0 else 0.0
                 vx, vy = dx * scale, dy * scale
-                cmd[2 * (n + j)], cmd[2 * (n + j) + 1] = vx, vy
+                cmd[c], cmd[c + 1] = vx, vy
                 obj_vel[j] = (vx, vy)
                 if vx != 0.0 or vy != 0.0:
                     moving.append(j)
         speed = p.speed
         top2 = speed * speed
         rest = (0.0, 0.0)
-        for i, j, ox, oy in self._pairs:
-            cx = (pos.item(j, 0) + ox - rob.item(i, 0)) / dt
-            cy = (pos.item(j, 1) + oy - rob.item(i, 1)) / dt
+        for c, j, ox, oy, a, b in self._pairs:
+            # Ride with the object, plus whatever closes the gap to the grasp offset in one
+            # tick, capped at top speed so a blocked holder cannot be flung.
+            cx = (xy[b] + ox - xy[a]) / dt
+            cy = (xy[b + 1] + oy - xy[a + 1]) / dt
             c2 = cx * cx + cy * cy
             if c2 > top2:
                 f = speed / math.sqrt(c2)
                 cx, cy = cx * f, cy * f
             vx, vy = obj_vel.get(j, rest)
-            cmd[2 * i], cmd[2 * i + 1] = vx + cx, vy + cy
+            cmd[c], cmd[c + 1] = vx + cx, vy + cy
         self._set_moving(moving)
 
-    def _command_carriers_array(self, rob_cmd: NDArray[np.float64]) -> None:
+    def _command_carriers_array(self) -> None:
+        # Coordinates travel as separate x and y vectors gathered by flat index: numpy's 2-D
+        # fancy indexing and its short-axis reductions cost several times more.
         p = self.params
-        obj_cmd = self._cmd_rows[self._n : self._n + self._m]
-        obj_cmd[:] = 0.0
+        n, cmd, dt = self._n, self._cmd, p.dt
+        xs, ys = self._state.take(self._plan_x), self._state.take(self._plan_y)
         carried = self._carried_idx
-        if len(carried):
-            d = self._carried_dst - self._obj_pos[carried]
-            dist = np.hypot(d[:, 0], d[:, 1])
+        nc, nh = len(carried), len(self._pairs)
+        cmd[2 * n : 2 * (n + self._m)] = 0.0
+        moving = carried
+        if nc:
+            dx, dy = self._carried_dst_x - xs[:nc], self._carried_dst_y - ys[:nc]
+            dist = np.hypot(dx, dy)
             # Shorten the last stride to land on the destination: never overshoot it.
-            stride = np.minimum(p.carry_speed * p.dt, dist)
-            scale = np.zeros_like(dist)
-            np.divide(stride, dist * p.dt, out=scale, where=dist > 0)
-            obj_cmd[carried] = d * scale[:, None]
-        holders, objs = self._holder_idx, self._holder_obj
+            stride = np.minimum(p.carry_speed * dt, dist)
+            scale = np.zeros(nc, dtype=np.float64)
+            np.divide(stride, dist * dt, out=scale, where=dist > 0)
+            vx, vy = dx * scale, dy * scale
+            cx_idx = self._cmd_carried_x
+            cmd[cx_idx], cmd[cx_idx + 1] = vx, vy
+            moving = carried[(vx != 0.0) | (vy != 0.0)]
         # Ride with the object, plus whatever closes the gap to the grasp offset in one tick,
         # capped at top speed so a blocked holder cannot be flung.
-        err = self._obj_pos[objs] + self._holder_off - self._rob_pos[holders]
-        corr = err / p.dt
-        c2 = (corr * corr).sum(axis=1)
+        cx = (xs[nc + nh :] + self._holder_off_x - xs[nc : nc + nh]) / dt
+        cy = (ys[nc + nh :] + self._holder_off_y - ys[nc : nc + nh]) / dt
+        c2 = cx * cx + cy * cy
         big = c2 > p.speed * p.speed
         if big.any():
-            corr[big] *= (p.speed / np.sqrt(c2[big]))[:, None]
-        rob_cmd[holders] = obj_cmd[objs] + corr
-        # Only carried rows can be non-zero: every other object's row is zeroed when it stops.
-        moving = carried[(obj_cmd[carried] != 0.0).any(axis=1)]
+            f = p.speed / np.sqrt(c2[big])
+            cx[big] *= f
+            cy[big] *= f
+        hx, ox = self._cmd_holder_x, self._cmd_held_x
+        cmd[hx] = cmd.take(ox) + cx
+        cmd[hx + 1] = cmd.take(ox + 1) + cy
         self._moving[:] = False
         self._moving[moving] = True
         self._moving_ids = moving.tolist()
@@ -503,6 +554,7 @@ class World:
     def _check_deliveries(self) -> None:
         ids = self._moving_ids
         pos, dst = self._obj_pos, self._obj_dst
+        tol = self.params.delivery_tolerance
         done: list[int]
         if len(ids) <= _SCALAR_HOLDERS:
             lo, hi = self._tol2_band
@@ -510,16 +562,15 @@ class World:
             for j in ids:
                 dx, dy = dst.item(j, 0) - pos.item(j, 0), dst.item(j, 1) - pos.item(j, 1)
                 d2 = dx * dx + dy * dy
-                # Outside a thin band around the tolerance the squared distance decides as hypot
-                # would; inside it hypot itself decides, so the outcome is hypot's to the bit.
-                if d2 <= lo or (
-                    d2 < hi and float(np.hypot(dx, dy)) <= self.params.delivery_tolerance
-                ):
+                # Outside a thin band around the tolerance the squared distance decides as
+                # hypot would; inside it hypot itself decides, so the outcome is hypot's.
+                if d2 <= lo or (d2 < hi and float(np.hypot(dx, dy)) <= tol):
                     done.append(j)
         else:
-            moving = np.array(ids, dtype=np.intp)
-            d = dst[moving] - pos[moving]
-            done = moving[np.hypot(d[:, 0], d[:, 1]) <= self.params.delivery_tolerance].tolist()
+            fx = 2 * np.array(ids, dtype=np.intp)
+            pf, df = pos.reshape(-1), dst.reshape(-1)
+            dist = np.hypot(df.take(fx) - pf.take(fx), df.take(fx + 1) - pf.take(fx + 1))
+            done = [j for j, ok in zip(ids, (dist <= tol).tolist(), strict=True) if ok]
         for j in done:
             self._status[j] = DELIVERED
             self._obj_shapes[j].filter = _NO_COLLISION
