@@ -15,6 +15,7 @@ from ost_env.world import (
     World,
     generate_objects,
     partition,
+    physics,
     robot_starts,
 )
 
@@ -236,3 +237,101 @@ def test_invariants_hold_in_busy_scene() -> None:
     d = np.hypot(*(w.robot_positions[:, None] - w.robot_positions[None]).transpose(2, 0, 1))
     np.fill_diagonal(d, np.inf)
     assert d.min() >= 2 * P.robot_radius - 1e-2
+
+
+def test_finite_check_sees_nan_anywhere_and_accepts_huge_finite_commands(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    for scalar in (True, False):
+        # Both the Python-float check (few robots) and the array check (many robots).
+        monkeypatch.setattr(physics, "_SCALAR_ROBOTS", 10**9 if scalar else -1)
+        w = _two_helpers()
+        before = w.robot_positions.copy()
+        with pytest.raises(ValueError, match="finite"):
+            w.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
+        with pytest.raises(ValueError, match="finite"):
+            w.step(np.array([[0.0, 0.0], [0.0, -np.inf]]))
+        np.testing.assert_array_equal(w.robot_positions, before)
+        # Speeds whose sum overflows are still finite: clipped to top speed, not rejected.
+        w.step(np.array([[-1e308, 0.0], [0.0, 1e308]]))
+        np.testing.assert_allclose(w.robot_positions - before, [[-0.1, 0.0], [0.0, 0.1]])
+
+
+def _scripted_run(n: int, m: int, seed: int, ticks: int, replan: bool) -> list[tuple[object, ...]]:
+    """A scene with many grasps, releases and deliveries; every public array after every tick.
+
+    With ``replan`` the carry plan is thrown away before each step, as if nothing were cached.
+    """
+    side = 20.0 * (n / 8) ** 0.5
+    p = PhysicsParams(area_width=side, area_height=side)
+    starts = robot_starts(p, partition(n, side, side))
+    w = World(p, starts, generate_objects(np.random.default_rng(seed), m, 3, p, starts))
+    rng = np.random.default_rng(seed + 100)
+    snaps: list[tuple[object, ...]] = []
+    for _ in range(ticks):
+        pos, opos = w.robot_positions, w.object_positions
+        v = np.zeros((n, 2))
+        for i in range(n):
+            if w.holding(i) is not None:
+                if rng.random() < 0.01:
+                    w.release(i)
+                continue
+            d = opos - pos[i]
+            dist = np.hypot(d[:, 0], d[:, 1])
+            dist[w.object_status == DELIVERED] = np.inf
+            j = int(np.argmin(dist))
+            if w.can_grasp(i, j) and rng.random() < 0.5:
+                w.grasp(i, j)
+            elif np.isfinite(dist[j]):
+                # Some commands a rounding or more above top speed, to be clipped.
+                v[i] = d[j] / max(dist[j], 1e-9) * rng.choice([0.5, 1.0, 1.0 + 1e-16, 1.3])
+        if replan:
+            w._plan_ok = False  # white-box: defeat the cache
+        w.step(v)
+        snaps.append((w.robot_positions.tobytes(), w.robot_velocities.tobytes(),
+                      w.object_positions.tobytes(), w.object_status.tobytes(),
+                      w.object_moving.tobytes(), w.robot_holding.tobytes(),
+                      tuple(w.delivered_this_step)))  # fmt: skip
+    assert (w.object_status == DELIVERED).any() and (w.robot_holding >= 0).sum() >= n // 2
+    return snaps
+
+
+@pytest.mark.parametrize(("n", "m", "ticks"), [(8, 16, 800), (40, 80, 400)])
+def test_cached_plan_and_both_carry_paths_agree_bit_for_bit(
+    monkeypatch: pytest.MonkeyPatch, n: int, m: int, ticks: int
+) -> None:
+    ref = _scripted_run(n, m, 0, ticks, replan=True)
+    assert _scripted_run(n, m, 0, ticks, replan=False) == ref
+    # The Python-float and the array implementations of carrying, clipping and delivery.
+    for limit in (-1, 10**9):
+        monkeypatch.setattr(physics, "_SCALAR_HOLDERS", limit)
+        monkeypatch.setattr(physics, "_SCALAR_ROBOTS", limit)
+        assert _scripted_run(n, m, 0, ticks, replan=False) == ref
+
+
+def test_plan_follows_grasp_release_and_delivery() -> None:
+    w = _two_helpers()
+    w.grasp(0, 0)
+    w.step(np.zeros((2, 2)))
+    assert not w.object_moving[0]
+    w.grasp(1, 0)
+    w.step(np.zeros((2, 2)))
+    assert w.object_moving[0] and w.object_positions[0, 0] > 5.0
+    w.release(1)
+    x = float(w.object_positions[0, 0])
+    w.step(np.zeros((2, 2)))
+    assert not w.object_moving[0] and w.object_positions[0, 0] == x
+    # The holder that stayed rides no more: it keeps its offset to the resting object.
+    w.grasp(1, 0)
+    while w.object_status[0] != DELIVERED:
+        w.step(np.zeros((2, 2)))
+        assert w.object_moving[0]
+    assert w.delivered_this_step == [0]
+    final = w.object_positions.copy()
+    w.step(np.zeros((2, 2)))
+    assert not w.object_moving[0] and w.delivered_this_step == []
+    np.testing.assert_array_equal(w.object_positions, final)
+    w.release(0)
+    w.release(1)
+    w.step(np.array([[0.0, 1.0], [0.0, 0.0]]))
+    assert not w.object_moving.any() and w.robot_positions[0, 1] > 5.0
