@@ -58,6 +58,7 @@ _SCALAR_HOLDERS = 24
 _SCALAR_ROBOTS = 32
 
 
+_INT = (int, np.integer)
 _A = TypeVar("_A", bound=np.ndarray[Any, Any])
 
 
@@ -292,7 +293,7 @@ class World:
 
     def holding(self, robot: int) -> int | None:
         """Object that ``robot`` holds, or None."""
-        j = int(self._held[self._robot_id(robot)])
+        j: int = self._held.item(self._robot_id(robot))
         return None if j < 0 else j
 
     def all_inside(self, tol: float | None = None) -> bool:
@@ -318,11 +319,13 @@ class World:
         A DELIVERED object cannot be grasped; extra robots beyond ``n_required`` may grasp.
         """
         i, j = self._robot_id(robot), self._obj_id(obj)
-        if self._held[i] >= 0 or self._status[j] == DELIVERED:
+        if self._held.item(i) >= 0 or self._status.item(j) == DELIVERED:
             return False
-        d = self._rob_pos[i] - self._obj_pos[j]
-        gap = math.hypot(float(d[0]), float(d[1])) - self.params.robot_radius - self._obj_r[j]
-        return bool(gap <= self.params.grasp_margin)
+        # Python floats: behaviour modules ask this for many robots every tick.
+        rob, pos = self._rob_pos, self._obj_pos
+        dx, dy = rob.item(i, 0) - pos.item(j, 0), rob.item(i, 1) - pos.item(j, 1)
+        gap = math.hypot(dx, dy) - self.params.robot_radius - self._obj_r.item(j)
+        return gap <= self.params.grasp_margin
 
     def grasp(self, robot: int, obj: int) -> None:
         """Attach ``robot`` to ``obj`` at its present offset; ValueError if not allowed."""
@@ -581,14 +584,14 @@ class World:
 
     # ----------------------------------------------------------------- id checks
     def _robot_id(self, robot: int) -> int:
-        if isinstance(robot, bool) or not isinstance(robot, int | np.integer):
+        if isinstance(robot, bool) or not isinstance(robot, _INT):
             raise ValueError(f"robot id must be an int, got {robot!r}")
         if not 0 <= robot < self._n:
             raise ValueError(f"robot id must be in 0..{self._n - 1}, got {robot!r}")
         return int(robot)
 
     def _obj_id(self, obj: int) -> int:
-        if isinstance(obj, bool) or not isinstance(obj, int | np.integer):
+        if isinstance(obj, bool) or not isinstance(obj, _INT):
             raise ValueError(f"object id must be an int, got {obj!r}")
         if not 0 <= obj < self._m:
             raise ValueError(f"object id must be in 0..{self._m - 1}, got {obj!r}")
