@@ -11,7 +11,10 @@ colliding. The World knows nothing of protocols, messages or agents; it needs no
 Velocities go in and states come out through ``pymunk.batch``, one C call each per tick, because
 per-body property access (~1.6 us each) would dominate the tick. Bodies are never removed from the
 space (a delivered object only loses its collisions), so pymunk's body order, which the batch API
-follows, stays the insertion order checked at construction.
+follows, stays the insertion order checked at construction. Who holds and carries what changes
+only on grasp, release and delivery, so the step keeps a digest of it (the carry plan) and, with
+few holders, does the carrying arithmetic on Python floats: at small N numpy's per-call overhead,
+not arithmetic, is the cost. Either path performs the same float64 operations in the same order.
 """
 
 from __future__ import annotations
