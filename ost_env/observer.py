@@ -58,7 +58,7 @@ class Observer:
         sensed_ids = seen.indices.tolist()
         object_xy = world.object_positions.tolist() if sensed_ids else []
         object_n = world.object_n.tolist() if sensed_ids else []
-        rows = []
+        flat: list[float] = []
         for r, agent in enumerate(agents):
             row = [0.0] * size
             x, y = positions[r]
@@ -93,10 +93,11 @@ class Observer:
                 self._deferred(row, agent, x, y, width, height)
             row[c_holding] = 1.0 if holding[r] >= 0 else 0.0
             row[c_progress] = passed[r] / max(lanes[r], 1)
-            rows.append(row)
-        out = np.array(rows, dtype=np.float64).reshape(len(agents), size)
-        np.clip(out, self.layout.low, self.layout.high, out=out)
-        return out.astype(np.float32)
+            flat.extend(row)
+        # Rounding to float32 first and clipping after gives the same values as clipping in
+        # float64 first: the bounds are exact in float32 and rounding is monotonic.
+        out = np.array(flat, dtype=np.float32).reshape(len(agents), size)
+        return np.clip(out, self.layout.low, self.layout.high, out=out)
 
     def _deferred(
         self, row: list[float], agent: Agent, x: float, y: float, width: float, height: float

@@ -8,6 +8,7 @@ the same candidate pairs, so switching paths never changes a result.
 
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass
 from itertools import pairwise
 from typing import Literal
@@ -185,20 +186,31 @@ def _within_python(
     reach: NDArray[np.float64],
     keep: NDArray[np.bool_],
 ) -> Neighbours:
-    points = [
-        (k, x, y, r * r)
+    # Objects sorted by x: each robot tests only those within the largest reach along x (a
+    # superset of its hits), then the same exact comparison as the dense path.
+    points = sorted(
+        (x, k, y, r * r)
         for k, ((x, y), r, ok) in enumerate(
             zip(obj.tolist(), reach.tolist(), keep.tolist(), strict=True)
         )
         if ok
-    ]
+    )
+    xs = [pt[0] for pt in points]
+    widest = float(reach.max()) if len(reach) else 0.0
     indptr = [0]
     indices: list[int] = []
     for px, py in pos.tolist():
-        for k, x, y, rr in points:
-            dx, dy = px - x, py - y
-            if dx * dx + dy * dy <= rr:
-                indices.append(k)
+        lo = bisect_left(xs, px - widest)
+        hi = bisect_right(xs, px + widest, lo)
+        if hi > lo:
+            found = []
+            for x, k, y, rr in points[lo:hi]:
+                dx, dy = px - x, py - y
+                if dx * dx + dy * dy <= rr:
+                    found.append(k)
+            if found:
+                found.sort()
+                indices.extend(found)
         indptr.append(len(indices))
     return Neighbours(
         indptr=np.array(indptr, dtype=np.intp), indices=np.array(indices, dtype=np.intp)
