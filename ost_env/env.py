@@ -274,8 +274,10 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
 
     def _simulate(self) -> None:
         behaviours = [self._behaviour[a.state] for a in self.robots]
-        sweeping = np.array([b is Behaviour.SWEEP for b in behaviours])
-        self.search.sweep(self.world.robot_positions, sweeping)
+        sweep = Behaviour.SWEEP
+        self.search.sweep(
+            self.world.robot_positions, [r for r, b in enumerate(behaviours) if b is sweep]
+        )
         velocities = self.motion.plan(self.robots, behaviours)
         self.world.step(velocities)
 

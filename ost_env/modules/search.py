@@ -30,6 +30,7 @@ class SearchModule:
         self.home = np.array([w[0] for w in self.waypoints], dtype=np.float64)
         self.resume = self.home.copy()
         self.goal = self.home.copy()  # each robot's current sweep goal
+        self._lanes = [[(float(x), float(y)) for x, y in w] for w in self.waypoints]
 
     def finished(self, robot: int) -> bool:
         return bool(self.next[robot] >= self.n_waypoints[robot])
@@ -38,19 +39,24 @@ class SearchModule:
         """Fraction of its waypoints each robot has passed."""
         return self.next / np.maximum(self.n_waypoints, 1)
 
-    def sweep(self, positions: NDArray[np.float64], sweeping: NDArray[np.bool_]) -> None:
-        """Advance the sweeping robots past reached waypoints; remember where each one is."""
-        for robot in np.flatnonzero(sweeping):
-            k = self.next[robot]
-            if k < self.n_waypoints[robot]:
-                wp = self.waypoints[robot][k]
-                p = positions[robot]
-                if (p[0] - wp[0]) ** 2 + (p[1] - wp[1]) ** 2 <= REACHED * REACHED:
+    def sweep(self, positions: NDArray[np.float64], sweeping: list[int]) -> None:
+        """Advance the robots in ``sweeping`` past reached waypoints; remember where they are."""
+        if not sweeping:
+            return
+        xy = positions.tolist()
+        reached = REACHED * REACHED
+        for robot in sweeping:
+            k = int(self.next[robot])
+            lanes = self._lanes[robot]
+            x, y = xy[robot]
+            if k < len(lanes):
+                wx, wy = lanes[k]
+                if (x - wx) ** 2 + (y - wy) ** 2 <= reached:
                     k += 1
                     self.next[robot] = k
-                if k < self.n_waypoints[robot]:
-                    self.goal[robot] = self.waypoints[robot][k]
-            self.resume[robot] = positions[robot]
+                    if k < len(lanes):
+                        self.goal[robot] = lanes[k]
+            self.resume[robot] = (x, y)
 
     def sensed(
         self, world: World, robot: int, seen: Neighbours, claimed: Callable[[], set[int]]
