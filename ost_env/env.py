@@ -239,7 +239,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         """Messages, then conditions, then sensed events, robot by robot in index order."""
         engine = self.manager.engine
         inboxes = self.channel.deliver(self.tick)
-        self.motion.new_tick()
+        self.motion.new_tick(self.robots)
         for robot, agent in enumerate(self.robots):
             state = agent.state
             if inboxes[robot]:
@@ -252,7 +252,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             if LARGE in agent.row or SMALL in agent.row:
                 self._sense(robot, agent)
             if agent.state != state:
-                self.motion.new_tick()
+                self.motion.state_changed()
 
     def _sense(self, robot: int, agent: Agent) -> None:
         obj = self.search.sensed(self.world, robot, self._seen, self._claimed)

@@ -32,6 +32,9 @@ class Observer:
         self.n_robots = n_robots
         self.cols = {name: sl.start for name, sl in layout.slices.items()}
         self.object_size = sum(f.size for f in object_fields())
+        self._summaries: dict[
+            int, tuple[tuple[int, ...], tuple[tuple[float, float], ...], int]
+        ] = {}
 
     def observe(
         self,
@@ -103,23 +106,26 @@ class Observer:
         self, row: list[float], agent: Agent, x: float, y: float, width: float, height: float
     ) -> None:
         c = self.cols
-        helps = 0
-        replies = 0
-        best_d = best_dx = best_dy = 0.0
-        for m in agent.deferred:
-            kind = m.kind
-            if kind == "reply":
-                replies += 1
-            elif kind == "help" and m.job is not None:
-                hx, hy = m.job.location
-                dx, dy = hx - x, hy - y
-                d = dx * dx + dy * dy
-                if not helps or d < best_d:  # the first of the nearest, as argmin picks it
-                    best_d, best_dx, best_dy = d, dx, dy
-                helps += 1
+        # What the deferred messages say changes only when the list does; the nearest request
+        # depends on where the robot is now.
+        key = tuple([m.id for m in agent.deferred])  # ids are unique within an episode
+        cached = self._summaries.get(agent.robot)
+        if cached is None or cached[0] != key:
+            helps = tuple(
+                m.job.location for m in agent.deferred if m.kind == "help" and m.job is not None
+            )
+            replies = sum(1 for m in agent.deferred if m.kind == "reply")
+            cached = self._summaries[agent.robot] = (key, helps, replies)
+        _, helps, replies = cached
         row[c["replies"]] = replies / self.n_robots
         if helps:
-            row[c["help_requests"]] = helps / self.n_robots
+            best_d = best_dx = best_dy = 0.0
+            for i, (hx, hy) in enumerate(helps):
+                dx, dy = hx - x, hy - y
+                d = dx * dx + dy * dy
+                if not i or d < best_d:  # the first of the nearest, as argmin picks it
+                    best_d, best_dx, best_dy = d, dx, dy
+            row[c["help_requests"]] = len(helps) / self.n_robots
             row[c["help_requests"] + 1] = best_dx / width
             row[c["help_requests"] + 2] = best_dy / height
 

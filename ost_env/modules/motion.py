@@ -29,6 +29,7 @@ class MotionModule:
         self.active = np.zeros(n, dtype=bool)
         self._places: dict[int, tuple[int, int, tuple[float, float]]] = {}
         self._ready: dict[int, bool] = {}
+        self._by_object: dict[int, list[int]] = {}
 
     # -- behaviour -------------------------------------------------------------------------
     def plan(self, agents: Sequence[Agent], behaviours: Sequence[Behaviour]) -> NDArray[np.float64]:
@@ -103,18 +104,34 @@ class MotionModule:
         self._places.pop(robot, None)
 
     # -- conditions ------------------------------------------------------------------------
-    def new_tick(self) -> None:
+    def new_tick(self, agents: Sequence[Agent]) -> None:
+        """Start a tick: index the robots by the object of their job (O(N) once per tick)."""
+        self._ready.clear()
+        by_object: dict[int, list[int]] = {}
+        for robot, agent in enumerate(agents):
+            job = agent.memory.job
+            if job is not None:
+                by_object.setdefault(job.object_id, []).append(robot)
+        self._by_object = by_object
+
+    def state_changed(self) -> None:
+        """A robot changed state: group verdicts of this tick must be recomputed."""
         self._ready.clear()
 
     def group_ready(
         self, obj: int, agents: Sequence[Agent], behaviour_of: Mapping[State, Behaviour]
     ) -> bool:
-        """Whether n_i robots committed to ``obj`` are at it (able to grasp, or holding it)."""
+        """Whether n_i robots committed to ``obj`` are at it (able to grasp, or holding it).
+
+        Only robots whose job was ``obj`` when the tick started are counted (each is checked
+        again now): a robot that takes the job during the tick counts from the next one.
+        """
         ready = self._ready.get(obj)
         if ready is None:
             world = self.world
             count = 0
-            for robot, agent in enumerate(agents):
+            for robot in self._by_object.get(obj, ()):
+                agent = agents[robot]
                 job = agent.memory.job
                 if (
                     job is None
