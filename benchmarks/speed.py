@@ -52,9 +52,16 @@ def scenario(n_robots: int) -> dict[str, Any]:
 
 
 def steps_per_second(config: dict[str, Any], steps: int, seed: int = 0) -> float:
+    """No-op steps per second, timed after ``steps // 2`` untimed steps (robots leave their
+    home points, messages start to flow), resetting whenever an episode ends."""
     env = ost_v0.parallel_env(**config)
     env.reset(seed=seed)
     noop = {a: 0 for a in env.possible_agents}
+    for _ in range(steps // 2):
+        if not env.agents:
+            seed += 1
+            env.reset(seed=seed)
+        env.step(noop)
     start = time.perf_counter()
     for _ in range(steps):
         if not env.agents:
@@ -281,7 +288,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     jobs: dict[str, Callable[[], float]] = {}
     for n in args.robots:
-        steps = max(args.steps * 8 // max(n, 8), 20)
+        steps = max(args.steps * 8 // max(n, 8), 100)
         jobs[f"env {n}"] = lambda n=n, s=steps: steps_per_second(scenario(n), s)
         jobs[f"bare {n}"] = lambda n=n, s=steps: bare_pymunk_steps_per_second(scenario(n), s)
         jobs[f"null {n}"] = lambda n=n, s=steps: null_step_per_second(n, 40, s * 10)
