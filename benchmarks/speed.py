@@ -83,26 +83,16 @@ class TimedEnv(OSTParallelEnv):
         super()._run_modules()
         self.spent["modules"] += time.perf_counter() - t
 
-    def _simulate(self) -> None:
-        motion, world = self.motion, self.world
-        plan, step = motion.plan, world.step
+    def _navigate(self) -> Any:
+        t = time.perf_counter()
+        out = super()._navigate()
+        self.spent["navigation"] += time.perf_counter() - t
+        return out
 
-        def timed_plan(*args: Any) -> Any:
-            t = time.perf_counter()
-            out = plan(*args)
-            self.spent["navigation"] += time.perf_counter() - t
-            return out
-
-        def timed_step(v: Any) -> None:
-            t = time.perf_counter()
-            step(v)
-            self.spent["physics"] += time.perf_counter() - t
-
-        motion.plan, world.step = timed_plan, timed_step  # type: ignore[method-assign]
-        try:
-            super()._simulate()
-        finally:
-            del motion.plan, world.step
+    def _simulate(self, velocities: Any) -> None:
+        t = time.perf_counter()
+        super()._simulate(velocities)
+        self.spent["physics"] += time.perf_counter() - t
 
     def _observe(self) -> dict[str, Any]:
         t = time.perf_counter()

@@ -105,17 +105,19 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[dict[str, NDArray[np.float32]], dict[str, dict[str, Any]]]:
         cfg = self.config
-        self.seed_used = seed
-        self.rng = np.random.default_rng(seed)
+        rng = np.random.default_rng(seed)
         params = cfg.physics
         rects = partition(cfg.n_robots, params.area_width, params.area_height)
         starts = robot_starts(params, rects)
         if cfg.objects is not None:
             objects = list(cfg.objects)
-        else:
+        else:  # may raise (an area too crowded): before anything of the env has changed
             objects = generate_objects(
-                self.rng, cfg.n_objects, cfg.n_max, params, starts, depots=cfg.depots
+                rng, cfg.n_objects, cfg.n_max, params, starts, depots=cfg.depots
             )
+        self.seed_used = seed
+        self.rng = rng
+        self.tick = 0
         self.rects = rects
         self._objects = tuple(objects)
         self.world = World(params, starts, objects)
@@ -125,7 +127,9 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         self.cooperation = CooperationModule(
             cfg.n_robots, cfg.wait_timeout_ticks, cfg.blocked_timeout_ticks
         )
-        self.services = Services(self.world, self.channel, self.motion, self.search)
+        self.services = Services(
+            self.world, self.channel, self.motion, self.search, clock=lambda: self.tick
+        )
         self.manager = ProtocolManager(
             self.script, cfg.n_robots, self.services, priority=cfg.priority, record=cfg.record_trace
         )
@@ -140,7 +144,6 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         self.oracle = DeadlockOracle(self.world.n_objects)
         self._conditions = self._condition_table()
         self._cond_cache: dict[tuple[int, State], tuple[tuple[Event, ConditionFn], ...]] = {}
-        self.tick = 0
         self.delivered = 0
         self.state_ticks: Counter[str] = Counter()
         self.agents = self.possible_agents[:]
@@ -163,9 +166,8 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
     ]:
         self._check_actions(actions)
         self.tick += 1
-        self.services.set_tick(self.tick)
         self._run_modules()
-        self._simulate()
+        self._simulate(self._navigate())
         delivered_now = len(self.world.delivered_this_step)
         self.delivered += delivered_now
         self._update_oracle()
@@ -272,13 +274,16 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             if a.memory.job is not None and behaviour[a.state] in COMMITTED
         }
 
-    def _simulate(self) -> None:
+    def _navigate(self) -> NDArray[np.float64]:
+        """Each robot's behaviour becomes a goal, and the goals desired velocities."""
         behaviours = [self._behaviour[a.state] for a in self.robots]
         sweep = Behaviour.SWEEP
         self.search.sweep(
             self.world.robot_positions, [r for r, b in enumerate(behaviours) if b is sweep]
         )
-        velocities = self.motion.plan(self.robots, behaviours)
+        return self.motion.plan(self.robots, behaviours)
+
+    def _simulate(self, velocities: NDArray[np.float64]) -> None:
         self.world.step(velocities)
 
     def _update_oracle(self) -> None:

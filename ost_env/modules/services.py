@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from ost_env.channel import Channel
 from ost_env.modules.motion import MotionModule
 from ost_env.modules.search import SearchModule
@@ -14,20 +16,22 @@ class Services:
     grasps once the robot is at its place around the object."""
 
     def __init__(
-        self, world: World, channel: Channel, motion: MotionModule, search: SearchModule
+        self,
+        world: World,
+        channel: Channel,
+        motion: MotionModule,
+        search: SearchModule,
+        clock: Callable[[], int],
     ) -> None:
         self.world = world
         self.channel = channel
         self.motion = motion
         self.search = search
-        self._tick = 0
+        self._clock = clock
 
     @property
     def tick(self) -> int:
-        return self._tick
-
-    def set_tick(self, tick: int) -> None:
-        self._tick = tick
+        return self._clock()
 
     def position(self, robot: int) -> tuple[float, float]:
         p = self.world.robot_positions[robot]
@@ -36,7 +40,7 @@ class Services:
     def send(
         self, sender: int, receiver: int, kind: str, job: Job | None = None, slot: int = 0
     ) -> None:
-        self.channel.send(sender, receiver, kind, self._tick, self.position(sender), job, slot)
+        self.channel.send(sender, receiver, kind, self._clock(), self.position(sender), job, slot)
 
     def grasp(self, robot: int, job: Job) -> None:
         self.motion.intent[robot] = job.object_id
