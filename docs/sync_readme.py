@@ -16,6 +16,7 @@ from protocols.loader import load
 from protocols.render import mermaid, table
 
 README = Path(__file__).resolve().parent.parent / "README.md"
+EXAMPLE = Path(__file__).resolve().parent / "examples" / "polite.ost"
 
 
 def blocks() -> dict[str, str]:
@@ -25,6 +26,7 @@ def blocks() -> dict[str, str]:
         "hcp-table": table(graph),
         "hcp-mermaid": f"```mermaid\n{mermaid(graph)}```\n",
         "observation-table": robot_layout(tuple(s.name for s in hcp.states)).markdown(),
+        "example-script": "```\n" + EXAMPLE.read_text(encoding="utf-8") + "```\n",
     }
 
 

@@ -33,3 +33,16 @@ def test_ci_runs_the_readme_test_command():
     commands = re.findall(r"```bash\n(.*?)\n```", text, re.S)
     test_command = next(c for c in commands if "pytest" in c)
     assert test_command in (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+
+
+def test_example_script_checks_and_runs():
+    from ost_env import ost_v0
+
+    path = ROOT / "docs" / "examples" / "polite.ost"
+    env = ost_v0.parallel_env(script=str(path), n_robots=3, n_max=2, n_objects=4)
+    env.reset(seed=0)
+    infos = {}
+    while env.agents:
+        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
+    assert infos["robot_0"]["episode"]["script"] == "polite"
+    assert infos["robot_0"]["episode"]["completed"]
