@@ -12,7 +12,6 @@ colour), so the GIF does not flicker and PIL can store each frame as the box tha
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -22,6 +21,7 @@ from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 from PIL import Image
 
+from ost_env.atomic import write_with
 from ost_env.render import Renderer
 
 __all__ = ["record_episode", "save_frame"]
@@ -142,13 +142,4 @@ def _fit(frame: NDArray[np.uint8], width: int | None) -> Image.Image:
 
 def _atomic(path: str | os.PathLike[str], write: Callable[[Any], None]) -> None:
     """Run ``write`` on a temporary file beside ``path``, then move it onto ``path``."""
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_with(path, write)
