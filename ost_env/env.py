@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import copy
-import math
 from collections import Counter
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -16,6 +15,15 @@ from pettingzoo import ParallelEnv
 from ost_env.capabilities.sensing import objects_within
 from ost_env.channel import Channel
 from ost_env.config import OSTConfig
+from ost_env.events import (
+    CONDITIONS,
+    LARGE,
+    SMALL,
+    TIMERS,
+    ConditionFn,
+    check_script,
+    condition_table,
+)
 from ost_env.modules import (
     BEHAVIOURS,
     Behaviour,
@@ -28,6 +36,7 @@ from ost_env.modules.behaviour import COMMITTED
 from ost_env.observation import object_fields, robot_layout
 from ost_env.observer import Observer
 from ost_env.oracle import DeadlockOracle
+from ost_env.validation import check_actions
 from ost_env.world.generator import generate_objects, robot_starts
 from ost_env.world.layout import partition
 from ost_env.world.physics import DELIVERED, World
@@ -36,26 +45,8 @@ from protocols.errors import ScriptError
 from protocols.loader import load
 from protocols.manager import ProtocolManager
 from protocols.messages import Job
-from protocols.model import Event, EventKind, State
+from protocols.model import Event, State
 from protocols.protocol_set import Script
-
-ConditionFn = Callable[[int, Agent], bool]
-LARGE = Event(EventKind.SENSED, "large-object")
-SMALL = Event(EventKind.SENSED, "small-object")
-TIMERS = (Event(EventKind.CONDITION, "wait-timeout"), Event(EventKind.CONDITION, "blocked-timeout"))
-CONDITIONS = tuple(
-    Event(EventKind.CONDITION, n)
-    for n in (
-        "subarea-searched",
-        "at-home",
-        "at-resume-point",
-        "partners-arrived",
-        "group-complete",
-        "delivered",
-        "wait-timeout",
-        "blocked-timeout",
-    )
-)
 
 
 class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
@@ -73,7 +64,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             self.script: Script = load(cfg.script)
         except ScriptError as exc:
             raise ValueError(f"script={cfg.script!r} cannot be used:\n{exc}") from None
-        self._check_script(self.script)
+        check_script(self.script)
         self.render_mode = cfg.render_mode
         self.max_cycles = cfg.max_cycles
         self.possible_agents = [f"robot_{i}" for i in range(cfg.n_robots)]
@@ -142,7 +133,14 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             cfg.n_robots,
         )
         self.oracle = DeadlockOracle(self.world.n_objects)
-        self._conditions = self._condition_table()
+        self._conditions = condition_table(
+            self.search,
+            self.motion,
+            self.cooperation,
+            self.robots,
+            self._behaviour,
+            clock=lambda: self.tick,
+        )
         self._cond_cache: dict[tuple[int, State], tuple[tuple[Event, ConditionFn], ...]] = {}
         self.delivered = 0
         self.state_ticks: Counter[str] = Counter()
@@ -313,26 +311,6 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         return {a: rows[i].copy() for i, a in enumerate(self.possible_agents)}
 
     # -- events ----------------------------------------------------------------------------
-    def _condition_table(self) -> dict[Event, ConditionFn]:
-        search, motion, coop = self.search, self.motion, self.cooperation
-        robots, behaviour = self.robots, self._behaviour
-
-        def group(robot: int, agent: Agent) -> bool:
-            job = agent.memory.job
-            return job is not None and motion.group_ready(job.object_id, robots, behaviour)
-
-        names: dict[str, ConditionFn] = {
-            "subarea-searched": lambda r, a: search.finished(r),
-            "at-home": lambda r, a: motion.at(r, search.home[r]),
-            "at-resume-point": lambda r, a: motion.at(r, search.resume[r]),
-            "partners-arrived": group,
-            "group-complete": group,
-            "delivered": lambda r, a: motion.delivered(a),
-            "wait-timeout": lambda r, a: coop.elapsed(a, self.tick) >= coop.wait_ticks,
-            "blocked-timeout": lambda r, a: coop.elapsed(a, self.tick) >= coop.blocked_ticks,
-        }
-        return {Event(EventKind.CONDITION, n): fn for n, fn in names.items()}
-
     def _conditions_of(self, agent: Agent) -> tuple[tuple[Event, ConditionFn], ...]:
         key = (id(agent.protocol), agent.state)
         found = self._cond_cache.get(key)
@@ -342,53 +320,12 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         return found
 
     # -- validation ------------------------------------------------------------------------
-    def _check_script(self, script: Script) -> None:
-        supported = {*CONDITIONS, LARGE, SMALL}
-        for ps in script.protocol_sets.values():
-            unknown_states = [s.name for s in ps.states if s.name not in BEHAVIOURS]
-            if unknown_states:
-                raise ValueError(
-                    f"script {script.name!r} uses states {unknown_states} that this "
-                    f"environment has no behaviour for; known: "
-                    f"{', '.join(BEHAVIOURS)}"
-                )
-            for event in ps.events:
-                if event.kind is not EventKind.RECEIVED and event not in supported:
-                    raise ValueError(
-                        f"script {script.name!r} declares event {event}, which this "
-                        f"environment cannot raise; it raises "
-                        f"{', '.join(sorted(str(e) for e in supported))}"
-                    )
-
     def _check_actions(self, actions: Mapping[str, Any]) -> None:
         if not self._reset_done:
             raise RuntimeError("call reset() before step()")
         if not self.agents:
             raise RuntimeError("the episode has ended; call reset() before step()")
-        if not isinstance(actions, Mapping):
-            raise TypeError(f"actions must be a dict agent -> action, got {type(actions)}")
-        if len(actions) == len(self.agents) and all(
-            type(actions.get(a, None)) is int and actions[a] == 0 for a in self.agents
-        ):
-            return  # the common case, checked without building sets or numpy scalars
-        unknown = sorted(set(actions) - set(self.agents), key=repr)
-        if unknown:
-            raise ValueError(f"unknown agents {unknown}; agents are {self.agents}")
-        missing = sorted(set(self.agents) - set(actions))
-        if missing:
-            raise ValueError(f"actions missing for agents {missing}; every agent must act")
-        for name, action in actions.items():
-            space = self.action_spaces[name]
-            ok = isinstance(action, int | np.integer) and not isinstance(action, bool | np.bool_)
-            if isinstance(action, np.ndarray) and action.shape == () and action.dtype.kind in "iu":
-                ok, action = True, int(action)
-            if isinstance(action, float | np.floating) and math.isnan(action):
-                raise ValueError(f"action of {name} is NaN; valid: {space}")
-            if not ok or not -(2**63) <= action < 2**63 or not space.contains(np.int64(action)):
-                raise ValueError(
-                    f"action of {name} is {action!r}, not in {space} "
-                    f"(every module is scripted: the only action is 0)"
-                )
+        check_actions(self.agents, self.action_spaces, actions)
 
     # -- infos and records -----------------------------------------------------------------
     def _robot_info(self, robot: int) -> dict[str, Any]:
