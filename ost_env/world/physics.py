@@ -3,18 +3,15 @@
 Robots are dynamic discs (mass 1, infinite moment so they never spin) driven by setting their
 velocity once per tick; the solver's contact response during the tick's substeps is what a bump
 looks like. Objects are kinematic discs: robots cannot push them, and they move only when carried.
-Four static segments close the area. An object held by at least its ``n_required`` robots moves
-straight to its destination at ``carry_speed``; its holders ride along at the offset where they
-grasped it. Within ``delivery_tolerance`` of the destination it is delivered: it stops and stops
-colliding. The World knows nothing of protocols, messages or agents; it needs no randomness.
+Four static segments close the area. Held objects, their holders and deliveries follow
+:mod:`ost_env.world.carrying`, which works on the World's buffers. The World knows nothing of
+protocols, messages or agents; it needs no randomness.
 
 Velocities go in and states come out through ``pymunk.batch``, one C call each per tick, because
 per-body property access (~1.6 us each) would dominate the tick. Bodies are never removed from the
 space (a delivered object only loses its collisions), so pymunk's body order, which the batch API
-follows, stays the insertion order checked at construction. Who holds and carries what changes
-only on grasp, release and delivery, so the step keeps a digest of it (the carry plan) and, with
-few holders, does the carrying arithmetic on Python floats: at small N numpy's per-call overhead,
-not arithmetic, is the cost. Either path performs the same float64 operations in the same order.
+follows, stays the insertion order checked at construction. With few robots the speed check and
+clipping run on Python floats: at small N numpy's per-call overhead, not arithmetic, is the cost.
 """
 
 from __future__ import annotations
@@ -28,17 +25,11 @@ import pymunk
 import pymunk.batch as pmb
 from numpy.typing import NDArray
 
+from ost_env.world.carrying import AT_ORIGIN, CARRIED, DELIVERED, Carrying
 from ost_env.world.generator import ObjectSpec
 from ost_env.world.params import PhysicsParams
 
 __all__ = ["AT_ORIGIN", "CARRIED", "DELIVERED", "World"]
-
-AT_ORIGIN = 0
-"""Resting, not delivered: at its origin unless it was carried and then let go part-way."""
-CARRIED = 1
-"""Held by at least ``n_required`` robots, so it moves toward its destination."""
-DELIVERED = 2
-"""Within tolerance of its destination; immobile and collides with nothing."""
 
 _WALL_RADIUS = 1.0
 # Pymunk's default slop (0.1 m) lets discs of radius 0.25 overlap by 40 %; keep contacts tight.
@@ -48,16 +39,12 @@ _COLLISION_SLOP = 0.002
 # pushes; pymunk's default (10 % per 1/60 s) then leaves 4.5 cm of overlap on a wall and 11 cm
 # between two robots pushing head-on. 60 % per substep keeps both under 5 mm.
 _OVERLAP_FIX_PER_SUBSTEP = 0.6
-_NO_COLLISION = pymunk.ShapeFilter(categories=0, mask=0)
 _FREE_ROBOT = pymunk.ShapeFilter()
 _STATE_FIELDS = pmb.BodyFields.POSITION | pmb.BodyFields.VELOCITY
 # Spare floats past the state records: pymunk grows (reallocs) an array it appends to once fewer
 # than three free slots remain, and it must never realloc the numpy memory lent to it.
 _STATE_SPARE = 16
-# Up to this many holders the carrying arithmetic runs on Python floats (about 1 us per holder);
-# beyond it the array path wins, whose ~30 numpy calls cost ~50 us whatever the count.
-_SCALAR_HOLDERS = 24
-# Up to this many robots the speed check and clipping run on Python floats as well.
+# Up to this many robots the speed check and clipping run on Python floats.
 _SCALAR_ROBOTS = 32
 
 
@@ -160,28 +147,10 @@ class World:
         self._holders: list[set[int]] = [set() for _ in range(m)]
         self._n_holding = 0
         self._delivered_now: list[int] = []
-        # Who carries what changes only on grasp, release and delivery; the step reuses this
-        # digest of it until one of them clears _plan_ok.
-        self._plan_ok = False
-        # Scalar path: (cmd index, object, destination x, y, slot) per carried object and
-        # (cmd index, object, offset x, y, robot slot, object slot) per holder, where a slot
-        # indexes the x, y pairs that _plan_xy gathers from the state table.
-        self._carried_plan: list[tuple[int, int, float, float, int]] = []
-        self._pairs: list[tuple[int, int, float, float, int, int]] = []
-        self._plan_xy = np.zeros(0, dtype=np.intp)
-        # Array path: the same digest as index and coordinate vectors (see _make_plan).
-        none, empty = np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.float64)
-        self._plan_x, self._plan_y, self._carried_idx = none, none, none
-        self._cmd_carried_x, self._cmd_holder_x, self._cmd_held_x = none, none, none
-        self._carried_dst_x, self._carried_dst_y = empty, empty
-        self._holder_off_x, self._holder_off_y = empty, empty
-        self._moving_ids: list[int] = []
-        # Rounding leaves the squared distance and hypot within ~1e-16 of exact, so outside a
-        # 1e-9 band around tol**2 the square decides as hypot would. Near float's range limits
-        # that no longer holds, and hypot decides every case.
-        tol = params.delivery_tolerance
-        band = (tol * tol * (1.0 - 1e-9), tol * tol * (1.0 + 1e-9))
-        self._tol2_band = band if 1e-100 < tol < 1e100 else (-1.0, math.inf)
+        self._carrying = Carrying(
+            params, self._cmd, self._state, self._obj_pos, self._obj_dst, self._status,
+            self._moving, self._held, self._offset, self._obj_shapes, self._delivered_now,
+        )  # fmt: skip
         # Views made once: callers get the live buffers but cannot write into them.
         self._ro_rob_pos = _readonly(self._rob_pos)
         self._ro_rob_vel = _readonly(self._rob_vel)
@@ -346,7 +315,7 @@ class World:
         self._n_holding += 1
         self._robot_shapes[i].filter = pymunk.ShapeFilter(group=j + 1)
         self._update_status(j)
-        self._plan_ok = False
+        self._carrying.invalidate()
 
     def release(self, robot: int) -> None:
         """Let go of whatever ``robot`` holds (nothing happens if it holds nothing)."""
@@ -359,9 +328,9 @@ class World:
         self._n_holding -= 1
         self._robot_shapes[i].filter = _FREE_ROBOT
         self._update_status(j)
-        self._plan_ok = False
+        self._carrying.invalidate()
         if self._status[j] != CARRIED:
-            # Stop it now: with no holders left, _command_carriers may not run to zero it.
+            # Stop it now: with no holders left, the carrying may not run to zero it.
             self._cmd_rows[self._n + j] = 0.0
 
     def _update_status(self, j: int) -> None:
@@ -400,22 +369,17 @@ class World:
             self._clip(spd)
         self._delivered_now.clear()
         if self._n_holding:
-            if not self._plan_ok:
-                self._make_plan()
-            if len(self._pairs) <= _SCALAR_HOLDERS:
-                self._command_carriers_scalar()
-            else:
-                self._command_carriers_array()
-        elif self._moving_ids:
-            self._set_moving([])
+            self._carrying.command()
+        else:
+            self._carrying.stop()
         pmb.set_space_bodies(self.space, pmb.BodyFields.VELOCITY, self._cmd_buf)
         sub = p.substep_dt
         for _ in range(p.substeps):
             self.space.step(sub)
         self._read_state()
         # Only a moving object can arrive, and only a held one moves.
-        if self._moving_ids:
-            self._check_deliveries()
+        if self._carrying.moving_ids:
+            self._carrying.check_deliveries()
 
     def _clip(self, spd: NDArray[np.float64]) -> None:
         speed, cmd = self.params.speed, self._cmd
@@ -429,125 +393,6 @@ class World:
             rob_cmd = self._cmd_rows[: self._n]
             rob_cmd[fast] *= (speed / spd[fast])[:, None]
 
-    def _make_plan(self) -> None:
-        n = self._n
-        carried = np.flatnonzero(self._status == CARRIED)
-        holders = np.flatnonzero(self._held >= 0)
-        objs = self._held[holders].astype(np.intp)
-        off = self._offset[holders]
-        dst = self._obj_dst[carried]
-        nc, nh = len(carried), len(holders)
-        c, h = carried.tolist(), holders.tolist()
-        self._carried_plan = list(
-            zip([2 * (n + j) for j in c], c, dst[:, 0].tolist(), dst[:, 1].tolist(),
-                range(0, 2 * nc, 2), strict=True)
-        )  # fmt: skip
-        self._pairs = list(
-            zip([2 * i for i in h], objs.tolist(), off[:, 0].tolist(), off[:, 1].tolist(),
-                range(2 * nc, 2 * (nc + nh), 2), range(2 * (nc + nh), 2 * (nc + 2 * nh), 2),
-                strict=True)
-        )  # fmt: skip
-        # State-table index of the x of each body the carrying reads: carried objects, then
-        # holders, then the objects they hold; y follows its x.
-        px = 4 * np.concatenate([n + carried, holders, n + objs])
-        self._plan_x, self._plan_y = px, px + 1
-        self._plan_xy = np.stack([px, px + 1], axis=1).ravel()
-        self._carried_idx = carried
-        self._carried_dst_x, self._carried_dst_y = dst[:, 0].copy(), dst[:, 1].copy()
-        self._holder_off_x, self._holder_off_y = off[:, 0].copy(), off[:, 1].copy()
-        # Command-buffer index of the x of carried objects, holders and the holders' objects.
-        self._cmd_carried_x, self._cmd_holder_x = 2 * (n + carried), 2 * holders
-        self._cmd_held_x = 2 * (n + objs)
-        self._plan_ok = True
-
-    def _set_moving(self, ids: list[int]) -> None:
-        if ids != self._moving_ids:
-            mv = self._moving
-            for j in self._moving_ids:
-                mv[j] = False
-            for j in ids:
-                mv[j] = True
-            self._moving_ids = ids
-
-    def _command_carriers_scalar(self) -> None:
-        # The same float64 operations, in the same order, as _command_carriers_array, so both
-        # give bit-identical commands; Python floats only skip numpy's per-call overhead. The
-        # state table holds exactly the positions that _read_state copied out.
-        p = self.params
-        dt, cmd = p.dt, self._cmd
-        xy: list[float] = self._state[self._plan_xy].tolist()
-        obj_vel: dict[int, tuple[float, float]] = {}
-        moving: list[int] = []
-        carried = self._carried_plan
-        if carried:
-            dxs = [tx - xy[s] for _, _, tx, _, s in carried]
-            dys = [ty - xy[s + 1] for _, _, _, ty, s in carried]
-            # libm's hypot, as the array path uses: math.hypot differs in the last bit at times.
-            dists: list[float] = np.hypot(dxs, dys).tolist()
-            reach = p.carry_speed * dt
-            for (c, j, _, _, _), dx, dy, dist in zip(carried, dxs, dys, dists, strict=True):
-                # Shorten the last stride to land on the destination: never overshoot it.
-                stride = dist if dist < reach else reach
-                scale = stride / (dist * dt) if dist > 0 else 0.0
-                vx, vy = dx * scale, dy * scale
-                cmd[c], cmd[c + 1] = vx, vy
-                obj_vel[j] = (vx, vy)
-                if vx != 0.0 or vy != 0.0:
-                    moving.append(j)
-        speed = p.speed
-        top2 = speed * speed
-        rest = (0.0, 0.0)
-        for c, j, ox, oy, a, b in self._pairs:
-            # Ride with the object, plus whatever closes the gap to the grasp offset in one
-            # tick, capped at top speed so a blocked holder cannot be flung.
-            cx = (xy[b] + ox - xy[a]) / dt
-            cy = (xy[b + 1] + oy - xy[a + 1]) / dt
-            c2 = cx * cx + cy * cy
-            if c2 > top2:
-                f = speed / math.sqrt(c2)
-                cx, cy = cx * f, cy * f
-            vx, vy = obj_vel.get(j, rest)
-            cmd[c], cmd[c + 1] = vx + cx, vy + cy
-        self._set_moving(moving)
-
-    def _command_carriers_array(self) -> None:
-        # Coordinates travel as separate x and y vectors gathered by flat index: numpy's 2-D
-        # fancy indexing and its short-axis reductions cost several times more.
-        p = self.params
-        n, cmd, dt = self._n, self._cmd, p.dt
-        xs, ys = self._state.take(self._plan_x), self._state.take(self._plan_y)
-        carried = self._carried_idx
-        nc, nh = len(carried), len(self._pairs)
-        cmd[2 * n : 2 * (n + self._m)] = 0.0
-        moving = carried
-        if nc:
-            dx, dy = self._carried_dst_x - xs[:nc], self._carried_dst_y - ys[:nc]
-            dist = np.hypot(dx, dy)
-            # Shorten the last stride to land on the destination: never overshoot it.
-            stride = np.minimum(p.carry_speed * dt, dist)
-            scale = np.zeros(nc, dtype=np.float64)
-            np.divide(stride, dist * dt, out=scale, where=dist > 0)
-            vx, vy = dx * scale, dy * scale
-            cx_idx = self._cmd_carried_x
-            cmd[cx_idx], cmd[cx_idx + 1] = vx, vy
-            moving = carried[(vx != 0.0) | (vy != 0.0)]
-        # Ride with the object, plus whatever closes the gap to the grasp offset in one tick,
-        # capped at top speed so a blocked holder cannot be flung.
-        cx = (xs[nc + nh :] + self._holder_off_x - xs[nc : nc + nh]) / dt
-        cy = (ys[nc + nh :] + self._holder_off_y - ys[nc : nc + nh]) / dt
-        c2 = cx * cx + cy * cy
-        big = c2 > p.speed * p.speed
-        if big.any():
-            f = p.speed / np.sqrt(c2[big])
-            cx[big] *= f
-            cy[big] *= f
-        hx, ox = self._cmd_holder_x, self._cmd_held_x
-        cmd[hx] = cmd.take(ox) + cx
-        cmd[hx + 1] = cmd.take(ox + 1) + cy
-        self._moving[:] = False
-        self._moving[moving] = True
-        self._moving_ids = moving.tolist()
-
     def _read_state(self) -> None:
         self._state_buf.clear()
         pmb.get_space_bodies(self.space, _STATE_FIELDS, self._state_buf)
@@ -556,34 +401,6 @@ class World:
         if self._n_holding:
             # Objects move only while held, so their rows are stale-proof otherwise.
             np.copyto(self._obj_pos, self._st_obj_pos)
-
-    def _check_deliveries(self) -> None:
-        ids = self._moving_ids
-        pos, dst = self._obj_pos, self._obj_dst
-        tol = self.params.delivery_tolerance
-        done: list[int]
-        if len(ids) <= _SCALAR_HOLDERS:
-            lo, hi = self._tol2_band
-            done = []
-            for j in ids:
-                dx, dy = dst.item(j, 0) - pos.item(j, 0), dst.item(j, 1) - pos.item(j, 1)
-                d2 = dx * dx + dy * dy
-                # Outside a thin band around the tolerance the squared distance decides as
-                # hypot would; inside it hypot itself decides, so the outcome is hypot's.
-                if d2 <= lo or (d2 < hi and float(np.hypot(dx, dy)) <= tol):
-                    done.append(j)
-        else:
-            fx = 2 * np.array(ids, dtype=np.intp)
-            pf, df = pos.reshape(-1), dst.reshape(-1)
-            dist = np.hypot(df.take(fx) - pf.take(fx), df.take(fx + 1) - pf.take(fx + 1))
-            done = [j for j, ok in zip(ids, (dist <= tol).tolist(), strict=True) if ok]
-        for j in done:
-            self._status[j] = DELIVERED
-            self._obj_shapes[j].filter = _NO_COLLISION
-            self._cmd_rows[self._n + j] = 0.0
-            self._delivered_now.append(j)
-        if done:
-            self._plan_ok = False
 
     # ----------------------------------------------------------------- id checks
     def _robot_id(self, robot: int) -> int:

@@ -13,6 +13,7 @@ from ost_env.world import (
     ObjectSpec,
     PhysicsParams,
     World,
+    carrying,
     generate_objects,
     partition,
     physics,
@@ -286,7 +287,7 @@ def _scripted_run(n: int, m: int, seed: int, ticks: int, replan: bool) -> list[t
                 # Some commands a rounding or more above top speed, to be clipped.
                 v[i] = d[j] / max(dist[j], 1e-9) * rng.choice([0.5, 1.0, 1.0 + 1e-16, 1.3])
         if replan:
-            w._plan_ok = False  # white-box: defeat the cache
+            w._carrying.invalidate()  # white-box: defeat the cache
         w.step(v)
         snaps.append((w.robot_positions.tobytes(), w.robot_velocities.tobytes(),
                       w.object_positions.tobytes(), w.object_status.tobytes(),
@@ -304,7 +305,7 @@ def test_cached_plan_and_both_carry_paths_agree_bit_for_bit(
     assert _scripted_run(n, m, 0, ticks, replan=False) == ref
     # The Python-float and the array implementations of carrying, clipping and delivery.
     for limit in (-1, 10**9):
-        monkeypatch.setattr(physics, "_SCALAR_HOLDERS", limit)
+        monkeypatch.setattr(carrying, "_SCALAR_HOLDERS", limit)
         monkeypatch.setattr(physics, "_SCALAR_ROBOTS", limit)
         assert _scripted_run(n, m, 0, ticks, replan=False) == ref
 
