@@ -20,8 +20,6 @@ and fades it out; call :meth:`Renderer.observe` every tick when drawing only som
 
 from __future__ import annotations
 
-import colorsys
-import hashlib
 import math
 import os
 from collections.abc import Sequence
@@ -31,6 +29,26 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ost_env.modules.behaviour import BEHAVIOURS, COMMITTED
+from ost_env.render_palette import (
+    BG,
+    BORDER,
+    DELIVERED_FILL,
+    DELIVERED_INK,
+    DEST,
+    FAINT_INK,
+    INK,
+    LEGEND_ROW,
+    LEGEND_W,
+    MESSAGE_COLOURS,
+    OBJECT_FILLS,
+    STATE_COLOURS,
+    Colour,
+    draw_legend,
+    message_colour,
+    mix,
+    state_colour,
+    subarea_tints,
+)
 from ost_env.world.physics import CARRIED, DELIVERED
 
 if TYPE_CHECKING:
@@ -50,95 +68,15 @@ __all__ = [
     "state_colour",
 ]
 
-Colour = tuple[int, int, int]
-
 PIXELS_PER_METRE = 30.0
 """Drawing scale; areas whose longer side would exceed :data:`MAX_AREA_PIXELS` are shrunk."""
 MAX_AREA_PIXELS = 900
 MESSAGE_LINGER = 12
 """Ticks after sending during which a message is still drawn, fading."""
 
-STATE_COLOURS: dict[str, Colour] = {
-    "SEARCHING": (31, 119, 180),  # blue
-    "WAITING": (255, 127, 14),  # orange
-    "BLOCKED": (214, 39, 40),  # red
-    "HELPING": (44, 160, 44),  # green
-    "CARRYING": (148, 103, 189),  # purple
-    "RETURNING": (23, 190, 207),  # cyan
-    "I-RETURNING": (188, 189, 34),  # olive
-    "SUB-FIN": (227, 119, 194),  # pink
-    "IDLE": (127, 127, 127),  # grey
-    "S-REPLY": (140, 86, 75),  # brown
-    "R-REPLY": (57, 59, 121),  # navy
-    "I-REPLY": (0, 0, 0),  # black
-}
-"""Robot fill colour per FSA state; a state not listed gets a colour derived from its name."""
-
-MESSAGE_COLOURS: dict[str, Colour] = {
-    "help": (230, 85, 13),
-    "reply": (49, 130, 189),
-    "accept": (35, 139, 69),
-    "reject": (165, 15, 21),
-    "isblocked": (117, 107, 177),
-    "notblocked": (99, 99, 99),
-    "blocked": (206, 18, 86),
-}
-"""Line colour per message kind; a kind not listed gets a colour derived from its name."""
-
-_BG: Colour = (255, 255, 255)
-_INK: Colour = (30, 30, 30)
-_FAINT_INK: Colour = (110, 110, 110)
-_BORDER: Colour = (150, 150, 150)
-_DELIVERED_FILL: Colour = (205, 205, 205)
-_DELIVERED_INK: Colour = (150, 150, 150)
-_DEST: Colour = (60, 60, 60)
-_OBJECT_FILLS: tuple[Colour, ...] = (
-    (240, 217, 170),
-    (222, 180, 120),
-    (196, 140, 82),
-    (160, 105, 55),
-    (120, 75, 40),
-)
 _HEADER_H = 30
 _MARGIN = 10
-_LEGEND_W = 190
-_ROW = 19
 _MIN_ROBOT_PX = 7
-
-
-def _hashed(name: str, saturation: float, value: float) -> Colour:
-    hue = int(hashlib.md5(name.encode()).hexdigest()[:6], 16) / 0xFFFFFF
-    r, g, b = colorsys.hsv_to_rgb(hue, saturation, value)
-    return round(r * 255), round(g * 255), round(b * 255)
-
-
-def state_colour(name: str) -> Colour:
-    """The fill colour of a robot in FSA state ``name``."""
-    return STATE_COLOURS.get(name) or _hashed(name, 0.7, 0.8)
-
-
-def message_colour(kind: str) -> Colour:
-    """The line colour of a message of ``kind``."""
-    return MESSAGE_COLOURS.get(kind) or _hashed(kind, 0.8, 0.7)
-
-
-def _mix(a: Colour, b: Colour, t: float) -> Colour:
-    """``a`` moved a share ``t`` of the way to ``b``."""
-    return (
-        round(a[0] + (b[0] - a[0]) * t),
-        round(a[1] + (b[1] - a[1]) * t),
-        round(a[2] + (b[2] - a[2]) * t),
-    )
-
-
-def _tints(n: int) -> list[Colour]:
-    """``n`` light, distinct subarea tints (hues spread with the golden ratio)."""
-    out = []
-    for i in range(n):
-        hue = (0.58 + i * 0.618034) % 1.0
-        r, g, b = colorsys.hsv_to_rgb(hue, 0.13, 0.98)
-        out.append((round(r * 255), round(g * 255), round(b * 255)))
-    return out
 
 
 def _pygame() -> Any:
@@ -255,8 +193,8 @@ class Renderer:
                 if kind not in self._kinds:
                     self._kinds.append(kind)
             rows = len(env.states) + len(self._kinds) + 4 + 3
-            legend_h = _MARGIN * 2 + rows * _ROW + 3 * 8
-            width = _MARGIN * 2 + self.area_px[0] + _LEGEND_W
+            legend_h = _MARGIN * 2 + rows * LEGEND_ROW + 3 * 8
+            width = _MARGIN * 2 + self.area_px[0] + LEGEND_W
             height = max(_HEADER_H + _MARGIN * 2 + self.area_px[1], _HEADER_H + legend_h)
             self.size = (width, height)
             self._surface = self._pg.Surface(self.size)
@@ -277,7 +215,7 @@ class Renderer:
         text: str,
         pos: tuple[int, int],
         size: int = 17,
-        colour: Colour = _INK,
+        colour: Colour = INK,
         bold: bool = False,
         anchor: str = "topleft",
         halo: Colour | None = None,
@@ -300,8 +238,8 @@ class Renderer:
         pg = self._pg
         assert self.size is not None
         bg = pg.Surface(self.size)
-        bg.fill(_BG)
-        tints = _tints(len(env.rects))
+        bg.fill(BG)
+        tints = subarea_tints(len(env.rects))
         for i, (x0, y0, x1, y1) in enumerate(np.asarray(env.rects, dtype=float)):
             left, top = self.world_to_pixel(x0, y1)
             right, bottom = self.world_to_pixel(x1, y0)
@@ -309,28 +247,28 @@ class Renderer:
             pg.draw.rect(bg, tints[i], rect)
             lanes = [self._px(p) for p in env.search.waypoints[i]]
             if len(lanes) > 1:
-                pg.draw.lines(bg, _mix(tints[i], _INK, 0.18), False, lanes, 1)
+                pg.draw.lines(bg, mix(tints[i], INK, 0.18), False, lanes, 1)
             home = self._px(env.search.home[i])
-            pg.draw.circle(bg, _mix(tints[i], _INK, 0.35), home, 3)
+            pg.draw.circle(bg, mix(tints[i], INK, 0.35), home, 3)
         for x0, y0, x1, y1 in np.asarray(env.rects, dtype=float):
             left, top = self.world_to_pixel(x0, y1)
             right, bottom = self.world_to_pixel(x1, y0)
-            pg.draw.rect(bg, _BORDER, pg.Rect(left, top, right - left + 1, bottom - top + 1), 1)
+            pg.draw.rect(bg, BORDER, pg.Rect(left, top, right - left + 1, bottom - top + 1), 1)
         font = self._font(15)
         for i, (x0, _, x1, y1) in enumerate(np.asarray(env.rects, dtype=float)):
             left, top = self.world_to_pixel(x0, y1)
             label = f"robot {i}'s subarea"
             if font.size(label)[0] + 8 > (x1 - x0) * self.scale:
                 label = str(i)
-            self._text(bg, label, (left + 4, top + 3), 15, _FAINT_INK)
+            self._text(bg, label, (left + 4, top + 3), 15, FAINT_INK)
         ox, oy = self.origin
-        pg.draw.rect(bg, _INK, pg.Rect(ox - 1, oy - 1, self.area_px[0] + 2, self.area_px[1] + 2), 1)
+        pg.draw.rect(bg, INK, pg.Rect(ox - 1, oy - 1, self.area_px[0] + 2, self.area_px[1] + 2), 1)
         self._background, self._background_of = bg, key
         return bg
 
     def _draw_progress(self, surface: pygame.Surface, env: OSTParallelEnv) -> None:
         """The part of each sweep done so far, over the faint lanes."""
-        tints = _tints(len(env.rects))
+        tints = subarea_tints(len(env.rects))
         search = env.search
         for i, waypoints in enumerate(search.waypoints):
             k = int(search.next[i])
@@ -340,7 +278,7 @@ class Renderer:
             if k < len(waypoints):
                 points.append(self._px(search.resume[i]))
             if len(points) > 1:
-                self._pg.draw.lines(surface, _mix(tints[i], _INK, 0.4), False, points, 2)
+                self._pg.draw.lines(surface, mix(tints[i], INK, 0.4), False, points, 2)
 
     # -- the dynamic layer -------------------------------------------------------------------
     def _draw_objects(self, surface: pygame.Surface, env: OSTParallelEnv) -> None:
@@ -350,21 +288,21 @@ class Renderer:
             if status[j] == DELIVERED:
                 continue
             a, b = self._px(world.object_positions[j]), self._px(world.object_destinations[j])
-            pg.draw.aaline(surface, _mix(_DEST, _BG, 0.45), a, b)
+            pg.draw.aaline(surface, mix(DEST, BG, 0.45), a, b)
             s = 5
-            pg.draw.line(surface, _DEST, (b[0] - s, b[1] - s), (b[0] + s, b[1] + s), 2)
-            pg.draw.line(surface, _DEST, (b[0] - s, b[1] + s), (b[0] + s, b[1] - s), 2)
+            pg.draw.line(surface, DEST, (b[0] - s, b[1] - s), (b[0] + s, b[1] + s), 2)
+            pg.draw.line(surface, DEST, (b[0] - s, b[1] + s), (b[0] + s, b[1] - s), 2)
         order = sorted(range(world.n_objects), key=lambda j: status[j] != DELIVERED)
         for j in order:  # delivered ones first, under everything else
             n = int(world.object_n[j])
             centre = self._px(world.object_positions[j])
             radius = self._len(float(world.object_radii[j]))
             if status[j] == DELIVERED:
-                fill, ink, edge = _DELIVERED_FILL, _DELIVERED_INK, _DELIVERED_INK
+                fill, ink, edge = DELIVERED_FILL, DELIVERED_INK, DELIVERED_INK
             else:
-                fill = _OBJECT_FILLS[min(n, len(_OBJECT_FILLS)) - 1]
-                ink = _INK if n <= 2 else (255, 255, 255)
-                edge = state_colour("CARRYING") if status[j] == CARRIED else _INK
+                fill = OBJECT_FILLS[min(n, len(OBJECT_FILLS)) - 1]
+                ink = INK if n <= 2 else (255, 255, 255)
+                edge = state_colour("CARRYING") if status[j] == CARRIED else INK
             pg.draw.circle(surface, fill, centre, radius)
             pg.draw.circle(surface, edge, centre, radius, 2 if status[j] == CARRIED else 1)
             self._text(surface, str(n), centre, 16, ink, bold=True, anchor="center")
@@ -380,14 +318,14 @@ class Renderer:
                 continue
             a = self._px(world.robot_positions[i])
             b = self._px(world.object_positions[job.object_id])
-            pg.draw.line(surface, _mix(state_colour(agent.state.name), _BG, 0.25), a, b, 2)
+            pg.draw.line(surface, mix(state_colour(agent.state.name), BG, 0.25), a, b, 2)
 
     def _draw_messages(self, surface: pygame.Surface, env: OSTParallelEnv) -> None:
         pg, pos = self._pg, env.world.robot_positions
         n = len(pos)
         for message in sorted(self._recent.values(), key=lambda m: m.id):
             age = max(0, env.tick - message.sent_tick)
-            colour = _mix(message_colour(message.kind), _BG, 0.7 * age / MESSAGE_LINGER)
+            colour = mix(message_colour(message.kind), BG, 0.7 * age / MESSAGE_LINGER)
             if not 0 <= message.sender < n:
                 continue
             a = self._px(pos[message.sender])
@@ -401,7 +339,7 @@ class Renderer:
                     14,
                     colour,
                     anchor="midbottom",
-                    halo=_BG,
+                    halo=BG,
                 )
                 continue
             if not 0 <= message.receiver < n:
@@ -422,7 +360,7 @@ class Renderer:
             right = (tip[0] - head * ux - head * 0.5 * uy, tip[1] - head * uy + head * 0.5 * ux)
             pg.draw.polygon(surface, colour, [tip, left, right])
             mid = (round((start[0] + tip[0]) / 2), round((start[1] + tip[1]) / 2))
-            self._text(surface, message.kind, mid, 14, colour, anchor="midbottom", halo=_BG)
+            self._text(surface, message.kind, mid, 14, colour, anchor="midbottom", halo=BG)
 
     def _draw_robots(self, surface: pygame.Surface, env: OSTParallelEnv) -> None:
         pg, pos = self._pg, env.world.robot_positions
@@ -430,33 +368,33 @@ class Renderer:
         centres = [self._px(p) for p in pos]
         for agent, c in zip(env.robots, centres, strict=True):
             if BEHAVIOURS.get(agent.state.name) is not None and agent.state.name == "SEARCHING":
-                pg.draw.circle(surface, _mix(state_colour("SEARCHING"), _BG, 0.6), c, sensing, 1)
+                pg.draw.circle(surface, mix(state_colour("SEARCHING"), BG, 0.6), c, sensing, 1)
         for agent, c in zip(env.robots, centres, strict=True):
             pg.draw.circle(surface, state_colour(agent.state.name), c, self.robot_px)
-            pg.draw.circle(surface, _INK, c, self.robot_px, 1)
+            pg.draw.circle(surface, INK, c, self.robot_px, 1)
         for i, c in enumerate(centres):
             self._text(
                 surface,
                 str(i),
                 (c[0] + self.robot_px - 2, c[1] - self.robot_px + 2),
                 15,
-                _INK,
+                INK,
                 bold=True,
                 anchor="bottomleft",
-                halo=_BG,
+                halo=BG,
             )
 
     def _draw_header(self, surface: pygame.Surface, env: OSTParallelEnv) -> None:
         pg = self._pg
         assert self.size is not None
         pg.draw.rect(surface, (240, 240, 240), pg.Rect(0, 0, self.size[0], _HEADER_H))
-        pg.draw.line(surface, _BORDER, (0, _HEADER_H - 1), (self.size[0], _HEADER_H - 1))
+        pg.draw.line(surface, BORDER, (0, _HEADER_H - 1), (self.size[0], _HEADER_H - 1))
         seconds = env.tick * self.config.dt
         text = (
             f"tick {env.tick}  ({seconds:.1f} s)    delivered {env.delivered}/"
             f"{env.world.n_objects}    messages {sum(env.channel.sent_by_kind.values())}"
         )
-        rect = self._text(surface, text, (_MARGIN, _HEADER_H // 2), 20, _INK, anchor="midleft")
+        rect = self._text(surface, text, (_MARGIN, _HEADER_H // 2), 20, INK, anchor="midleft")
         x = rect.right + 16
         if env.oracle.deadlocked:
             label = self._font(20, True).render(" DEADLOCK ", True, (255, 255, 255))
@@ -472,75 +410,16 @@ class Renderer:
             f"script {env.script.name}",
             (self.size[0] - _MARGIN, _HEADER_H // 2),
             18,
-            _FAINT_INK,
+            FAINT_INK,
             anchor="midright",
         )
 
     def _draw_legend(self, surface: pygame.Surface, env: OSTParallelEnv) -> None:
-        pg = self._pg
-        x = _MARGIN * 2 + self.area_px[0] + 4
-        y = _HEADER_H + _MARGIN
         counts: dict[str, int] = {}
         for agent in env.robots:
             counts[agent.state.name] = counts.get(agent.state.name, 0) + 1
-        self._text(surface, "robot state", (x, y), 17, _INK, bold=True)
-        y += _ROW + 2
-        for state in env.states:
-            name = state.name
-            pg.draw.circle(surface, state_colour(name), (x + 7, y + 7), 6)
-            pg.draw.circle(surface, _INK, (x + 7, y + 7), 6, 1)
-            count = counts.get(name, 0)
-            ink = _INK if count else _FAINT_INK
-            self._text(surface, name, (x + 20, y + 1), 16, ink)
-            if count:
-                self._text(
-                    surface,
-                    str(count),
-                    (x + _LEGEND_W - 24, y + 1),
-                    16,
-                    _INK,
-                    bold=True,
-                    anchor="topright",
-                )
-            y += _ROW
-        y += 8
-        self._text(surface, "message", (x, y), 17, _INK, bold=True)
-        y += _ROW + 2
-        for kind in self._kinds:
-            colour = message_colour(kind)
-            pg.draw.line(surface, colour, (x, y + 7), (x + 12, y + 7), 2)
-            pg.draw.polygon(surface, colour, [(x + 15, y + 7), (x + 9, y + 3), (x + 9, y + 11)])
-            sent = env.channel.sent_by_kind.get(kind, 0)
-            self._text(surface, kind, (x + 20, y + 1), 16, _INK)
-            if sent:
-                self._text(
-                    surface,
-                    str(sent),
-                    (x + _LEGEND_W - 24, y + 1),
-                    16,
-                    _FAINT_INK,
-                    anchor="topright",
-                )
-            y += _ROW
-        self._text(surface, "ring: broadcast", (x + 20, y + 1), 15, _FAINT_INK)
-        y += _ROW + 8
-        self._text(surface, "object", (x, y), 17, _INK, bold=True)
-        y += _ROW + 2
-        pg.draw.circle(surface, _OBJECT_FILLS[1], (x + 7, y + 7), 7)
-        pg.draw.circle(surface, _INK, (x + 7, y + 7), 7, 1)
-        self._text(surface, "2", (x + 7, y + 8), 14, _INK, bold=True, anchor="center")
-        self._text(surface, "needs n robots", (x + 20, y + 1), 16, _INK)
-        y += _ROW
-        c = (x + 7, y + 7)
-        pg.draw.line(surface, _DEST, (c[0] - 5, c[1] - 5), (c[0] + 5, c[1] + 5), 2)
-        pg.draw.line(surface, _DEST, (c[0] - 5, c[1] + 5), (c[0] + 5, c[1] - 5), 2)
-        self._text(surface, "destination", (x + 20, y + 1), 16, _INK)
-        y += _ROW
-        pg.draw.circle(surface, _DELIVERED_FILL, (x + 7, y + 7), 7)
-        pg.draw.circle(surface, _DELIVERED_INK, (x + 7, y + 7), 7, 1)
-        self._text(surface, "delivered", (x + 20, y + 1), 16, _INK)
-        y += _ROW
-        pg.draw.line(
-            surface, _mix(state_colour("HELPING"), _BG, 0.25), (x, y + 7), (x + 14, y + 7), 2
-        )
-        self._text(surface, "robot's job", (x + 20, y + 1), 16, _INK)
+        x = _MARGIN * 2 + self.area_px[0] + 4
+        states = [state.name for state in env.states]
+        sent = env.channel.sent_by_kind
+        draw_legend(self._pg, surface, self._text, x, _HEADER_H + _MARGIN, states, counts,
+                    self._kinds, sent)  # fmt: skip
