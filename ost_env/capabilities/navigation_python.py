@@ -118,28 +118,8 @@ def navigate_python(
             vy += swirl * px
         vx += px
         vy += py
-        # Each wall pushes only if its gap is below avoid_range and the goal's gap is positive:
-        # a cheap pre-test that spares four calls for a robot away from the walls.
-        fl = fr = 0.0
-        gap = x - r
-        goal_gap = gx - r
-        if gap < cap and goal_gap > 0.0:
-            fl = _wall_push(gap, goal_gap, cap, scale)
-        gap = -x + far_x
-        goal_gap = -gx + far_x
-        if gap < cap and goal_gap > 0.0:
-            fr = _wall_push(gap, goal_gap, cap, scale)
-        vx += fl - fr
-        fl = fr = 0.0
-        gap = y - r
-        goal_gap = gy - r
-        if gap < cap and goal_gap > 0.0:
-            fl = _wall_push(gap, goal_gap, cap, scale)
-        gap = -y + far_y
-        goal_gap = -gy + far_y
-        if gap < cap and goal_gap > 0.0:
-            fr = _wall_push(gap, goal_gap, cap, scale)
-        vy += fl - fr
+        vx += _walls_push(x, gx, r, far_x, cap, scale)
+        vy += _walls_push(y, gy, r, far_y, cap, scale)
 
         spd = hypot(vx, vy)
         if spd > speed:
@@ -148,6 +128,20 @@ def navigate_python(
             vy *= f
         out += (vx, vy)
     return np.array(out, dtype=np.float64).reshape(n, 2)
+
+
+def _walls_push(c: float, goal: float, r: float, far: float, cap: float, scale: float) -> float:
+    """Push along one axis from its two walls: the low one (gap c - r) minus the high one
+    (gap far - c). A wall pushes only if its gap is below avoid_range and the goal's gap is
+    positive: a cheap pre-test that spares the call for a robot away from the walls."""
+    low = high = 0.0
+    gap, goal_gap = c - r, goal - r
+    if gap < cap and goal_gap > 0.0:
+        low = _wall_push(gap, goal_gap, cap, scale)
+    gap, goal_gap = -c + far, -goal + far
+    if gap < cap and goal_gap > 0.0:
+        high = _wall_push(gap, goal_gap, cap, scale)
+    return low - high
 
 
 def _wall_push(gap: float, goal_gap: float, cap: float, scale: float) -> float:
