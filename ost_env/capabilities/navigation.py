@@ -211,6 +211,24 @@ def _falloff_terms(
     return w
 
 
+def _gaps(
+    dx: NDArray[np.float64],
+    dy: NDArray[np.float64],
+    gdx: NDArray[np.float64],
+    gdy: NDArray[np.float64],
+    touch: NDArray[np.float64],
+    p: PhysicsParams,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Per robot-disc pair: centre distance, surface gap, and the repulsion's reach (the goal's
+    gap to the disc, capped at avoid_range), from the robot's and its goal's offsets."""
+    dist = np.hypot(dx, dy)
+    gap = dist - touch
+    reach = np.hypot(gdx, gdy)
+    reach -= touch
+    np.minimum(reach, p.avoid_range, out=reach)
+    return dist, gap, reach
+
+
 def _disc_push_dense(
     pos: NDArray[np.float64],
     goal: NDArray[np.float64],
@@ -223,12 +241,9 @@ def _disc_push_dense(
     n = len(pos)
     dx = pos[:, 0, None] - centres[None, :, 0]
     dy = pos[:, 1, None] - centres[None, :, 1]
-    dist = np.hypot(dx, dy)
-    touch = radii + p.robot_radius
-    gap = dist - touch
-    reach = np.hypot(goal[:, 0, None] - centres[None, :, 0], goal[:, 1, None] - centres[None, :, 1])
-    reach -= touch
-    np.minimum(reach, p.avoid_range, out=reach)
+    gdx = goal[:, 0, None] - centres[None, :, 0]
+    gdy = goal[:, 1, None] - centres[None, :, 1]
+    dist, gap, reach = _gaps(dx, dy, gdx, gdy, radii + p.robot_radius, p)
     # A zero reach switches a pair off: a robot and itself, non-obstacles, its own goal object.
     np.fill_diagonal(reach[:, :n], 0.0)
     if len(skip):
@@ -264,12 +279,9 @@ def _disc_push_hash(
     i, k = i[keep], k[keep]
     dx = pos[i, 0] - centres[k, 0]
     dy = pos[i, 1] - centres[k, 1]
-    dist = np.hypot(dx, dy)
-    touch = radii[k] + p.robot_radius
-    gap = dist - touch
-    reach = np.hypot(goal[i, 0] - centres[k, 0], goal[i, 1] - centres[k, 1])
-    reach -= touch
-    np.minimum(reach, p.avoid_range, out=reach)
+    gdx = goal[i, 0] - centres[k, 0]
+    gdy = goal[i, 1] - centres[k, 1]
+    dist, gap, reach = _gaps(dx, dy, gdx, gdy, radii[k] + p.robot_radius, p)
     w = _falloff_terms(dx, dy, gap, reach, dist)
     scale = p.avoid_gain * p.speed
     push = np.empty((n, 2), dtype=np.float64)
