@@ -7,19 +7,32 @@ sets (one per functional module) that share the robot's one state. This package 
 (``ProtocolManager``). It knows nothing of physics: a world plugs in through ``Host``.
 """
 
-from protocols.agent import Agent, Memory, PendingDecision
+from protocols.agent import Agent, Memory
 from protocols.catalog import Catalog, default_catalog
+from protocols.decisions import (
+    LEARNED,
+    SCRIPTED,
+    BlockedPeer,
+    ChoiceShape,
+    Decider,
+    DecisionPoint,
+    FunctionDecider,
+    HelpRequest,
+    Option,
+    Reply,
+    ScriptedDecider,
+)
 from protocols.engine import Engine, Firing
 from protocols.errors import ScriptError
 from protocols.host import Host
 from protocols.loader import load, shipped_names
-from protocols.manager import EXTERNAL, SCRIPTED, ProtocolManager
+from protocols.manager import ProtocolManager
 from protocols.messages import TO_ALL, TO_OTHERS, Job, Message
 from protocols.model import Action, ActionKind, Address, Event, EventKind, Fate, Rule, State
 from protocols.protocol_set import ModuleSet, ProtocolSet, Script
 
 __all__ = [
-    "EXTERNAL",
+    "LEARNED",
     "SCRIPTED",
     "TO_ALL",
     "TO_OTHERS",
@@ -27,23 +40,31 @@ __all__ = [
     "ActionKind",
     "Address",
     "Agent",
+    "BlockedPeer",
     "Catalog",
+    "ChoiceShape",
+    "Decider",
+    "DecisionPoint",
     "Engine",
     "Event",
     "EventKind",
     "Fate",
     "Firing",
+    "FunctionDecider",
+    "HelpRequest",
     "Host",
     "Job",
     "Memory",
     "Message",
     "ModuleSet",
-    "PendingDecision",
+    "Option",
     "ProtocolManager",
     "ProtocolSet",
+    "Reply",
     "Rule",
     "Script",
     "ScriptError",
+    "ScriptedDecider",
     "State",
     "default_catalog",
     "load",

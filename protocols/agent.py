@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from protocols.decisions import DecisionPoint
 from protocols.messages import Job, Message
 from protocols.model import Event, Rule, State
 from protocols.protocol_set import ProtocolSet
@@ -28,22 +29,6 @@ class Memory:
     offered: Job | None = None
     blocked_peers: dict[int, Job | None] = field(default_factory=dict)
     replied_while_blocked: set[int] = field(default_factory=set)
-
-
-@dataclass(frozen=True, slots=True)
-class PendingDecision:
-    """A decision point handed to an external decider; the robot waits until it is answered."""
-
-    id: int
-    robot: int
-    module: str
-    decision: str  # without the M- prefix
-    rule: Rule
-    event: Event
-    message: Message | None
-    job: Job | None
-    options: tuple[object, ...]
-    tick: int
 
 
 class Agent:
@@ -73,7 +58,7 @@ class Agent:
         self.deferred: list[Message] = []
         self.memory = Memory()
         self.last_rule: Rule | None = None
-        self.pending: PendingDecision | None = None
+        self.pending: DecisionPoint | None = None  # a learned decision it is paused on
         self.row: Mapping[Event, tuple[Rule, ...]] = {}
         self.keep_here: frozenset[Event] = frozenset()
         self.enter(protocol.initial, tick)

@@ -15,18 +15,22 @@ A message with no rule in the current state is deferred if the script says ``kee
 there, else dropped. Sensed and condition events with no rule are ignored: the world raises them
 again while they hold.
 
-A decision whose module is bound to an external decider is not taken: it becomes a
-:class:`PendingDecision`, the robot stops handling events (messages are deferred) until
-:meth:`Engine.answer` gives the choice; the messages deferred meanwhile are then handled in
-arrival order.
+Every decision asks the decider bound to the rule's (robot, module) (see
+:mod:`protocols.decisions`). The ``*_steps`` entry points are generators: a decision bound to
+:data:`~protocols.decisions.LEARNED` is yielded as a :class:`DecisionPoint`, and the generator
+resumes, exactly where it stopped, with the choice sent back (``gen.send(choice)``). Nothing else
+happens in between, so a learned decider that answers with ``point.scripted`` reproduces the
+scripted run exactly. ``deliver`` and ``raise_event`` run the same generators for callers whose
+bindings are all in-process.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Generator, Iterable, Mapping
+from dataclasses import dataclass
 
-from protocols.agent import Agent, PendingDecision
+from protocols.agent import Agent
+from protocols.decisions import LEARNED, SCRIPTED, Binding, DecisionPoint
 from protocols.catalog import Catalog, Command
 from protocols.host import Host
 from protocols.messages import TO_ALL, TO_OTHERS, Job, Message
@@ -48,12 +52,9 @@ class Firing:
     rule: str
 
 
-@dataclass
-class _Parked:
-    pending: PendingDecision
-    decision: Decision
-    ctx: DecisionContext
-    held: list[Message] = field(default_factory=list)  # messages that arrived meanwhile
+Steps = Generator[DecisionPoint, object, bool]
+"""A step generator: yields learned decision points, receives their choices, returns whether a
+rule fired."""
 
 
 class Engine:
@@ -71,11 +72,9 @@ class Engine:
         self.priority = priority
         self.record = record
         self.firings: list[Firing] = []
-        self.external: dict[int, frozenset[str]] = {}
+        self.bindings: dict[tuple[int, str], Binding] = {}
         self._decisions: dict[str, Decision] = {n: f() for n, f in catalog.decisions.items()}
         self._received: dict[str, Event] = {}
-        self._parked: dict[int, _Parked] = {}
-        self._next_decision = 0
 
     # -- entry points ----------------------------------------------------------------------
     def received(self, kind: str) -> Event:
@@ -85,7 +84,10 @@ class Engine:
             event = self._received[kind] = Event(EventKind.RECEIVED, kind)
         return event
 
-    def deliver(self, agent: Agent, messages: Iterable[Message]) -> None:
+    def binding(self, robot: int, module: str) -> Binding:
+        return self.bindings.get((robot, module), SCRIPTED)
+
+    def deliver_steps(self, agent: Agent, messages: Iterable[Message]) -> Steps:
         """Handle this tick's messages for ``agent`` in send order."""
         inbox = list(messages)
         learn = self.catalog.learn
@@ -93,44 +95,29 @@ class Engine:
             message = inbox.pop(0)
             if learn is not None:
                 learn(agent, message)
-            self._dispatch(agent, self.received(message.kind), message, None, inbox)
+            yield from self._dispatch(agent, self.received(message.kind), message, None, inbox)
+        return True
 
-    def raise_event(self, agent: Agent, event: Event, job: Job | None = None) -> bool:
+    def raise_steps(self, agent: Agent, event: Event, job: Job | None = None) -> Steps:
         """Handle a sensed or condition event; return whether a rule fired."""
-        return self._dispatch(agent, event, None, job, [])
+        return (yield from self._dispatch(agent, event, None, job, []))
 
-    def flush(self, agent: Agent) -> None:
+    def flush_steps(self, agent: Agent) -> Steps:
         """Re-raise the deferred messages the agent's current state has a rule for (after its
         protocol set was switched, say)."""
-        self._flush(agent, [])
+        yield from self._flush(agent, [])
+        return True
 
-    @property
-    def pending(self) -> list[PendingDecision]:
-        """Decision points waiting for an external decider, oldest first."""
-        return [p.pending for p in self._parked.values()]
+    def deliver(self, agent: Agent, messages: Iterable[Message]) -> None:
+        """:meth:`deliver_steps` for robots whose deciders are all in-process."""
+        _run(self.deliver_steps(agent, messages))
 
-    def answer(self, agent: Agent, decision_id: int, choice: object) -> None:
-        """Carry out an external choice for a pending decision; a bad choice raises ValueError
-        and leaves the decision pending."""
-        parked = self._parked.get(decision_id)
-        if parked is None or parked.pending.robot != agent.robot:
-            raise ValueError(
-                f"no pending decision {decision_id} for robot {agent.robot}; "
-                f"pending: {[p.id for p in self.pending]}"
-            )
-        options = parked.pending.options
-        outcome = parked.decision.apply(parked.ctx, options, choice)
-        del self._parked[decision_id]
-        agent.pending = None
-        self._finish(agent, parked.pending.rule, parked.pending.event, outcome, [])
-        # The messages that arrived while the decision was pending now get the fate they
-        # would have had (a rule, keep or drop), in arrival order, also when the decision
-        # changed no state and so flushed nothing.
-        inbox = [m for m in parked.held if any(d is m for d in agent.deferred)]
-        agent.deferred[:] = [d for d in agent.deferred if not any(d is m for m in inbox)]
-        while inbox:
-            message = inbox.pop(0)
-            self._dispatch(agent, self.received(message.kind), message, None, inbox)
+    def raise_event(self, agent: Agent, event: Event, job: Job | None = None) -> bool:
+        """:meth:`raise_steps` for robots whose deciders are all in-process."""
+        return _run(self.raise_steps(agent, event, job))
+
+    def flush(self, agent: Agent) -> None:
+        _run(self.flush_steps(agent))
 
     # -- firing ----------------------------------------------------------------------------
     def _dispatch(
@@ -140,19 +127,14 @@ class Engine:
         message: Message | None,
         job: Job | None,
         inbox: list[Message],
-    ) -> bool:
-        if agent.pending is not None:
-            if message is not None:
-                agent.deferred.append(message)
-                self._parked[agent.pending.id].held.append(message)
-            return False
+    ) -> Steps:
         rules = agent.row.get(event)
         rule = None if rules is None else self._pick(agent, rules)
         if rule is None:
             if message is not None and event in agent.keep_here:
                 agent.deferred.append(message)
             return False
-        self._fire(agent, rule, event, message, job, inbox)
+        yield from self._fire(agent, rule, event, message, job, inbox)
         return True
 
     def _pick(self, agent: Agent, rules: tuple[Rule, ...]) -> Rule | None:
@@ -170,7 +152,7 @@ class Engine:
         message: Message | None,
         job: Job | None,
         inbox: list[Message],
-    ) -> None:
+    ) -> Steps:
         effect = self.catalog.effects.get(event)
         if effect is not None:
             effect(agent, self.host, message, job)
@@ -185,15 +167,37 @@ class Engine:
             decision = self._decisions[action.name]
             ctx = self._context(agent, event, message, job, inbox)
             options = decision.options(ctx)
-            if rule.module in self.external.get(agent.robot, ()):
-                self._park(agent, rule, event, message, job, decision, ctx, options)
-                return
-            outcome = decision.apply(ctx, options, decision.choose(ctx, options))
-        self._finish(agent, rule, event, outcome, inbox)
+            scripted = decision.choose(ctx, options)
+            binding = self.bindings.get((agent.robot, rule.module), SCRIPTED)
+            if binding is SCRIPTED:
+                choice = scripted
+            else:
+                point = DecisionPoint(
+                    robot=agent.robot,
+                    module=rule.module,
+                    kind=action.name,
+                    tick=self.host.tick,
+                    options=decision.describe(ctx, options),
+                    scripted=scripted,
+                    shape=decision.shape,
+                    needed=decision.needed(ctx),
+                )
+                if binding is LEARNED:
+                    agent.pending = point
+                    try:
+                        choice = yield point
+                    finally:
+                        agent.pending = None
+                else:
+                    choice = binding.decide(point)  # type: ignore[union-attr]
+                    point.check(choice)
+            outcome = decision.apply(ctx, options, choice)
+        yield from self._finish(agent, rule, event, outcome, inbox)
+        return True
 
     def _finish(
         self, agent: Agent, rule: Rule, event: Event, outcome: Outcome, inbox: list[Message]
-    ) -> None:
+    ) -> Steps:
         before = agent.state
         target: State | None = rule.next_state
         if isinstance(outcome, State):
@@ -221,7 +225,8 @@ class Engine:
             )
         if target is not None and target != before:
             agent.enter(target, self.host.tick)
-            self._flush(agent, inbox)
+            yield from self._flush(agent, inbox)
+        return True
 
     def _send(self, agent: Agent, kind: str, message: Message | None) -> None:
         address = agent.protocol.sends[kind]
@@ -264,39 +269,12 @@ class Engine:
             agent, self.host, event, message, job, batch, self.priority, consume, defer
         )
 
-    def _park(
-        self,
-        agent: Agent,
-        rule: Rule,
-        event: Event,
-        message: Message | None,
-        job: Job | None,
-        decision: Decision,
-        ctx: DecisionContext,
-        options: tuple[object, ...],
-    ) -> None:
-        pending = PendingDecision(
-            id=self._next_decision,
-            robot=agent.robot,
-            module=rule.module,
-            decision=rule.action.name,
-            rule=rule,
-            event=event,
-            message=message,
-            job=job,
-            options=options,
-            tick=self.host.tick,
-        )
-        self._next_decision += 1
-        agent.pending = pending
-        self._parked[pending.id] = _Parked(pending, decision, ctx)
-
-    def _flush(self, agent: Agent, inbox: list[Message]) -> None:
+    def _flush(self, agent: Agent, inbox: list[Message]) -> Steps:
         commands: Mapping[str, Command] = self.catalog.commands
         budget = 4 * len(agent.deferred) + 16  # bounds pathological scripts
         tried: set[int] = set()
         i = 0
-        while i < len(agent.deferred) and agent.pending is None and budget > 0:
+        while i < len(agent.deferred) and budget > 0:
             message = agent.deferred[i]
             event = self.received(message.kind)
             rules = agent.row.get(event)
@@ -314,7 +292,21 @@ class Engine:
             budget -= 1
             del agent.deferred[i]
             state = agent.state
-            self._dispatch(agent, event, message, None, inbox)
+            yield from self._dispatch(agent, event, message, None, inbox)
             if agent.state != state:
-                return  # entering the new state flushed what it could
+                return True  # entering the new state flushed what it could
             i = 0
+        return True
+
+
+def _run(steps: Steps) -> bool:
+    """Drive a step generator whose decisions are all in-process."""
+    try:
+        point = next(steps)
+    except StopIteration as done:
+        return bool(done.value)
+    steps.close()
+    raise RuntimeError(
+        f"robot {point.robot}'s {point.module} module is bound to a learned decider; "
+        f"drive the engine with its *_steps generators and send the choices back"
+    )

@@ -1,24 +1,26 @@
 """The protocol manager: loads protocol sets into robots and changes them at run time.
 
 It is the supervisor's handle on the robots (a person, a test, or another agent): add and delete
-protocol sets, activate (switch) one per robot, and bind each functional module of a robot either
-to its scripted module set or to an external decider, whose decisions stay pending until the
-caller answers them. That slot is where learned policies replace single modules.
+protocol sets, activate (switch) one per robot, and bind each functional module of a robot to the
+decider that takes its decisions: the script's strategies (``"scripted"``), an in-process
+:class:`~protocols.decisions.Decider`, or ``"learned"``, whose decision points leave the engine's
+step generators to be answered from outside (the environment's actions). That slot is where
+learned policies replace single modules.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 
-from protocols.agent import Agent, PendingDecision
+from protocols.agent import Agent
 from protocols.catalog import Catalog, default_catalog
+from protocols.decisions import LEARNED, SCRIPTED, Binding, Decider
 from protocols.engine import Engine
 from protocols.host import Host
 from protocols.protocol_set import ProtocolSet, Script
 from protocols.strategies import PRIORITY_RULES
 
-SCRIPTED = "scripted"
-EXTERNAL = "external"
+BINDINGS = ("scripted", "learned")
 
 
 class ProtocolManager:
@@ -82,39 +84,40 @@ class ProtocolManager:
             self.engine.flush(self.agents[robot])
 
     # -- module slots ----------------------------------------------------------------------
-    def bind(self, robot: int, module: str, decider: str) -> None:
-        """Bind ``robot``'s functional ``module`` to ``"scripted"`` or ``"external"``."""
+    def bind(self, robot: int, module: str, decider: str | Decider) -> None:
+        """Bind ``robot``'s functional ``module`` to ``"scripted"``, ``"learned"`` or an
+        in-process :class:`~protocols.decisions.Decider`."""
         (agent,) = (self.agents[r] for r in self._robots([robot]))
         if module not in agent.protocol.modules:
             raise ValueError(
                 f"unknown module {module!r}; robot {robot} runs "
                 f"{agent.protocol.name!r} with modules {agent.protocol.modules}"
             )
-        if decider not in (SCRIPTED, EXTERNAL):
-            raise ValueError(f"decider must be {SCRIPTED!r} or {EXTERNAL!r}, got {decider!r}")
-        current = set(self.engine.external.get(robot, frozenset()))
-        if decider == EXTERNAL:
-            current.add(module)
+        binding: Binding
+        if isinstance(decider, str):
+            if decider not in BINDINGS:
+                raise ValueError(
+                    f"decider must be one of {BINDINGS} or a Decider, got {decider!r}"
+                )
+            binding = SCRIPTED if decider == "scripted" else LEARNED
+        elif callable(getattr(decider, "decide", None)):
+            binding = decider
         else:
-            current.discard(module)
-        self.engine.external[robot] = frozenset(current)
+            raise ValueError(f"decider must be one of {BINDINGS} or a Decider, got {decider!r}")
+        if agent.pending is not None:
+            raise ValueError(f"robot {robot} has a pending decision; answer it first")
+        if binding is SCRIPTED:
+            self.engine.bindings.pop((robot, module), None)
+        else:
+            self.engine.bindings[(robot, module)] = binding
 
-    def binding(self, robot: int, module: str) -> str:
-        return EXTERNAL if module in self.engine.external.get(robot, ()) else SCRIPTED
-
-    @property
-    def pending(self) -> list[PendingDecision]:
-        return self.engine.pending
-
-    def answer(self, decision_id: int, choice: object) -> None:
-        """Answer a pending decision with an index (or tuple of indices) into its options."""
-        for p in self.engine.pending:
-            if p.id == decision_id:
-                self.engine.answer(self.agents[p.robot], decision_id, choice)
-                return
-        raise ValueError(
-            f"no pending decision {decision_id}; pending: {[p.id for p in self.engine.pending]}"
-        )
+    def binding(self, robot: int, module: str) -> str | Decider:
+        found = self.engine.binding(robot, module)
+        if found is SCRIPTED:
+            return "scripted"
+        if found is LEARNED:
+            return "learned"
+        return found  # type: ignore[return-value]
 
     # -- helpers -----------------------------------------------------------------------------
     def _get(self, name: str) -> ProtocolSet:

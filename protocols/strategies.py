@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from protocols.agent import Agent
+from protocols.decisions import BlockedPeer, ChoiceShape, HelpRequest, Option, Reply
 from protocols.host import Host
 from protocols.messages import Job, Message
 from protocols.model import Event, State
@@ -72,9 +73,18 @@ class DecisionContext:
 
 
 class Decision(Protocol):
+    """``options`` are ranked by the rule's own preference; ``choose`` is the rule's choice,
+    ``shape`` says what a choice is (checked by the decision point before ``apply``), ``describe`` gives the options as typed values for a decider."""
+
+    shape: ChoiceShape
+
     def options(self, ctx: DecisionContext) -> tuple[object, ...]: ...
 
     def choose(self, ctx: DecisionContext, options: tuple[object, ...]) -> object: ...
+
+    def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]: ...
+
+    def needed(self, ctx: DecisionContext) -> int: ...
 
     def apply(
         self, ctx: DecisionContext, options: tuple[object, ...], choice: object
@@ -88,36 +98,56 @@ def _dist(a: tuple[float, float], b: tuple[float, float]) -> float:
 class OfferHelp:
     """M-offer-help: reply to the nearest requester among the received help requests.
 
-    Options: the help messages (the trigger first, then deferred ones in arrival order).
-    Choice: the index of the request to answer, or None to decline (the trigger stays deferred
-    and the robot stays where it is).
+    Options: the help messages (the trigger and the deferred ones), nearest requester's object
+    first (ties by sender, then arrival). Choice: the index of the request to answer, or None to
+    decline (the trigger stays deferred and the robot stays where it is; the requester's wait
+    timeout covers a request nobody answers).
     """
+
+    shape = ChoiceShape.INDEX_OR_NONE
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         me = ctx.agent.robot
         found = [ctx.message] if ctx.message is not None else []
         found += [m for m in ctx.batch if m.sender != me]
-        return tuple(m for m in found if m.job is not None)
+        found = [m for m in found if m.job is not None]
+        here = ctx.host.position(me)
+        ranked = sorted(
+            range(len(found)),
+            key=lambda i: (_dist(here, _job_location(found[i])), found[i].sender, i),
+        )
+        return tuple(found[i] for i in ranked)
 
     def choose(self, ctx: DecisionContext, options: tuple[object, ...]) -> object:
-        here = ctx.host.position(ctx.agent.robot)
-        ranked = sorted(
-            range(len(options)),
-            key=lambda i: (
-                _dist(here, _job_location(_msg(options[i]))),
-                _msg(options[i]).sender,
-                i,
-            ),
-        )
-        return ranked[0] if ranked else None
+        return 0 if options else None
+
+    def needed(self, ctx: DecisionContext) -> int:
+        return 0
+
+
+    def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]:
+        out = []
+        for o in options:
+            m = _msg(o)
+            job = _job(m)
+            out.append(
+                HelpRequest(
+                    m.sender,
+                    job.object_id,
+                    job.location,
+                    job.n_required,
+                    _sender_position(m),
+                    m.sent_tick,
+                )
+            )
+        return tuple(out)
 
     def apply(self, ctx: DecisionContext, options: tuple[object, ...], choice: object) -> Outcome:
-        index = None if choice is None else _index(choice, len(options), "M-offer-help")
         if ctx.message is not None:
             ctx.defer(ctx.message)
-        if index is None:
+        if choice is None:
             return STAY
-        chosen = _msg(options[index])
+        chosen = _msg(options[_index(choice, len(options), "M-offer-help")])
         ctx.consume(chosen)
         job = chosen.job
         ctx.agent.memory.offered = job
@@ -130,10 +160,13 @@ class SelectPartner:
 
     n = n_required - 1 helpers are needed, i have been accepted. Options: the replies about the
     robot's own job (the trigger and the others available now), repeats from partners and from
-    one sender left out. Choice: a tuple of option indices to accept (at most n - i). Carrying it
-    out consumes every reply available now: the chosen are accepted, every other sender is
-    rejected once (replies about another job too), repeats from partners are ignored.
+    one sender left out, nearest helper first (ties by sender). Choice: a tuple of distinct
+    option indices to accept (at most n - i; fewer, or none, keeps the robot waiting for more).
+    Carrying it out consumes every reply available now: the chosen are accepted, every other
+    sender is rejected once (replies about another job too), repeats from partners are ignored.
     """
+
+    shape = ChoiceShape.SUBSET
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         memory = ctx.agent.memory
@@ -144,40 +177,42 @@ class SelectPartner:
             if memory.job is None or m.job is None or m.job.object_id != memory.job.object_id:
                 continue
             fresh.append(m)
+        job = memory.job
+        if job is None:
+            return tuple(fresh)
+        fresh.sort(key=lambda m: (_dist(_sender_position(m), job.location), m.sender))
         return tuple(fresh)
 
-    @staticmethod
-    def needed(ctx: DecisionContext) -> int:
+    def needed(self, ctx: DecisionContext) -> int:
         job = ctx.agent.memory.job
         return 0 if job is None else max(0, job.n_required - 1 - len(ctx.agent.memory.partners))
 
     def choose(self, ctx: DecisionContext, options: tuple[object, ...]) -> object:
-        job = ctx.agent.memory.job
-        if job is None:
+        if ctx.agent.memory.job is None:
             return ()
-        ranked = sorted(
-            range(len(options)),
-            key=lambda i: (
-                _dist(_sender_position(_msg(options[i])), job.location),
-                _msg(options[i]).sender,
-            ),
-        )
-        return tuple(sorted(ranked[: self.needed(ctx)]))
+        return tuple(range(min(self.needed(ctx), len(options))))
+
+
+    def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]:
+        out = []
+        for o in options:
+            m = _msg(o)
+            job = _job(m)
+            out.append(
+                Reply(
+                    m.sender,
+                    job.object_id,
+                    job.location,
+                    job.n_required,
+                    _sender_position(m),
+                    m.sent_tick,
+                )
+            )
+        return tuple(out)
 
     def apply(self, ctx: DecisionContext, options: tuple[object, ...], choice: object) -> Outcome:
-        if not isinstance(choice, tuple) or len(set(choice)) != len(choice):
-            raise ValueError(
-                f"M-select-partner: choice must be a tuple of distinct option "
-                f"indices, got {choice!r}"
-            )
-        accepted = [_index(c, len(options), "M-select-partner") for c in choice]
-        if len(accepted) > self.needed(ctx):
-            raise ValueError(
-                f"M-select-partner: {len(accepted)} accepted but only "
-                f"{self.needed(ctx)} helpers are needed"
-            )
         memory = ctx.agent.memory
-        chosen = {id(_msg(options[i])) for i in accepted}
+        chosen = {id(_msg(options[i])) for i in choice}  # type: ignore[attr-defined]
         replies = _replies(ctx)
         for m in ctx.batch:
             ctx.consume(m)
@@ -199,9 +234,12 @@ class Resolution:
     help (send reply) to the highest-priority one, once per stay in BLOCKED.
 
     Options: the blocked robots this one knows of (itself, the sender of the trigger, and the
-    robots whose isblocked/blocked it has heard), by robot index, as ``(robot, job)`` pairs.
-    Choice: the index of the robot to help; choosing itself means "I am the one to be helped".
+    robots whose isblocked/blocked it has heard), highest priority first, as ``(robot, job)``
+    pairs. Choice: the index of the robot to help; choosing itself means "I am the one to be
+    helped".
     """
+
+    shape = ChoiceShape.INDEX
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         agent = ctx.agent
@@ -209,12 +247,30 @@ class Resolution:
         if ctx.message is not None:
             known[ctx.message.sender] = ctx.message.job
         known[agent.robot] = agent.memory.job
-        return tuple(sorted(known.items()))
+        pairs = sorted(known.items())
+        return tuple(sorted(pairs, key=lambda p: ctx.priority(*p)))
+
+    def needed(self, ctx: DecisionContext) -> int:
+        return 0
 
     def choose(self, ctx: DecisionContext, options: tuple[object, ...]) -> object:
-        pairs = [_pair(o) for o in options]
-        best = min(range(len(pairs)), key=lambda i: ctx.priority(*pairs[i]))
-        return best
+        return 0
+
+
+    def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]:
+        out = []
+        for o in options:
+            robot, job = _pair(o)
+            out.append(
+                BlockedPeer(
+                    robot,
+                    job.object_id if job else -1,
+                    job.location if job else ctx.host.position(robot),
+                    job.n_required if job else 0,
+                    robot == ctx.agent.robot,
+                )
+            )
+        return tuple(out)
 
     def apply(self, ctx: DecisionContext, options: tuple[object, ...], choice: object) -> Outcome:
         robot, job = _pair(options[_index(choice, len(options), "M-resolution")])
@@ -232,10 +288,18 @@ def _replies(ctx: DecisionContext) -> list[Message]:
     return ([ctx.message] if ctx.message is not None else []) + list(ctx.batch)
 
 
-def _index(choice: object, n: int, who: str) -> int:
+def _index(choice: object, n: int, who: str, alternative: str = "") -> int:
     if isinstance(choice, bool) or not isinstance(choice, int) or not 0 <= choice < n:
-        raise ValueError(f"{who}: choice must be an option index in 0..{n - 1}, got {choice!r}")
+        valid = f"an option index in 0..{n - 1}" if n else "no option index (there are none)"
+        extra = f" {alternative}" if alternative else ""
+        raise ValueError(f"{who}: choice must be {valid}{extra}, got {choice!r}")
     return choice
+
+
+def _job(m: Message) -> Job:
+    if m.job is None:
+        raise TypeError(f"message {m.id} ({m.kind}) carries no job")
+    return m.job
 
 
 def _msg(option: object) -> Message:

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from protocols.agent import Agent
+from protocols.decisions import ChoiceShape, DecisionPoint, FunctionDecider, HelpRequest
 from protocols.engine import Firing
 from protocols.loader import load
 from protocols.manager import ProtocolManager
@@ -487,89 +488,138 @@ def test_delete_refuses_an_active_protocol_set(host: FakeHost):
         manager.activate("hcp-literal")
 
 
-def test_external_decider_parks_the_decision_until_answered(host: FakeHost):
+def test_learned_decider_pauses_the_robot_where_the_decision_is_raised(host: FakeHost):
     manager = make(host)
-    manager.bind(1, "cooperation", "external")
-    assert manager.binding(1, "cooperation") == "external"
+    manager.bind(1, "cooperation", "learned")
+    assert manager.binding(1, "cooperation") == "learned"
     assert manager.binding(1, "search") == "scripted"
-    j0 = job(0, (0.0, 0.0))
-    request = msg("help", 0, TO_OTHERS, j0)
-    deliver(manager, 1, request)
-    (pending,) = manager.pending
-    assert (pending.robot, pending.module, pending.decision) == (1, "cooperation", "offer-help")
-    assert pending.options == (request,)
-    assert pending.message is request and pending.rule.label == "H2"
-    assert state(manager, 1) == "SEARCHING"
-    assert host.take() == []
-    assert manager.engine.firings == []
-    # while the decision is pending, further messages wait and events do not fire
+    request = msg("help", 0, TO_OTHERS, job(0, (3.0, 4.0)), position=(0.5, 0.0))
     query = msg("isblocked", 2, TO_OTHERS, job(2, (20.0, 0.0)))
-    deliver(manager, 1, query)
-    assert query in manager.agents[1].deferred
-    assert host.take() == []
-    assert manager.engine.raise_event(manager.agents[1], LARGE, job=job(1, (9, 0))) is False
+    steps = manager.engine.deliver_steps(manager.agents[1], [request, query])
+    point = next(steps)
+    assert (point.robot, point.module, point.kind, point.tick) == (1, "cooperation", "offer-help", 0)
+    assert point.options == (HelpRequest(0, 100, (3.0, 4.0), 2, (0.5, 0.0), 0),)
+    assert point.scripted == 0 and point.shape is ChoiceShape.INDEX_OR_NONE
+    assert manager.agents[1].pending is point
+    # paused: nothing of the decision and nothing after it has happened yet
+    assert state(manager, 1) == "SEARCHING" and host.take() == []
+    assert manager.engine.firings == []
     with pytest.raises(ValueError, match="pending decision"):
         manager.activate("hcp", [1])
-    # bad answers raise and leave it pending
     for bad in (1, -1, "0", True, 0.0):
         with pytest.raises(ValueError, match=r"choice must be an option index in 0\.\.0"):
-            manager.answer(pending.id, bad)
-        assert manager.pending == [pending]
-    with pytest.raises(ValueError, match=rf"no pending decision 999; pending: \[{pending.id}\]"):
-        manager.answer(999, 0)
-    assert state(manager, 1) == "SEARCHING" and host.take() == []
-    # a good answer sends the reply, enters S-REPLY, and handles what waited
-    manager.answer(pending.id, 0)
-    assert manager.pending == []
+            point.check(bad)
+    with pytest.raises(StopIteration):
+        steps.send(0)
+    assert manager.agents[1].pending is None
     assert state(manager, 1) == "S-REPLY"
+    # the rest of the delivery ran after the answer, in order
     assert host.take() == [("reply", 1, 0, 100, 0), ("notblocked", 1, 2, 102, 0)]
-    assert manager.agents[1].deferred == []
     assert rules(manager) == [(1, "H2"), (1, "H14")]
     manager.bind(1, "cooperation", "scripted")
     assert manager.binding(1, "cooperation") == "scripted"
 
 
-def test_external_decision_declined_handles_what_waited(host: FakeHost):
+def test_learned_decline_keeps_the_request_and_handles_the_rest(host: FakeHost):
     manager = make(host)
-    manager.bind(1, "cooperation", "external")
+    manager.bind(1, "cooperation", "learned")
     request = msg("help", 0, TO_OTHERS, job(0, (0.0, 0.0)))
-    deliver(manager, 1, request)
-    (pending,) = manager.pending
-    deliver(
-        manager,
-        1,
-        msg("isblocked", 2, TO_OTHERS, job(2, (20.0, 0.0))),
-        msg("accept", 3, 1, job(3, (5.0, 5.0)), slot=1),  # no rule in SEARCHING: dropped
+    steps = manager.engine.deliver_steps(
+        manager.agents[1],
+        [
+            request,
+            msg("isblocked", 2, TO_OTHERS, job(2, (20.0, 0.0))),
+            msg("accept", 3, 1, job(3, (5.0, 5.0)), slot=1),  # no rule in SEARCHING: dropped
+        ],
     )
-    assert len(manager.agents[1].deferred) == 2
-    manager.answer(pending.id, None)  # decline: no reply, stay SEARCHING
+    next(steps)
+    with pytest.raises(StopIteration):
+        steps.send(None)  # decline: no reply, stay SEARCHING
     assert state(manager, 1) == "SEARCHING"
-    assert manager.pending == []
-    # the request stays deferred; the message that waited for the decision is answered now
     assert host.take() == [("notblocked", 1, 2, 102, 0)]
     assert manager.agents[1].deferred == [request]
 
 
-def test_external_select_partner_choice_is_validated(host: FakeHost):
+def test_learned_select_partner_options_are_ranked_and_choices_checked(host: FakeHost):
     manager = make(host)
     j0 = job(0, (0.0, 0.0), n_required=2)
     to_waiting(manager, 0, j0)
-    manager.bind(0, "cooperation", "external")
-    deliver(
-        manager,
-        0,
-        msg("reply", 1, 0, j0, position=(9.0, 0.0)),
-        msg("reply", 2, 0, j0, position=(1.0, 0.0)),
+    manager.bind(0, "cooperation", "learned")
+    steps = manager.engine.deliver_steps(
+        manager.agents[0],
+        [
+            msg("reply", 1, 0, j0, position=(9.0, 0.0)),
+            msg("reply", 2, 0, j0, position=(1.0, 0.0)),
+        ],
     )
-    (pending,) = manager.pending
-    assert [m.sender for m in pending.options] == [1, 2]  # type: ignore[attr-defined]
+    point = next(steps)
+    assert point.kind == "select-partner" and point.needed == 1
+    assert [o.helper for o in point.options] == [2, 1]  # type: ignore[union-attr]
+    assert point.scripted == (0,)
     with pytest.raises(ValueError, match="2 accepted but only 1 helpers are needed"):
-        manager.answer(pending.id, (0, 1))
+        point.check((0, 1))
     with pytest.raises(ValueError, match="tuple of distinct option indices"):
-        manager.answer(pending.id, (0, 0))
+        point.check((0, 0))
     assert host.take() == []
-    manager.answer(pending.id, (0,))  # the farther one, by choice
+    with pytest.raises(StopIteration):
+        steps.send((1,))  # the farther one, by choice
     assert host.take() == [("accept", 0, 1, 100, 1), ("reject", 0, 2, 100, 0)]
+
+
+def test_scripted_choices_sent_back_reproduce_the_scripted_run():
+    def play(learned: bool) -> list[tuple[str, int, int, int | None, int]]:
+        host = FakeHost(positions={r: (float(3 * r), 0.0) for r in range(4)})
+        manager = make(host)
+        if learned:
+            for r in range(4):
+                manager.bind(r, "cooperation", "learned")
+        j0 = job(0, (0.0, 0.0), n_required=3)
+        to_waiting(manager, 0, j0)
+        batches = [
+            (1, [msg("help", 0, TO_OTHERS, j0)]),
+            (2, [msg("help", 0, TO_OTHERS, j0), msg("help", 3, TO_OTHERS, job(3, (9.0, 0.0)))]),
+            (0, [msg("reply", 1, 0, j0, position=(3.0, 0.0))]),
+            (0, [msg("reply", 2, 0, j0, position=(6.0, 0.0))]),
+        ]
+        for robot, messages in batches:
+            steps = manager.engine.deliver_steps(manager.agents[robot], messages)
+            try:
+                point = next(steps)
+                while True:
+                    point = steps.send(point.scripted)
+            except StopIteration:
+                pass
+        return host.take()
+
+    scripted = play(False)
+    assert len(scripted) >= 4
+    assert play(True) == scripted
+
+
+def test_in_process_decider_answers_without_pausing(host: FakeHost):
+    manager = make(host)
+    seen: list[DecisionPoint] = []
+
+    def decline(point: DecisionPoint) -> object:
+        seen.append(point)
+        return None
+
+    manager.bind(1, "cooperation", FunctionDecider(decline))
+    deliver(manager, 1, msg("help", 0, TO_OTHERS, job(0, (0.0, 0.0))))
+    assert [p.kind for p in seen] == ["offer-help"]
+    assert state(manager, 1) == "SEARCHING" and host.take() == []
+    manager.bind(1, "cooperation", FunctionDecider(lambda p: 5))
+    # the declined request is still deferred: two options now
+    with pytest.raises(ValueError, match=r"choice must be an option index in 0\.\.1 or None"):
+        deliver(manager, 1, msg("help", 2, TO_OTHERS, job(2, (1.0, 0.0))))
+
+
+def test_plain_deliver_refuses_a_learned_binding(host: FakeHost):
+    manager = make(host)
+    manager.bind(1, "cooperation", "learned")
+    with pytest.raises(RuntimeError, match="bound to a learned decider"):
+        deliver(manager, 1, msg("help", 0, TO_OTHERS, job(0, (0.0, 0.0))))
+    assert manager.agents[1].pending is None
 
 
 # -- bad input to the manager --------------------------------------------------------------
@@ -591,8 +641,8 @@ def test_bind_rejects_unknown_module_and_decider(host: FakeHost):
     with pytest.raises(
         ValueError, match=r"unknown module 'vision'.*'search', 'motion', 'cooperation'"
     ):
-        manager.bind(0, "vision", "external")
-    with pytest.raises(ValueError, match="decider must be 'scripted' or 'external', got 'human'"):
+        manager.bind(0, "vision", "learned")
+    with pytest.raises(ValueError, match=r"decider must be one of \('scripted', 'learned'\) or a Decider, got 'human'"):
         manager.bind(0, "search", "human")
 
 
@@ -603,7 +653,7 @@ def test_robot_indices_out_of_range(host: FakeHost, robots: list[int]):
     with pytest.raises(ValueError, match=re.escape(f"unknown robots {bad}; valid: 0..3")):
         manager.activate("hcp", robots)
     with pytest.raises(ValueError, match=r"valid: 0\.\.3"):
-        manager.bind(robots[-1], "search", "external")
+        manager.bind(robots[-1], "search", "learned")
 
 
 def test_script_assigning_robots_beyond_the_count(host: FakeHost, tmp_path: Path):
