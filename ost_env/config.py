@@ -13,11 +13,20 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+import numpy as np
+
 from ost_env.world.generator import ObjectSpec
 from ost_env.world.params import PhysicsParams
 
 RENDER_MODES = ("human", "rgb_array")
 PRIORITY_RULES = ("index", "object-size", "discovery-time")
+MODULES = ("search", "motion", "cooperation")
+"""The functional modules whose decisions a policy can take instead of the script."""
+STEP_MODES = ("tick", "decision")
+ILLEGAL_ACTIONS = ("raise", "noop")
+MAX_DECISION_OPTIONS = 8
+
+LearnedModules = tuple[tuple[str, tuple[int, ...]], ...]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -76,6 +85,23 @@ class OSTConfig:
     """Team cost per tick."""
     record_trace: bool = False
     """Keep every fired rule and every message, for :meth:`trace`."""
+    # -- learned modules -------------------------------------------------------------------
+    learned_modules: Any = ()
+    """Modules whose decisions are the robots' actions instead of the script's: a sequence of
+    module names (``("cooperation",)``: for every robot) or a mapping module -> robot indices
+    (``{"cooperation": [0]}``). Modules: search (the next cell of the own subarea to sweep),
+    motion (the velocity command), cooperation (M-offer-help, M-select-partner, M-resolution).
+    Stored normalised as ((module, robots), ...) in module order."""
+    step_mode: str = "tick"
+    """"tick": one step per tick (a step that answers a decision raised mid-tick finishes that
+    tick); "decision": scripted ticks run until some learned module has a decision pending or
+    the episode ends, rewards summed over the ticks run."""
+    decision_options: int = 4
+    """K: the options of a cooperation decision a policy sees and may choose (the K best by the
+    rule's own ranking), 1..8; at least n_max - 1 when cooperation is learned."""
+    illegal_action: str = "raise"
+    """An action outside the mask: "raise" (ValueError, nothing changes) or "noop" (the robot
+    falls back to the script: the no-op, or the scripted choice of its pending decision)."""
     extra: Mapping[str, Any] = field(default_factory=dict, repr=False)
     """Reserved; must be empty."""
 
@@ -116,6 +142,18 @@ class OSTConfig:
                 raise ValueError(f"{name} must be a finite number, got {value!r}")
         if self.extra:
             raise ValueError(f"extra must be empty, got {dict(self.extra)!r}")
+        object.__setattr__(self, "learned_modules", _learned(self.learned_modules, self.n_robots))
+        if self.step_mode not in STEP_MODES:
+            raise ValueError(f"step_mode must be one of {STEP_MODES}, got {self.step_mode!r}")
+        if self.illegal_action not in ILLEGAL_ACTIONS:
+            raise ValueError(
+                f"illegal_action must be one of {ILLEGAL_ACTIONS}, got {self.illegal_action!r}"
+            )
+        k = self.decision_options
+        if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= MAX_DECISION_OPTIONS:
+            raise ValueError(
+                f"decision_options must be an int in 1..{MAX_DECISION_OPTIONS}, got {k!r}"
+            )
         physics = self.physics  # validates the physical settings now, naming the field
         if self.objects is not None:
             _check_scene(self.objects, physics)
@@ -130,6 +168,12 @@ class OSTConfig:
                     f"{self.blocked_timeout}"
                 )
         needed = self.largest_n
+        if self.learned.get("cooperation") and self.decision_options < needed - 1:
+            raise ValueError(
+                f"decision_options must be at least n_max - 1 = {needed - 1} when cooperation "
+                f"is learned (a requester may need that many partners at once), got "
+                f"{self.decision_options}"
+            )
         if needed > self.n_robots and not self.allow_unsolvable:
             raise ValueError(
                 f"n_robots={self.n_robots} is less than the {needed} robots the "
@@ -137,6 +181,11 @@ class OSTConfig:
                 f"cannot be completed; pass allow_unsolvable=True to build it "
                 f"anyway"
             )
+
+    @property
+    def learned(self) -> dict[str, frozenset[int]]:
+        """Module -> the robots whose decisions of that module are actions."""
+        return {m: frozenset(r) for m, r in self.learned_modules}
 
     @property
     def largest_n(self) -> int:
@@ -179,6 +228,7 @@ class OSTConfig:
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
         out.pop("extra")
+        out["learned_modules"] = {m: list(r) for m, r in self.learned_modules}
         if self.objects is not None:
             out["objects"] = [
                 [list(o.location), list(o.destination), o.n_required] for o in self.objects
@@ -196,6 +246,50 @@ def _check_int(config: OSTConfig, name: str, low: int) -> None:
     value = getattr(config, name)
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
         raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
+
+
+def _learned(value: object, n_robots: int) -> LearnedModules:
+    """Normalise ``learned_modules`` to ((module, sorted robots), ...) in MODULES order."""
+    every = tuple(range(n_robots))
+    chosen: dict[str, tuple[int, ...]] = {}
+    if isinstance(value, Mapping):
+        items = list(value.items())
+    elif isinstance(value, str) or not isinstance(value, Sequence):
+        raise ValueError(
+            f"learned_modules must be a sequence of module names or a mapping module -> robot "
+            f"indices, got {value!r}; modules: {', '.join(MODULES)}"
+        )
+    else:
+        items = []
+        for item in value:
+            if isinstance(item, tuple | list) and len(item) == 2 and isinstance(item[0], str):
+                items.append((item[0], item[1]))
+            else:
+                items.append((item, every))
+    for module, robots in items:
+        if module not in MODULES:
+            raise ValueError(
+                f"learned_modules: unknown module {module!r}; modules: {', '.join(MODULES)}"
+            )
+        if module in chosen:
+            raise ValueError(f"learned_modules names {module!r} twice")
+        if isinstance(robots, str) or not isinstance(robots, Sequence | set | frozenset):
+            raise ValueError(
+                f"learned_modules[{module!r}] must be a sequence of robot indices, got {robots!r}"
+            )
+        picked = []
+        for r in robots:
+            if isinstance(r, bool) or not isinstance(r, int | np.integer) or not 0 <= r < n_robots:
+                raise ValueError(
+                    f"learned_modules[{module!r}]: robot {r!r} out of range; robots are "
+                    f"0..{n_robots - 1}"
+                )
+            picked.append(int(r))
+        if len(set(picked)) != len(picked):
+            raise ValueError(f"learned_modules[{module!r}] names a robot twice: {picked}")
+        if picked:
+            chosen[module] = tuple(sorted(picked))
+    return tuple((m, chosen[m]) for m in MODULES if m in chosen)
 
 
 def _check_scene(objects: tuple[ObjectSpec, ...], p: PhysicsParams) -> None:

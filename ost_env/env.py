@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import copy
+import time
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Generator, Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -15,6 +16,8 @@ from pettingzoo import ParallelEnv
 from ost_env.capabilities.sensing import objects_within
 from ost_env.channel import Channel
 from ost_env.config import OSTConfig
+from ost_env.decision_channel import Batch, DecisionChannel, check_learnable
+from ost_env.decision_space import MOTION_KIND
 from ost_env.events import (
     CONDITIONS,
     LARGE,
@@ -41,6 +44,8 @@ from ost_env.world.generator import generate_objects, robot_starts
 from ost_env.world.layout import partition
 from ost_env.world.physics import DELIVERED, World
 from protocols.agent import Agent
+from protocols.decisions import DecisionPoint
+from protocols.engine import Steps
 from protocols.errors import ScriptError
 from protocols.loader import load
 from protocols.manager import ProtocolManager
@@ -49,7 +54,14 @@ from protocols.model import Event, State
 from protocols.protocol_set import Script
 
 
-class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
+Tick = Generator[Batch, dict[int, object], None]
+"""One tick's pipeline: yields each batch of learned decisions, receives their choices."""
+
+PHASES = ("modules", "navigation", "physics", "observation")
+"""The phases ``phase_seconds`` times, when ``time_phases`` is on."""
+
+
+class OSTParallelEnv(ParallelEnv[str, Any, Any]):
     metadata: ClassVar[dict[str, Any]] = {
         "render_modes": ["human", "rgb_array"],
         "name": "object_sorting_v0",
@@ -65,14 +77,17 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         except ScriptError as exc:
             raise ValueError(f"script={cfg.script!r} cannot be used:\n{exc}") from None
         check_script(self.script)
+        check_learnable(self.script, cfg)
         self.render_mode = cfg.render_mode
         self.max_cycles = cfg.max_cycles
         self.possible_agents = [f"robot_{i}" for i in range(cfg.n_robots)]
         self.agents: list[str] = []
         self.states: tuple[State, ...] = self.script.default.states
         self.layout = robot_layout(tuple(s.name for s in self.states))
-        obs_space = self.layout.space()
-        act_space = spaces.Discrete(1)
+        self.learned = cfg.learned
+        self.decisions = DecisionChannel(cfg, self.layout, cells=0)
+        obs_space = self.decisions.observation_space
+        act_space = self.decisions.action_space
         self.observation_spaces = {a: obs_space for a in self.possible_agents}
         self.action_spaces = {a: act_space for a in self.possible_agents}
         n_obj = len(cfg.objects) if cfg.objects is not None else cfg.n_objects
@@ -83,7 +98,10 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         self._reset_done = False
         self.seed_used: int | None = None
         self._renderer: Any = None
-        self._observations: dict[str, NDArray[np.float32]] | None = None
+        self._tick_steps: Tick | None = None  # the tick in progress, paused on a batch
+        self.time_phases = False
+        """Set True to accumulate each phase's seconds in ``phase_seconds`` (benchmarks)."""
+        self.phase_seconds: dict[str, float] = dict.fromkeys(PHASES, 0.0)
 
     # -- PettingZoo API --------------------------------------------------------------------
     def observation_space(self, agent: str) -> spaces.Space[Any]:
@@ -124,6 +142,8 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         self.manager = ProtocolManager(
             self.script, cfg.n_robots, self.services, priority=cfg.priority, record=cfg.record_trace
         )
+        for robot in self.learned.get("cooperation", ()):
+            self.manager.bind(robot, "cooperation", "learned")
         self.robots = self.manager.agents
         self.observer = Observer(
             self.layout,
@@ -146,9 +166,12 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         self.state_ticks: Counter[str] = Counter()
         self.agents = self.possible_agents[:]
         self._reset_done = True
-        self._observations = None
+        self._tick_steps = None
+        self._delivered_last = 0
+        self.decisions.clear()
+        self._sense_all()
         observations = self._observe()
-        infos = {a: self._robot_info(i) for i, a in enumerate(self.agents)}
+        infos = {a: self._robot_info(i, 0) for i, a in enumerate(self.agents)}
         if self.render_mode == "human":
             self.render()
         return observations, infos
@@ -156,24 +179,17 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
     def step(
         self, actions: Mapping[str, Any]
     ) -> tuple[
-        dict[str, NDArray[np.float32]],
+        dict[str, Any],
         dict[str, float],
         dict[str, bool],
         dict[str, bool],
         dict[str, dict[str, Any]],
     ]:
-        self._check_actions(actions)
-        self.tick += 1
-        self._run_modules()
-        self._simulate(self._navigate())
-        delivered_now = len(self.world.delivered_this_step)
-        self.delivered += delivered_now
-        self._update_oracle()
-        for agent in self.robots:
-            self.state_ticks[agent.state.name] += 1
-        reward = delivered_now * self.config.delivery_reward - self.config.tick_cost
+        answers = self._check_actions(actions)
+        ticks, delivered_now = self._advance(answers)
+        reward = delivered_now * self.config.delivery_reward - ticks * self.config.tick_cost
         done = self.delivered == self.world.n_objects
-        truncated = not done and self.tick >= self.max_cycles
+        truncated = not done and self.tick >= self.max_cycles and self._tick_steps is None
         observations = self._observe()
         names = self.agents
         rewards = {a: float(reward) for a in names}
@@ -182,11 +198,11 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         components = {
             "delivered": delivered_now,
             "delivery_reward": delivered_now * self.config.delivery_reward,
-            "tick_cost": -self.config.tick_cost,
+            "tick_cost": -ticks * self.config.tick_cost,
         }
         infos = {}
         for i, a in enumerate(names):
-            info = self._robot_info(i)
+            info = self._robot_info(i, ticks)
             info["reward_components"] = dict(components)
             infos[a] = info
         if done or truncated:
@@ -197,6 +213,23 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         if self.render_mode == "human":
             self.render()
         return observations, rewards, terminations, truncations, infos
+
+    def scripted_action(self, agent: str) -> Any:
+        """The action that gives ``agent``'s pending decision the script's choice (the no-op
+        when nothing is pending): a policy answering with it plays the scripted episode."""
+        if not self._reset_done:
+            raise RuntimeError("call reset() before scripted_action()")
+        return self.decisions.scripted_action(self._robot_index(agent))
+
+    def action_mask(self, agent: str) -> NDArray[np.int8]:
+        """The discrete actions open to ``agent`` now (also in its observation)."""
+        if not self._reset_done:
+            raise RuntimeError("call reset() before action_mask()")
+        return self.decisions.mask(self._robot_index(agent))
+
+    def pending(self) -> dict[str, DecisionPoint]:
+        """The learned decisions waiting for this step's actions, by agent."""
+        return {self.possible_agents[r]: p for r, p in self.decisions.pending.items()}
 
     def state(self) -> NDArray[np.float32]:
         if not self._reset_done:
@@ -235,7 +268,76 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             self._renderer = None
 
     # -- the step pipeline -----------------------------------------------------------------
-    def _run_modules(self) -> None:
+    def _advance(self, answers: dict[int, object]) -> tuple[int, int]:
+        """Answer the pending batch, then run the tick pipeline until the next batch of learned
+        decisions, the end of the tick (``step_mode="tick"``) or the episode's end. Returns the
+        ticks completed and the objects delivered meanwhile."""
+        ticks = delivered = 0
+        decision_mode = self.config.step_mode == "decision"
+        while True:
+            if self._tick_steps is None:
+                if ticks and not decision_mode:  # tick mode: one tick per step
+                    break
+                self._tick_steps = self._tick()
+                batch = next(self._tick_steps, None)
+            else:
+                try:
+                    batch = self._tick_steps.send(answers)
+                except StopIteration:
+                    batch = None
+            if batch is not None:
+                self.decisions.pending = {p.robot: p for p in batch}
+                break
+            self._tick_steps = None
+            self.decisions.pending = {}
+            ticks += 1
+            delivered += self._delivered_last
+            if self._over():
+                break
+            if not decision_mode:
+                break
+        return ticks, delivered
+
+    def _over(self) -> bool:
+        return self.delivered == self.world.n_objects or self.tick >= self.max_cycles
+
+    def _tick(self) -> Generator[Batch, dict[int, object], None]:
+        """One tick: messages, conditions and sensing per robot, then navigation, physics and
+        sensing. Yields where a learned decision is raised; nothing else moves meanwhile."""
+        self.tick += 1
+        t = time.perf_counter() if self.time_phases else 0.0
+        yield from self._run_modules()
+        t = self._lap("modules", t)
+        velocities = yield from self._navigate()
+        t = self._lap("navigation", t)
+        self._simulate(velocities)
+        t = self._lap("physics", t)
+        self._delivered_last = len(self.world.delivered_this_step)
+        self.delivered += self._delivered_last
+        self._update_oracle()
+        for agent in self.robots:
+            self.state_ticks[agent.state.name] += 1
+        self._sense_all()
+        self._lap("observation", t)
+
+    def _lap(self, phase: str, start: float) -> float:
+        if not self.time_phases:
+            return 0.0
+        now = time.perf_counter()
+        self.phase_seconds[phase] += now - start
+        return now
+
+    def _decide(self, steps: Steps) -> Generator[Batch, dict[int, object], bool]:
+        """Run an engine step generator, handing each learned decision out as a batch of one."""
+        try:
+            point = next(steps)
+            while True:
+                answers = yield [point]
+                point = steps.send(answers[point.robot])
+        except StopIteration as done:
+            return bool(done.value)
+
+    def _run_modules(self) -> Generator[Batch, dict[int, object], None]:
         """Messages, then conditions, then sensed events, robot by robot in index order."""
         engine = self.manager.engine
         inboxes = self.channel.deliver(self.tick)
@@ -243,25 +345,28 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         for robot, agent in enumerate(self.robots):
             state = agent.state
             if inboxes[robot]:
-                engine.deliver(agent, inboxes[robot])
+                yield from self._decide(engine.deliver_steps(agent, inboxes[robot]))
             for event, holds in self._conditions_of(agent):
-                if holds(robot, agent) and engine.raise_event(agent, event):
+                if holds(robot, agent) and (
+                    yield from self._decide(engine.raise_steps(agent, event))
+                ):
                     if event in TIMERS:
                         self.cooperation.fired(robot, self.tick)
                     break
             if LARGE in agent.row or SMALL in agent.row:
-                self._sense(robot, agent)
+                yield from self._sense(robot, agent)
             if agent.state != state:
                 self.motion.state_changed()
 
-    def _sense(self, robot: int, agent: Agent) -> None:
+    def _sense(self, robot: int, agent: Agent) -> Generator[Batch, dict[int, object], None]:
         obj = self.search.sensed(self.world, robot, self._seen, self._claimed)
         if obj < 0:
             return
         n = int(self.world.object_n[obj])
         x, y = self.world.object_positions[obj].tolist()
         job = Job(obj, (x, y), n, robot, self.tick)
-        self.manager.engine.raise_event(agent, LARGE if n > 1 else SMALL, job)
+        event = LARGE if n > 1 else SMALL
+        yield from self._decide(self.manager.engine.raise_steps(agent, event, job))
 
     def _claimed(self) -> set[int]:
         """Objects some robot is committed to now."""
@@ -272,14 +377,39 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             if a.memory.job is not None and behaviour[a.state] in COMMITTED
         }
 
-    def _navigate(self) -> NDArray[np.float64]:
-        """Each robot's behaviour becomes a goal, and the goals desired velocities."""
+    def _navigate(self) -> Generator[Batch, dict[int, object], NDArray[np.float64]]:
+        """Each robot's behaviour becomes a goal, grasps are made, and the goals become
+        velocities (a learned motion module's robots give theirs)."""
         behaviours = [self._behaviour[a.state] for a in self.robots]
         sweep = Behaviour.SWEEP
         self.search.sweep(
             self.world.robot_positions, [r for r, b in enumerate(behaviours) if b is sweep]
         )
-        return self.motion.plan(self.robots, behaviours)
+        self.motion.grasp(self.robots, behaviours)
+        velocities = self.motion.plan(self.robots, behaviours)
+        learned = self.learned.get("motion")
+        if learned:
+            speed = self.world.params.speed
+            active = self.motion.active
+            batch = [
+                DecisionPoint(
+                    robot=r,
+                    module="motion",
+                    kind=MOTION_KIND,
+                    tick=self.tick,
+                    options=(),
+                    scripted=(velocities.item(r, 0) / speed, velocities.item(r, 1) / speed),
+                )
+                for r in sorted(learned)
+                if active[r]
+            ]
+            if batch:
+                answers = yield batch
+                for point in batch:
+                    vx, vy = answers[point.robot]  # type: ignore[misc]
+                    velocities[point.robot, 0] = vx * speed
+                    velocities[point.robot, 1] = vy * speed
+        return velocities
 
     def _simulate(self, velocities: NDArray[np.float64]) -> None:
         self.world.step(velocities)
@@ -296,10 +426,10 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         world = self.world
         self.oracle.update(np.array(committed, dtype=np.int64), world.object_n, world.object_moving)
 
-    def _observe(self) -> dict[str, NDArray[np.float32]]:
+    def _sense_all(self) -> None:
+        """What every robot senses now; the search module uses it on the next tick, before the
+        world moves again."""
         world = self.world
-        # What every robot senses now; the search module uses it on the next tick, before the
-        # world moves again.
         self._seen = objects_within(
             world.robot_positions,
             world.object_positions,
@@ -307,8 +437,11 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             world.params.sensing_radius,
             world.object_status != DELIVERED,
         )
+
+    def _observe(self) -> dict[str, Any]:
+        world = self.world
         rows = self.observer.observe(world, self.robots, self.search, self.tick, self._seen)
-        return {a: rows[i].copy() for i, a in enumerate(self.possible_agents)}
+        return self.decisions.observe(rows, self)
 
     # -- events ----------------------------------------------------------------------------
     def _conditions_of(self, agent: Agent) -> tuple[tuple[Event, ConditionFn], ...]:
@@ -320,18 +453,32 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         return found
 
     # -- validation ------------------------------------------------------------------------
-    def _check_actions(self, actions: Mapping[str, Any]) -> None:
+    def _check_actions(self, actions: Mapping[str, Any]) -> dict[int, object]:
         if not self._reset_done:
             raise RuntimeError("call reset() before step()")
         if not self.agents:
             raise RuntimeError("the episode has ended; call reset() before step()")
-        check_actions(self.agents, self.action_spaces, actions)
+        if not self.learned:
+            check_actions(self.agents, self.action_spaces, actions)
+            return {}
+        return self.decisions.check(self.agents, actions)
+
+    def _robot_index(self, agent: str) -> int:
+        try:
+            return self.possible_agents.index(agent)
+        except ValueError:
+            raise ValueError(f"unknown agent {agent!r}; agents are {self.possible_agents}") from None
 
     # -- infos and records -----------------------------------------------------------------
-    def _robot_info(self, robot: int) -> dict[str, Any]:
+    def _robot_info(self, robot: int, ticks: int) -> dict[str, Any]:
         agent = self.robots[robot]
         rule = agent.last_rule
-        return {"state": agent.state.name, "last_rule": rule.label if rule else None}
+        return {
+            "state": agent.state.name,
+            "last_rule": rule.label if rule else None,
+            "ticks": ticks,
+            "decision": self.decisions.kind_index(robot),
+        }
 
     def episode_record(self) -> dict[str, Any]:
         """The episode so far: completion, ticks, deliveries, messages, deadlocks, state time."""

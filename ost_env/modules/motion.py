@@ -32,14 +32,21 @@ class MotionModule:
         self._by_object: dict[int, list[int]] = {}
 
     # -- behaviour -------------------------------------------------------------------------
+    def grasp(self, agents: Sequence[Agent], behaviours: Sequence[Behaviour]) -> None:
+        """Object handling, its own phase before planning: every CARRYING robot that holds
+        nothing grasps the object its grasp command named once it is close enough."""
+        carry = Behaviour.CARRY
+        held = self.world.robot_holding
+        for robot, behaviour in enumerate(behaviours):
+            if behaviour is carry and held.item(robot) < 0 and agents[robot].memory.job:
+                self._grasp_intended(robot)
+
     def plan(self, agents: Sequence[Agent], behaviours: Sequence[Behaviour]) -> NDArray[np.float64]:
-        """Desired velocities for this tick; grasps for carriers that have reached their place."""
+        """Desired velocities for this tick (zero for robots that stand or hold an object)."""
         world, search = self.world, self.search
         goals, goal_objects, active = self.goals, self.goal_objects, self.active
         goal_objects.fill(-1)
         active.fill(True)
-        # One list read instead of a validated World.holding call per carrier; a grasp below
-        # changes only its own robot's entry, which is not read again this tick.
         held = world.robot_holding.tolist()
         sweep, resume, home, carry = (
             Behaviour.SWEEP,
@@ -55,7 +62,7 @@ class MotionModule:
             elif behaviour is home:
                 goals[robot] = search.home[robot]
             elif behaviour in COMMITTED and (job := agents[robot].memory.job) is not None:
-                if behaviour is carry and (held[robot] >= 0 or self._grasp_intended(robot)):
+                if behaviour is carry and held[robot] >= 0:
                     active[robot] = False
                     continue
                 slot = agents[robot].memory.slot
