@@ -40,8 +40,14 @@ decisions of every robot concerned in that phase of the tick."""
 def check_learnable(script: Script, config: OSTConfig) -> None:
     """Raise ValueError if a learned module has no decision points for some of its robots."""
     for module, robots in config.learned_modules:
+        if module == "search":
+            raise ValueError(
+                "learned_modules: a learned search module is not available yet (its decision, "
+                "the next cell of the subarea, needs the coverage grid); learnable now: "
+                "motion, cooperation"
+            )
         if module != "cooperation":
-            continue  # search and motion decide in every script this env runs
+            continue  # motion decides in every script this env runs
         for robot in robots:
             ps = script.protocol_for(robot)
             ms = next((m for m in ps.module_sets if m.module == module), None)

@@ -496,5 +496,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
             "deadlocked_ticks": self.oracle.ticks,
             "time_in_state": {s.name: self.state_ticks.get(s.name, 0) for s in self.states},
             "script": self.script.name,
+            "learned_modules": {m: list(r) for m, r in self.config.learned_modules},
+            "step_mode": self.config.step_mode,
             "config_digest": self.config.digest(),
         }
