@@ -88,6 +88,16 @@ def decision_fields(k: int) -> list[Field]:
     ]
 
 
+def mask_key(actions: ActionLayout) -> str | None:
+    """The observation key of the discrete mask. PettingZoo's convention (and its test kit's
+    sampler) reads ``obs["action_mask"]`` as the mask of the action space itself, so that key is
+    used only when the action space is the ``Discrete``; beside motion's velocity the mask covers
+    the ``"decision"`` part and is ``"decision_mask"``; motion alone has nothing to mask."""
+    if not actions.discrete:
+        return None
+    return "decision_mask" if actions.motion else "action_mask"
+
+
 class DecisionChannel:
     def __init__(self, config: OSTConfig, base: Layout, cells: int) -> None:
         self.config = config
@@ -104,12 +114,11 @@ class DecisionChannel:
             self.action_space: spaces.Space[Any] = spaces.Discrete(1)
             return
         self.layout = Layout([*base.fields, *decision_fields(self.k)])
-        self.observation_space = spaces.Dict(
-            {
-                "observation": self.layout.space(),
-                "action_mask": spaces.Box(0, 1, (self.actions.n,), np.int8),
-            }
-        )
+        self.mask_key = mask_key(self.actions)
+        entries: dict[str, spaces.Space[Any]] = {"observation": self.layout.space()}
+        if self.mask_key is not None:
+            entries[self.mask_key] = spaces.Box(0, 1, (self.actions.n,), np.int8)
+        self.observation_space = spaces.Dict(entries)
         self.action_space = self.actions.space()
 
     def clear(self) -> None:
@@ -154,10 +163,10 @@ class DecisionChannel:
         more = np.array(extra, dtype=np.float32).reshape(len(names), width)
         full = np.concatenate([rows, more], axis=1)
         np.clip(full, self.layout.low, self.layout.high, out=full)
-        return {
-            a: {"observation": full[i].copy(), "action_mask": self.mask(i)}
-            for i, a in enumerate(names)
-        }
+        key = self.mask_key
+        if key is None:
+            return {a: {"observation": full[i].copy()} for i, a in enumerate(names)}
+        return {a: {"observation": full[i].copy(), key: self.mask(i)} for i, a in enumerate(names)}
 
     # -- actions ---------------------------------------------------------------------------
     def scripted_action(self, robot: int) -> Any:
