@@ -78,7 +78,7 @@ class Args:
     """Episode seeds both controllers play after training."""
     torch_threads: int = 1
     """torch threads (small policies: one is fastest on a shared machine)."""
-    out: str = "runs/ppo_module"
+    out: str = "out/ppo_module"
     """Folder for model.zip, model.zip.sha256 and result.json."""
 
     def __post_init__(self) -> None:

@@ -6,6 +6,10 @@ from typing import Any
 
 import numpy as np
 import pytest
+import torch
+from sb3_contrib import MaskablePPO
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecMonitor
 
 from ost_env import ost_v0
@@ -215,3 +219,39 @@ def test_attributes_and_methods_as_sb3_expects():
     assert venv.render_mode is None
     with pytest.raises(AttributeError):
         venv.get_attr("no_such_thing")
+
+
+class DecisionsAnswered(BaseCallback):
+    """Counts the slot-steps whose action answered a pending decision (not the forced no-op)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.answered = 0
+
+    def _on_step(self) -> bool:
+        self.answered += int((np.asarray(self.locals["actions"]) != 0).sum())
+        return True
+
+
+def test_maskable_ppo_trains_cooperation_a_few_hundred_steps():
+    torch.set_num_threads(1)
+    venv = VecMonitor(OSTVecEnv.from_config(2, **SHORT))
+    seen = DecisionsAnswered()
+    model = MaskablePPO("MultiInputPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, seed=4)
+    model.learn(256, callback=seen)  # illegal_action="raise": a closed choice would raise
+    assert model.num_timesteps == 256 and seen.answered > 0
+    assert model.ep_info_buffer and all("r" in e for e in model.ep_info_buffer)
+
+
+def test_ppo_trains_motion_and_the_same_seed_gives_the_same_policy():
+    """PPO(seed=...) seeds the adapter (SuperSuit's crashes): two runs, identical weights."""
+    torch.set_num_threads(1)
+    weights = []
+    for _ in range(2):
+        venv = VecMonitor(OSTVecEnv.from_config(1, **MOTION))
+        model = PPO("MultiInputPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, seed=3)
+        model.learn(256)
+        assert model.num_timesteps == 256
+        assert [e.seed_used for e in venv.unwrapped.envs] != [None]
+        weights.append(model.policy.state_dict())
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
