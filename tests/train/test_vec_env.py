@@ -255,3 +255,15 @@ def test_ppo_trains_motion_and_the_same_seed_gives_the_same_policy():
         assert [e.seed_used for e in venv.unwrapped.envs] != [None]
         weights.append(model.policy.state_dict())
     assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+
+
+def test_images_one_per_slot_rendered_once_per_env():
+    venv = OSTVecEnv.from_config(1, seed=0, render_mode="rgb_array", **COOPERATION)
+    venv.reset()
+    images = venv.get_images()
+    assert len(images) == 2 and images[0] is images[1]
+    assert images[0].dtype == np.uint8 and images[0].shape[2] == 3
+    height, width, _ = images[0].shape
+    assert venv.render_mode == "rgb_array"
+    assert venv.render().shape == (2 * height, width, 3)  # SB3 tiles the two slots' images
+    venv.close()
