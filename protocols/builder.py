@@ -4,16 +4,24 @@ All problems found are reported together in one :class:`ScriptError`, each with 
 The checks (each has a test that makes it fire): unknown states, sets, events, module sets and
 protocol sets; events that no module set of the protocol declares it raises; send actions with
 no address; decisions, commands and guards with no bound implementation; two rules for one
-(state, event) unless the earlier ones are guarded alternatives in one module set; unreachable
-states; states with no way out that are not declared terminal.
+(state, event) unless the earlier ones are guarded alternatives in one module set; a rule label
+used twice in a protocol set; a decision whose declared states differ from those its
+implementation may enter; unreachable states; states with no way out that are not declared
+terminal (skipped for a protocol set some of whose rules could not be built).
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Iterable
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 
+from protocols.checks import (
+    check_decision_declaration,
+    check_decision_rules,
+    check_graph,
+    check_labels,
+)
 from protocols.errors import ScriptError
 from protocols.model import Action, ActionKind, Address, Event, EventKind, Location, Rule, State
 from protocols.protocol_set import ModuleSet, ProtocolSet, Script
@@ -27,6 +35,9 @@ class Implementations:
     commands: frozenset[str]
     decisions: frozenset[str]  # without the M- prefix
     guards: frozenset[str]
+    # decision -> the states it may enter instead of its rule's next state (its ``may_enter``);
+    # a decision missing here is not checked at build time, only by the engine at run time.
+    decision_states: Mapping[str, frozenset[str]] = field(default_factory=dict, hash=False)
 
 
 class _Problems:
@@ -58,6 +69,8 @@ class _Builder:
         self.p = _Problems()
         self.states: dict[str, State] = {}
         self.sets: dict[str, frozenset[State]] = {}
+        self.decision_lines: dict[str, Location] = {}  # decision -> its "may enter" line
+        self.incomplete: set[str] = set()  # module sets some of whose rules could not be built
 
     def build(self) -> Script:
         self._states()
@@ -68,6 +81,8 @@ class _Builder:
         decisions = self._decisions()
         keep = self._fates()
         module_sets = {m.name: self._module_set(m) for m in self._unique_module_sets()}
+        for ms in module_sets.values():
+            check_labels((ms,), self.p.add)
         protocols = {}
         for name, parts, loc in self.s.protocols:
             if name in protocols:
@@ -150,8 +165,14 @@ class _Builder:
             if action.kind is not ActionKind.DECIDE:
                 self.p.add(loc, f"decision declares {text}, which is not an M-decision")
                 continue
+            if action.name in self.decision_lines:
+                first = self.decision_lines[action.name]
+                self.p.add(loc, f"{text} has two 'may enter' declarations; first at {first}")
+                continue
+            self.decision_lines[action.name] = loc
             states = [self._known_state(t, loc) for t in targets]
             out[action.name] = frozenset(s for s in states if s is not None)
+            check_decision_declaration(action.name, targets, self.impl, loc, self.p.add)
         return out
 
     def _fates(self) -> dict[Event, frozenset[State]]:
@@ -164,7 +185,9 @@ class _Builder:
                 self.p.add(fate.location, f"only message events (R-) have a fate; {event} is not")
                 continue
             if fate.keep:
-                where = self._resolve(fate.where) if fate.where else frozenset(self.states.values())
+                where = (
+                    self._resolve(fate.where)[0] if fate.where else frozenset(self.states.values())
+                )
                 out[event] = out.get(event, frozenset()) | where
             else:
                 out.pop(event, None)
@@ -177,19 +200,22 @@ class _Builder:
             self.p.add(loc, str(exc))
             return None
 
-    def _resolve(self, expr: StateExpr) -> frozenset[State]:
+    def _resolve(self, expr: StateExpr) -> tuple[frozenset[State], bool]:
+        """The states ``expr`` selects, and whether all its names were known."""
         chosen: set[State] = set()
+        known_all = True
         for name in expr.names:
             if name in self.sets:
                 chosen |= self.sets[name]
             elif name in self.states:
                 chosen.add(self.states[name])
             else:
+                known_all = False
                 known = ", ".join([*self.states, *self.sets])
                 self.p.add(expr.location, f"unknown state or state set {name}; known: {known}")
         if expr.complement:
-            return frozenset(self.states.values()) - chosen
-        return frozenset(chosen)
+            return frozenset(self.states.values()) - chosen, known_all
+        return frozenset(chosen), known_all
 
     # -- module sets and protocol sets ----------------------------------------------------------
     def _unique_module_sets(self) -> Iterable[ModuleSetSyntax]:
@@ -212,10 +238,13 @@ class _Builder:
             if r.target is not None:
                 target = self._known_state(r.target, r.target_location)
                 if target is None:
+                    self.incomplete.add(m.name)
                     continue
-            members = self._resolve(r.state)
-            if not members:
+            members, known_all = self._resolve(r.state)
+            if not members and known_all:  # an unknown name has been reported already
                 self.p.add(r.state.location, f"state expression {r.state} selects no state")
+            if event is None or not known_all:
+                self.incomplete.add(m.name)
             if event is None:
                 continue
             for state in sorted(members, key=order.index):
@@ -262,13 +291,18 @@ class _Builder:
         raised = ps.events
         for rule in ps.rules:
             self._check_rule(ps, rule, raised)
+        check_labels(ps.module_sets, self.p.add)
+        check_decision_rules(ps, self.impl.decision_states, self.decision_lines, self.p.add)
         for event in ps.keep:
             if event not in raised:
                 self.p.add(ps.location, f"{ps.name}: keep names {event}, which no module raises")
         for state, row in ps.table.items():
             for event, rules in row.items():
                 self._check_alternatives(ps, state, event, rules)
-        self._check_graph(ps)
+        # A rule dropped for an unknown name leaves the graph without its edges: its verdicts
+        # (unreachable, no way out) would follow from the first mistake, not add to it.
+        if not any(ms.name in self.incomplete for ms in ps.module_sets):
+            check_graph(ps, {n: loc for n, loc in self.s.states}, self.p.add)
 
     def _check_rule(self, ps: ProtocolSet, rule: Rule, raised: frozenset[Event]) -> None:
         where = rule.location
@@ -327,34 +361,6 @@ class _Builder:
                     f"{other.label} and {earlier.label} "
                     f"({earlier.location}) both handle ({state}, {event}); order them by "
                     f"giving every rule but the last an 'if GUARD'",
-                )
-
-    def _check_graph(self, ps: ProtocolSet) -> None:
-        edges: dict[State, set[State]] = defaultdict(set)
-        for rule in ps.rules:
-            if rule.next_state is not None:
-                edges[rule.state].add(rule.next_state)
-            if rule.action.kind is ActionKind.DECIDE:
-                edges[rule.state] |= ps.decision_targets.get(rule.action.name, frozenset())
-        reached = {ps.initial}
-        frontier = [ps.initial]
-        while frontier:
-            for nxt in edges[frontier.pop()]:
-                if nxt not in reached:
-                    reached.add(nxt)
-                    frontier.append(nxt)
-        declared = {n: loc for n, loc in self.s.states}
-        for state in ps.states:
-            if state not in reached:
-                self.p.add(
-                    declared.get(state.name),
-                    f"{ps.name}: state {state} is unreachable from the initial state {ps.initial}",
-                )
-            elif not (edges[state] - {state}) and state not in ps.terminal:
-                self.p.add(
-                    declared.get(state.name),
-                    f"{ps.name}: state {state} has no way out; "
-                    f"declare it 'terminal' if that is intended",
                 )
 
     def _assignment(

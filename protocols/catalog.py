@@ -41,10 +41,13 @@ class Catalog:
     learn: LearnFn | None = None
 
     def implementations(self) -> Implementations:
+        # A decision's class states, as ``may_enter``, which states it can enter of its own.
+        states = {n: getattr(f, "may_enter", None) for n, f in self.decisions.items()}
         return Implementations(
             commands=frozenset(self.commands),
             decisions=frozenset(self.decisions),
             guards=frozenset(self.guards),
+            decision_states={n: frozenset(s) for n, s in states.items() if s is not None},
         )
 
 

@@ -10,6 +10,7 @@ from protocols.errors import ScriptError
 from protocols.model import Location
 from protocols.parser import parse
 from protocols.protocol_set import Script
+from protocols.source import decode
 from protocols.syntax import ScriptSyntax
 
 SUFFIX = ".ost"
@@ -45,20 +46,46 @@ def resolve(script: str | Path) -> Path:
     )
 
 
+MAX_INCLUDE_DEPTH = 32
+"""How deeply includes may nest: a script, a file it includes, a file that one includes, ..."""
+
+
 def read_syntax(path: Path) -> ScriptSyntax:
     """Parse ``path`` and everything it includes into one syntax, included parts first."""
-    return _read(path, ())
+    return _read(path, (), None)
 
 
-def _read(path: Path, chain: tuple[Path, ...]) -> ScriptSyntax:
-    text = path.read_text(encoding="utf-8")
-    own = parse(text, _display(path))
+def read_text(path: Path, where: Location | None = None) -> str:
+    """The text of a script file; ScriptError (at ``where``, the include naming it, if given)
+    if it cannot be read, or at the first offending character if it is not UTF-8 text."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ScriptError.at(
+            where, f"cannot read script file {str(path)!r}: {exc.strerror}"
+        ) from None
+    return decode(data, _display(path))
+
+
+def _read(path: Path, chain: tuple[Path, ...], where: Location | None) -> ScriptSyntax:
+    # ``chain``: the files that include this one, outermost first. Its length is bounded by
+    # MAX_INCLUDE_DEPTH, so this recursion is too.
+    own = parse(read_text(path, where), _display(path))
+    here = (*chain, path.resolve())
     merged = ScriptSyntax(file=own.file)
     for name, loc in own.includes:
         target = _include_target(name, path, loc)
-        if target.resolve() in chain or target.resolve() == path.resolve():
-            raise ScriptError.at(loc, f"include {name!r} forms a cycle")
-        _merge(merged, _read(target, (*chain, path.resolve())))
+        if target.resolve() in here:
+            loop = here[here.index(target.resolve()) :]
+            trail = " -> ".join(p.name for p in (*loop, target.resolve()))
+            raise ScriptError.at(loc, f"include {name!r} forms a cycle: {trail}")
+        if len(here) >= MAX_INCLUDE_DEPTH:
+            raise ScriptError.at(
+                loc,
+                f"include {name!r}: includes nest deeper than {MAX_INCLUDE_DEPTH} files "
+                f"(from {here[0].name}); flatten the chain",
+            )
+        _merge(merged, _read(target, here, loc))
     _merge(merged, own)
     merged.name, merged.title = own.name, own.title
     return merged

@@ -1,6 +1,7 @@
 """Read script text into a :class:`ScriptSyntax` with the grammar in ``grammar.lark``.
 
-Every syntax error becomes a :class:`ScriptError` naming file, line, column and what was expected.
+Every syntax error becomes a :class:`ScriptError` naming file, line, column and what was expected;
+a module set whose closing ``}`` is missing is reported where it was opened.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from lark import Lark, Token, Tree, UnexpectedCharacters, UnexpectedEOF, Unexpec
 
 from protocols.errors import ScriptError
 from protocols.model import Location
+from protocols.source import check_characters
 from protocols.syntax import FateSyntax, ModuleSetSyntax, RuleSyntax, ScriptSyntax, StateExpr
 
 _TERMINAL_WORDS = {
@@ -38,16 +40,53 @@ def _parser() -> Lark:
     return Lark(grammar, parser="lalr", lexer="contextual", propagate_positions=True)
 
 
+# The keywords that begin a declaration. Inside a module set's braces they read as rule labels
+# (a NAME), so a missing "}" first shows up as a keyword where a label's ":" should follow.
+DECLARATION_KEYWORDS = frozenset(
+    {"include", "script", "states", "initial", "terminal", "set", "send", "decision", "keep"}
+    | {"drop", "moduleset", "protocol", "robots"}
+)
+
+
 def parse(text: str, file: str = "<script>") -> ScriptSyntax:
     """Parse script text; raise ScriptError with the location of the first syntax error."""
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark decoded as text
+    check_characters(text, file)
     try:
         tree = _parser().parse(text)
     except UnexpectedInput_ as exc:
-        raise _syntax_error(exc, file) from None
+        raise (_unclosed_module_set(exc, file) or _syntax_error(exc, file)) from None
     return _Reader(file).read(tree)
 
 
 UnexpectedInput_ = (UnexpectedToken, UnexpectedCharacters, UnexpectedEOF)
+
+
+def _unclosed_module_set(exc: Exception, file: str) -> ScriptError | None:
+    """A missing "}" of a module set, reported at its "{", or None if that is not the error.
+
+    It is when the parser is inside a module set's braces, between rules, and has either reached
+    the end of the file or just read a declaration keyword as a rule label.
+    """
+    if not isinstance(exc, UnexpectedToken) or exc.interactive_parser is None:
+        return None
+    stack = [v for v in exc.interactive_parser.parser_state.value_stack if isinstance(v, Token)]
+    opened = [i for i, t in enumerate(stack) if t.type == "MODULESET"]
+    if not opened or not any(t.type == "LBRACE" for t in stack[opened[-1] :]):
+        return None
+    name = stack[opened[-1] + 1] if len(stack) > opened[-1] + 1 else None
+    brace = next(t for t in stack[opened[-1] :] if t.type == "LBRACE")
+    last, expected = stack[-1], set(exc.accepts or exc.expected)
+    if exc.token.type == "$END" and "RBRACE" in expected:
+        where = "at the end of the file"
+    elif expected == {"COLON"} and last.type == "NAME" and str(last) in DECLARATION_KEYWORDS:
+        where = f"at line {last.line}, where '{last}' begins a new declaration"
+    else:
+        return None
+    return ScriptError.at(
+        Location(file, brace.line or 1, brace.column or 1),
+        f"missing '}}': module set {name} opened here is still open {where}",
+    )
 
 
 def _syntax_error(exc: Exception, file: str) -> ScriptError:

@@ -93,6 +93,8 @@ class OfferHelp:
     and the robot stays where it is).
     """
 
+    may_enter: frozenset[str] = frozenset()  # it takes its rule's next state or stays (STAY)
+
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         me = ctx.agent.robot
         found = [ctx.message] if ctx.message is not None else []
@@ -134,6 +136,8 @@ class SelectPartner:
     out consumes every reply available now: the chosen are accepted, every other sender is
     rejected once (replies about another job too), repeats from partners are ignored.
     """
+
+    may_enter: frozenset[str] = frozenset()  # it always takes its rule's next state
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         memory = ctx.agent.memory
@@ -202,6 +206,8 @@ class Resolution:
     robots whose isblocked/blocked it has heard), by robot index, as ``(robot, job)`` pairs.
     Choice: the index of the robot to help; choosing itself means "I am the one to be helped".
     """
+
+    may_enter: frozenset[str] = frozenset({"WAITING"})  # the highest blocked robot waits again
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         agent = ctx.agent
