@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -70,7 +71,7 @@ def read_text(path: Path, where: Location | None = None) -> str:
 def _read(path: Path, chain: tuple[Path, ...], where: Location | None) -> ScriptSyntax:
     # ``chain``: the files that include this one, outermost first. Its length is bounded by
     # MAX_INCLUDE_DEPTH, so this recursion is too.
-    own = parse(read_text(path, where), _display(path))
+    own = _parse(read_text(path, where), _display(path))
     here = (*chain, path.resolve())
     merged = ScriptSyntax(file=own.file)
     for name, loc in own.includes:
@@ -89,6 +90,11 @@ def _read(path: Path, chain: tuple[Path, ...], where: Location | None) -> Script
     _merge(merged, own)
     merged.name, merged.title = own.name, own.title
     return merged
+
+
+# A parse depends on the text and the name it is reported under only; the shipped base that
+# every script includes is parsed once. ``_read`` never mutates a parsed syntax.
+_parse = lru_cache(maxsize=32)(parse)
 
 
 def _include_target(name: str, including: Path, loc: Location) -> Path:

@@ -87,13 +87,16 @@ def test_unknown_state_in_a_state_expression(tmp_path: Path, expr: str):
     assert message == "unknown state or state set Z; known: A, B"
 
 
-def test_unknown_state_alone_selects_no_state(tmp_path: Path):
+def test_unknown_state_alone_is_reported_once(tmp_path: Path):
+    # issue 9: it was reported twice, also as "state expression Z selects no state"
     problems = _problems(tmp_path, _with_rule("r3: (Z, R-ping, -, B)"))
     where = f"{tmp_path / 'bad.ost'}:7:8"
-    assert problems == [
-        (where, "state expression Z selects no state"),
-        (where, "unknown state or state set Z; known: A, B"),
-    ]
+    assert problems == [(where, "unknown state or state set Z; known: A, B")]
+
+
+def test_state_expression_of_known_states_that_selects_none(tmp_path: Path):
+    message = _only(tmp_path, _with_rule("r3: (~{A, B}, R-ping, -, B)"), 7, 8)
+    assert message == "state expression ~{A, B} selects no state"
 
 
 def test_state_set_is_known_in_messages_and_resolves(tmp_path: Path):
@@ -176,12 +179,16 @@ def test_state_with_no_way_out_and_terminal(tmp_path: Path):
 
 
 def test_decision_target_makes_a_state_reachable(tmp_path: Path):
-    text = BASE.replace("states A, B", "states A, B, C") + "decision M-resolution may enter C\n"
+    # M-resolution may enter WAITING (its implementation's may_enter): declared, that state is
+    # reachable through the decision alone
+    text = BASE.replace("states A, B", "states A, B, WAITING")
+    text += "decision M-resolution may enter WAITING\n"
     text = text.replace(
         "  r2: (B, R-ping, -, A)\n",
-        "  r2: (B, R-ping, -, A)\n  (B, D-go, M-resolution, -)\n  (C, D-go, -, A)\n",
+        "  r2: (B, R-ping, -, A)\n  (B, D-go, M-resolution, -)\n  (WAITING, D-go, -, A)\n",
     )
-    assert load(_write(tmp_path, text)).default.decision_targets["resolution"]
+    targets = load(_write(tmp_path, text)).default.decision_targets["resolution"]
+    assert [s.name for s in targets] == ["WAITING"]
 
 
 def test_decision_with_no_implementation(tmp_path: Path):
@@ -252,12 +259,12 @@ def test_include_cycle(tmp_path: Path):
         load(tmp_path / "first.ost")
     ((loc, message),) = info.value.problems
     assert (loc.file, loc.line, loc.column) == (str(second), 1, 9)
-    assert message == "include 'first.ost' forms a cycle"
+    assert message == "include 'first.ost' forms a cycle: first.ost -> second.ost -> first.ost"
 
 
 def test_include_of_itself(tmp_path: Path):
     message = _only(tmp_path, 'include "bad"\n' + BASE, 1, 9)
-    assert message == "include 'bad' forms a cycle"
+    assert message == "include 'bad' forms a cycle: bad.ost -> bad.ost"
 
 
 def test_include_of_a_missing_file(tmp_path: Path):
