@@ -33,9 +33,6 @@ import pymunk
 
 from benchmarks.peers import PEERS, peer_steps_per_second
 from ost_env import ost_v0
-from ost_env.env import OSTParallelEnv
-
-PHASES = ("modules", "navigation", "physics", "observation")
 
 
 def scenario(n_robots: int) -> dict[str, Any]:
@@ -71,43 +68,13 @@ def steps_per_second(config: dict[str, Any], steps: int, seed: int = 0) -> float
     return steps / (time.perf_counter() - start)
 
 
-class TimedEnv(OSTParallelEnv):
-    """The env with a stopwatch around each phase of ``step`` (the env itself has none)."""
-
-    def __init__(self, **config: Any) -> None:
-        super().__init__(**config)
-        self.spent = dict.fromkeys(PHASES, 0.0)
-
-    def _run_modules(self) -> None:
-        t = time.perf_counter()
-        super()._run_modules()
-        self.spent["modules"] += time.perf_counter() - t
-
-    def _navigate(self) -> Any:
-        t = time.perf_counter()
-        out = super()._navigate()
-        self.spent["navigation"] += time.perf_counter() - t
-        return out
-
-    def _simulate(self, velocities: Any) -> None:
-        t = time.perf_counter()
-        super()._simulate(velocities)
-        self.spent["physics"] += time.perf_counter() - t
-
-    def _observe(self) -> dict[str, Any]:
-        t = time.perf_counter()
-        out = super()._observe()
-        self.spent["observation"] += time.perf_counter() - t
-        return out
-
-
 def cost_split(config: dict[str, Any], steps: int) -> dict[str, float]:
-    """Microseconds per step in each phase, and the rest of ``step``."""
-    env = TimedEnv(**config)
+    """Microseconds per step in each phase (the env's public ``time_phases`` hook), and the
+    rest of ``step``."""
+    env = ost_v0.parallel_env(**config)
     env.reset(seed=0)
+    env.time_phases = True
     noop = {a: 0 for a in env.possible_agents}
-    for key in env.spent:
-        env.spent[key] = 0.0
     seed, start = 0, time.perf_counter()
     for _ in range(steps):
         if not env.agents:
@@ -115,9 +82,26 @@ def cost_split(config: dict[str, Any], steps: int) -> dict[str, float]:
             env.reset(seed=seed)
         env.step(noop)
     total = time.perf_counter() - start
-    out = {k: v / steps * 1e6 for k, v in env.spent.items()}
+    out = {k: v / steps * 1e6 for k, v in env.phase_seconds.items()}
     out["rest"] = total / steps * 1e6 - sum(out.values())
     return out
+
+
+def learning_rates(config: dict[str, Any], episodes: int) -> tuple[float, float, float]:
+    """A learned cooperation module answered with the script's choices in decision mode:
+    decision steps/s, ticks/s, and decisions per episode."""
+    env = ost_v0.parallel_env(**config, learned_modules=("cooperation",), step_mode="decision")
+    steps = ticks = 0
+    start = time.perf_counter()
+    for seed in range(episodes):
+        env.reset(seed=seed)
+        while env.agents:
+            actions = {a: env.scripted_action(a) for a in env.agents}
+            _, _, _, _, infos = env.step(actions)
+            steps += 1
+            ticks += infos["robot_0"]["ticks"]
+    seconds = time.perf_counter() - start
+    return steps / seconds, ticks / seconds, steps / episodes
 
 
 def bare_pymunk_steps_per_second(config: dict[str, Any], steps: int) -> float:
@@ -306,6 +290,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name in PEERS:
             value = best[f"peer {name}"]
             print(f"| {name} | {'not installed' if value <= 0 else f'{value:,.0f}'} |")
+    print(
+        "\n| learned cooperation, decision mode | decision steps/s | ticks/s | "
+        "decisions per episode | all-scripted ticks/s (same run) |\n|---|---|---|---|---|"
+    )
+    for n in (4, 8):
+        episodes = 1 if args.quick else 6
+        decisions, ticks, per_episode = learning_rates(scenario(n), episodes)
+        scripted = steps_per_second(scenario(n), max(args.steps, 100))
+        print(f"| N = {n} | {decisions:,.0f} | {ticks:,.0f} | {per_episode:.0f} | {scripted:,.0f} |")
     split_n = 8 if 8 in args.robots else args.robots[0]
     split = cost_split(scenario(split_n), args.steps)
     print(

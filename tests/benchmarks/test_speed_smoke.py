@@ -20,15 +20,30 @@ def test_quick_benchmark_prints_every_figure(capsys):
     assert re.search(r"reset of the default scenario costs [\d.]+ steps", out)
     assert re.search(r"memory: [\d.]+ MB Python heap and [\d.]+ MB resident", out)
     assert re.search(r"sweep: [\d.]+ default episodes/s", out)
+    assert re.search(r"^\| N = 4 \| [\d,]+ \| [\d,]+ \| \d+ \| [\d,]+ \|$", out, re.M)
 
 
-def test_timed_env_matches_the_plain_env():
-    """The stopwatch subclass must not change what the env does."""
+def test_phase_timing_does_not_change_the_env_and_adds_up():
+    """The public timing hook must not change what the env does, and its phases must account
+    for most of a step."""
+    import time
+
     plain = speed.ost_v0.parallel_env()
-    timed = speed.TimedEnv()
+    timed = speed.ost_v0.parallel_env()
+    timed.time_phases = True
     for env in (plain, timed):
         env.reset(seed=3)
-        for _ in range(200):
-            env.step({a: 0 for a in env.agents})
+    start = time.perf_counter()
+    for _ in range(200):
+        timed.step({a: 0 for a in timed.agents})
+    total = time.perf_counter() - start
+    for _ in range(200):
+        plain.step({a: 0 for a in plain.agents})
     assert (plain.world.robot_positions == timed.world.robot_positions).all()
-    assert all(v > 0 for v in timed.spent.values())
+    assert all(v > 0 for v in timed.phase_seconds.values())
+    assert sum(timed.phase_seconds.values()) < total
+
+
+def test_learning_rates_count_decisions_and_ticks():
+    rates = speed.learning_rates({}, 1)
+    assert rates[0] > 0 and rates[1] > rates[0] and rates[2] >= 1
