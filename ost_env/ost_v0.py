@@ -12,13 +12,57 @@ Physics is pymunk: robots collide with walls, each other and objects.
 ``robot_0`` .. ``robot_{N-1}``, all present until the episode ends.
 
 ## Action Space
-``Discrete(1)`` per robot: every module is scripted, so the only action is the no-op 0.
+With every module scripted (the default), ``Discrete(1)`` per robot: the only action is the no-op 0.
+
+``learned_modules`` hands a module's decisions to the robots' actions (the other modules keep the
+script): ``("cooperation",)`` for every robot, or ``{"cooperation": [0], "motion": [1, 2]}``.
+
+- **cooperation**: M-offer-help, M-select-partner and M-resolution, when the robot's rules raise
+  one. ``Discrete(1 + C)``, C = max(K + 1, 2^K), K = ``decision_options`` (default 4): the K best
+  options by the rule's own ranking are shown and selectable.
+  - offer-help (a help request arrived in an AVAIL state): ``1 + k`` replies to request k (the
+    robot then stands in its reply state until accept or reject); ``1 + K`` declines: no reply,
+    the request stays deferred and is offered again when the robot next enters a state that
+    handles it; the requester's wait timeout covers a request nobody answers.
+  - select-partner (replies reached a WAITING requester): ``1 + b`` accepts the options whose bits
+    are set in b, at most the helpers still needed (``needed``); accepting fewer, or none (b = 0),
+    keeps the robot WAITING for more replies; every other replier is rejected (and returns to its
+    work).
+  - resolution (a blocked broadcast reached a BLOCKED robot): ``1 + k`` offers help to blocked
+    robot k; choosing itself means "I am the one to be helped" (it returns to WAITING).
+- **motion**: the velocity command, on every tick the robot's behaviour moves it (sweeping, to a
+  job, to its resume point, home; not while it holds an object: the group moves with it, nor while
+  it stands in a reply state). ``Box(-1, 1, (2,), float64)``, times the top speed; the world clips
+  it to the top speed. The target the FSA chose is in the observation. Grasp and release stay
+  scripted.
+- motion with cooperation: ``Dict(decision=Discrete(1 + C), velocity=Box)``.
+
+An action outside the mask raises ValueError and changes nothing; ``illegal_action="noop"`` makes
+it the script's choice instead (the no-op when nothing is pending). ``env.scripted_action(agent)``
+is the action that gives the pending decision the script's choice, ``env.pending()`` the typed
+decision points (``protocols.decisions``: HelpRequest, Reply, BlockedPeer options).
+
+## Steps and decisions
+A learned decision pauses its robot's processing exactly where the rule raised it; nothing else
+of the tick happens until the next ``step(actions)`` answers it, and the tick resumes where it
+stopped (so answering with ``scripted_action`` replays the scripted episode bit for bit). Every
+robot is present in every step and must act; robots with nothing pending have only the no-op
+open. ``step_mode="tick"`` (default): a step runs at most one tick (it ends early at a pause);
+``step_mode="decision"``: a step runs scripted ticks until some learned decision is pending or the
+episode ends, without building observations for the ticks in between. Rewards are summed over the
+ticks a step ran; ``infos[agent]["ticks"]`` says how many (0 for a step that ended at a pause
+before its tick finished), ``infos[agent]["decision"]`` the kind of its pending decision (an index
+into ``ost_env.decision_space.KINDS``, -1 for none).
 
 ## Observation Space
 A ``Box`` of float32 per robot, laid out by ``ost_env.observation.robot_layout`` (the table below
 is generated from it; for ``hcp``):
 
 {observation_table}
+With a learned module the observation is ``Dict(observation=Box, action_mask=Box(0, 1, (n,),
+int8))``, the Box extended by these fields (K = 4 shown):
+
+{decision_table}
 ``state()`` gives the global state: every robot's observation, then per object its location,
 destination, n_i / n_max and a one-hot status (at origin, carried, delivered).
 
@@ -41,7 +85,7 @@ Every field of :class:`ost_env.config.OSTConfig` is a keyword argument (unknown 
 with the list of valid ones): n_robots, n_objects, n_max, objects, depots, allow_unsolvable,
 script, max_cycles, render_mode, area_width, area_height, speed, carry_speed, sensing_radius, dt,
 robot_radius, latency, wait_timeout, blocked_timeout, priority, delivery_reward, tick_cost,
-record_trace.
+record_trace, learned_modules, step_mode, decision_options, illegal_action.
 
 ## Version History
 - v0: initial release.
@@ -80,4 +124,15 @@ def _card() -> str:
     return robot_layout(states).markdown()
 
 
-__doc__ = (__doc__ or "").replace("{observation_table}", _card())
+def _decision_card() -> str:
+    from ost_env.decision_channel import decision_fields
+    from ost_env.observation import Layout
+
+    return Layout(decision_fields(4)).markdown()
+
+
+__doc__ = (
+    (__doc__ or "")
+    .replace("{observation_table}", _card())
+    .replace("{decision_table}", _decision_card())
+)
