@@ -94,12 +94,9 @@ def test_a_utf8_byte_order_mark_is_accepted(tmp_path: Path) -> None:
     plain = load(shipped_dir() / "hcp.ost")
     with_bom = load(_write(tmp_path, codecs.BOM_UTF8 + HCP, "hcp.ost"))
     assert [str(r) for r in with_bom.default.rules] == [str(r) for r in plain.default.rules]
-    # columns on the first line count from after the mark
-    path = _write(tmp_path, codecs.BOM_UTF8 + b"states A, B\ninitial C\n")
-    assert ("initial C" in path.read_text(encoding="utf-8-sig")) and any(
-        where == f"{path}:2:9" and message.startswith("unknown state C")
-        for where, message in _problems(path)
-    )
+    # columns on the first line count from after the mark: the second A is at column 11
+    path = _write(tmp_path, codecs.BOM_UTF8 + b"states A, A\n")
+    assert (f"{path}:1:11", "state A is declared twice") in _problems(path)
 
 
 def test_check_prints_one_located_line_and_exits_1(tmp_path: Path) -> None:
