@@ -34,7 +34,8 @@ def check_identity(config: dict, seeds: range, learned: tuple[str, ...], mode: s
         assert learned_run["decisions"] > 0, "nothing was decided: the test proves nothing"
         record = dict(learned_run["record"])
         expected = dict(scripted["record"])
-        record.pop("config_digest"), expected.pop("config_digest")
+        for key in ("config_digest", "learned_modules", "step_mode"):
+            record.pop(key), expected.pop(key)
         assert record == expected
         assert base.trace()[1:] == env.trace()[1:]  # [0]: the header, with the config
         for tick, where in learned_run["positions"].items():
