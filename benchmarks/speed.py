@@ -298,7 +298,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         episodes = 1 if args.quick else 6
         decisions, ticks, per_episode = learning_rates(scenario(n), episodes)
         scripted = steps_per_second(scenario(n), max(args.steps, 100))
-        print(f"| N = {n} | {decisions:,.0f} | {ticks:,.0f} | {per_episode:.0f} | {scripted:,.0f} |")
+        print(
+            f"| N = {n} | {decisions:,.0f} | {ticks:,.0f} | {per_episode:.0f} | {scripted:,.0f} |"
+        )
     split_n = 8 if 8 in args.robots else args.robots[0]
     split = cost_split(scenario(split_n), args.steps)
     print(

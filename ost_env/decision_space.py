@@ -6,10 +6,13 @@ One flat ``Discrete`` holds every discrete decision a robot can face, in blocks:
 |---|---|
 | 0 | no-op: the only action open when the robot has no discrete decision pending |
 | 1 .. C | cooperation (C = max(K + 1, 2^K), K = ``decision_options``), by the pending kind: |
-| | offer-help: 1 + k answers option k, 1 + K declines (no reply; the request stays deferred) |
-| | select-partner: 1 + b accepts the options whose bits are set in b (at most ``needed``; b = 0 accepts none and keeps waiting), the other repliers are rejected |
+| | offer-help: 1 + k answers option k, 1 + K declines (no reply; the request stays |
+| | deferred) |
+| | select-partner: 1 + b accepts the options whose bits are set in b (at most |
+| | ``needed``; b = 0 accepts none and keeps waiting); the other repliers are rejected |
 | | resolution: 1 + k helps blocked robot k (itself: "I am the one to be helped") |
-| C+1 .. C+G | search: 1 + C + g sends the robot to cell g of its own subarea (uncovered cells only) |
+| C+1 .. C+G | search: 1 + C + g sends the robot to cell g of its own subarea (uncovered |
+| | cells only) |
 
 Blocks of modules that are not learned are absent. Motion's decision is a velocity: a
 ``Box(-1, 1, (2,), float64)`` scaled by the top speed. With motion alone the action space is that
@@ -80,9 +83,7 @@ class ActionLayout:
         if point.kind == "offer-help":
             return [base + i for i in range(shown)] + [base + self.k]
         if point.kind == "select-partner":
-            return [
-                base + bits for bits in range(2**shown) if bits.bit_count() <= point.needed
-            ]
+            return [base + bits for bits in range(2**shown) if bits.bit_count() <= point.needed]
         return [base + i for i in range(shown)]
 
     # -- choices ---------------------------------------------------------------------------
@@ -132,10 +133,10 @@ def option_rows(
     w, h = size
     for i, option in enumerate(point.options[:k]):
         row = i * OPTION_FEATURES
-        ox, oy = option.location  # type: ignore[union-attr]
+        ox, oy = option.location
         out[row] = 1.0
         out[row + 1], out[row + 2] = (ox - x) / w, (oy - y) / h
-        out[row + 3] = option.n_required / n_max  # type: ignore[union-attr]
+        out[row + 3] = option.n_required / n_max
         if isinstance(option, HelpRequest | Reply):
             px, py = (
                 option.requester_position

@@ -53,7 +53,6 @@ from protocols.messages import Job
 from protocols.model import Event, State
 from protocols.protocol_set import Script
 
-
 Tick = Generator[Batch, dict[int, object], None]
 """One tick's pipeline: yields each batch of learned decisions, receives their choices."""
 
@@ -406,9 +405,9 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
             if batch:
                 answers = yield batch
                 for point in batch:
-                    vx, vy = answers[point.robot]  # type: ignore[misc]
-                    velocities[point.robot, 0] = vx * speed
-                    velocities[point.robot, 1] = vy * speed
+                    answer: Any = answers[point.robot]
+                    velocities[point.robot, 0] = answer[0] * speed
+                    velocities[point.robot, 1] = answer[1] * speed
         return velocities
 
     def _simulate(self, velocities: NDArray[np.float64]) -> None:
@@ -467,7 +466,9 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         try:
             return self.possible_agents.index(agent)
         except ValueError:
-            raise ValueError(f"unknown agent {agent!r}; agents are {self.possible_agents}") from None
+            raise ValueError(
+                f"unknown agent {agent!r}; agents are {self.possible_agents}"
+            ) from None
 
     # -- infos and records -----------------------------------------------------------------
     def _robot_info(self, robot: int, ticks: int) -> dict[str, Any]:

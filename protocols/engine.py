@@ -30,8 +30,8 @@ from collections.abc import Generator, Iterable, Mapping
 from dataclasses import dataclass
 
 from protocols.agent import Agent
-from protocols.decisions import LEARNED, SCRIPTED, Binding, DecisionPoint
 from protocols.catalog import Catalog, Command
+from protocols.decisions import LEARNED, SCRIPTED, Binding, DecisionPoint
 from protocols.host import Host
 from protocols.messages import TO_ALL, TO_OTHERS, Job, Message
 from protocols.model import ActionKind, Address, Event, EventKind, Rule, State

@@ -96,9 +96,7 @@ class ProtocolManager:
         binding: Binding
         if isinstance(decider, str):
             if decider not in BINDINGS:
-                raise ValueError(
-                    f"decider must be one of {BINDINGS} or a Decider, got {decider!r}"
-                )
+                raise ValueError(f"decider must be one of {BINDINGS} or a Decider, got {decider!r}")
             binding = SCRIPTED if decider == "scripted" else LEARNED
         elif callable(getattr(decider, "decide", None)):
             binding = decider

@@ -74,7 +74,8 @@ class DecisionContext:
 
 class Decision(Protocol):
     """``options`` are ranked by the rule's own preference; ``choose`` is the rule's choice,
-    ``shape`` says what a choice is (checked by the decision point before ``apply``), ``describe`` gives the options as typed values for a decider."""
+    ``shape`` says what a choice is (checked by the decision point before ``apply``),
+    ``describe`` gives the options as typed values for a decider."""
 
     shape: ChoiceShape
 
@@ -124,7 +125,6 @@ class OfferHelp:
 
     def needed(self, ctx: DecisionContext) -> int:
         return 0
-
 
     def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]:
         out = []
@@ -194,7 +194,6 @@ class SelectPartner:
             return ()
         return tuple(range(min(self.needed(ctx), len(options))))
 
-
     def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]:
         out = []
         for o in options:
@@ -258,7 +257,6 @@ class Resolution:
 
     def choose(self, ctx: DecisionContext, options: tuple[object, ...]) -> object:
         return 0
-
 
     def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]:
         out = []

@@ -49,9 +49,7 @@ def play(env: Any, seed: int, policy=None, on_tick=None) -> dict[str, Any]:
             world = env.world
             # a step paused mid-tick shows the world as the last completed tick left it
             done = env.tick - 1 if env.pending() else env.tick
-            positions[done] = (
-                world.robot_positions.tobytes() + world.object_positions.tobytes()
-            )
+            positions[done] = world.robot_positions.tobytes() + world.object_positions.tobytes()
             if on_tick is not None:
                 on_tick(env)
     record = next(iter(infos.values()))["episode"]

@@ -25,9 +25,7 @@ LEARNED = [("cooperation",), ("motion",), ("motion", "cooperation")]
 
 def check_identity(config: dict, seeds: range, learned: tuple[str, ...], mode: str) -> None:
     base = ost_v0.parallel_env(**config, record_trace=True)
-    env = ost_v0.parallel_env(
-        **config, record_trace=True, learned_modules=learned, step_mode=mode
-    )
+    env = ost_v0.parallel_env(**config, record_trace=True, learned_modules=learned, step_mode=mode)
     for seed in seeds:
         scripted = play(base, seed)
         learned_run = play(env, seed, scripted_policy)

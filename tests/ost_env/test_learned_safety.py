@@ -14,9 +14,7 @@ from test_episodes import Invariants
 from ost_env import ost_v0
 from ost_env.world.physics import DELIVERED
 
-COMBINATIONS = [
-    c for k in (1, 2) for c in itertools.combinations(("motion", "cooperation"), k)
-]
+COMBINATIONS = [c for k in (1, 2) for c in itertools.combinations(("motion", "cooperation"), k)]
 
 
 class Checked(Invariants):

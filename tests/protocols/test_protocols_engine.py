@@ -497,7 +497,12 @@ def test_learned_decider_pauses_the_robot_where_the_decision_is_raised(host: Fak
     query = msg("isblocked", 2, TO_OTHERS, job(2, (20.0, 0.0)))
     steps = manager.engine.deliver_steps(manager.agents[1], [request, query])
     point = next(steps)
-    assert (point.robot, point.module, point.kind, point.tick) == (1, "cooperation", "offer-help", 0)
+    assert (point.robot, point.module, point.kind, point.tick) == (
+        1,
+        "cooperation",
+        "offer-help",
+        0,
+    )
     assert point.options == (HelpRequest(0, 100, (3.0, 4.0), 2, (0.5, 0.0), 0),)
     assert point.scripted == 0 and point.shape is ChoiceShape.INDEX_OR_NONE
     assert manager.agents[1].pending is point
@@ -642,7 +647,10 @@ def test_bind_rejects_unknown_module_and_decider(host: FakeHost):
         ValueError, match=r"unknown module 'vision'.*'search', 'motion', 'cooperation'"
     ):
         manager.bind(0, "vision", "learned")
-    with pytest.raises(ValueError, match=r"decider must be one of \('scripted', 'learned'\) or a Decider, got 'human'"):
+    with pytest.raises(
+        ValueError,
+        match=r"decider must be one of \('scripted', 'learned'\) or a Decider, got 'human'",
+    ):
         manager.bind(0, "search", "human")
 
 
