@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import time
 from collections import Counter
 from collections.abc import Generator, Mapping
@@ -53,6 +54,8 @@ from protocols.messages import Job
 from protocols.model import Event, State
 from protocols.protocol_set import Script
 
+_FIELDS = tuple(f.name for f in dataclasses.fields(OSTConfig) if f.name != "extra")
+
 Tick = Generator[Batch, dict[int, object], None]
 """One tick's pipeline: yields each batch of learned decisions, receives their choices."""
 
@@ -98,6 +101,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self.seed_used: int | None = None
         self._renderer: Any = None
         self._tick_steps: Tick | None = None  # the tick in progress, paused on a batch
+        self._log = []
         self.time_phases = False
         """Set True to accumulate each phase's seconds in ``phase_seconds`` (benchmarks)."""
         self.phase_seconds: dict[str, float] = dict.fromkeys(PHASES, 0.0)
@@ -166,6 +170,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self.agents = self.possible_agents[:]
         self._reset_done = True
         self._tick_steps = None
+        self._log: list[dict[str, Any]] = []  # every step's checked answers, for copies
         self._delivered_last = 0
         self.decisions.clear()
         self._sense_all()
@@ -185,6 +190,19 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         dict[str, dict[str, Any]],
     ]:
         answers = self._check_actions(actions)
+        self._log.append(answers)
+        return self._play(answers)
+
+    def _play(
+        self, answers: dict[int, object]
+    ) -> tuple[
+        dict[str, Any],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        """The step itself, on already checked answers (a copy replays these)."""
         ticks, delivered_now = self._advance(answers)
         reward = delivered_now * self.config.delivery_reward - ticks * self.config.tick_cost
         done = self.delivered == self.world.n_objects
@@ -265,6 +283,31 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+    # -- copies ----------------------------------------------------------------------------
+    def __getstate__(self) -> dict[str, Any]:
+        """A copy (pickle, cloudpickle, deepcopy) is rebuilt from the config and replayed from
+        the seed and every step's answers: the tick in progress is a paused generator, and a
+        restored pymunk space drifts from the original (engineering.md). Calls made on
+        ``env.manager`` between steps are not replayed."""
+        return {
+            "config": {f: getattr(self.config, f) for f in _FIELDS},
+            "reset": self._reset_done,
+            "seed": self.seed_used,
+            "log": list(self._log),
+            "time_phases": self.time_phases,
+        }
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(**state["config"])  # type: ignore[misc]
+        if state["reset"]:
+            self.reset(seed=state["seed"])
+            human, self.render_mode = self.render_mode, None  # no window while replaying
+            for answers in state["log"]:
+                self._log.append(answers)
+                self._play(answers)
+            self.render_mode = human
+        self.time_phases = state["time_phases"]
 
     # -- the step pipeline -----------------------------------------------------------------
     def _advance(self, answers: dict[int, object]) -> tuple[int, int]:
