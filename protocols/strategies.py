@@ -74,7 +74,8 @@ class DecisionContext:
 
 class Decision(Protocol):
     """``options`` are ranked by the rule's own preference; ``choose`` is the rule's choice,
-    ``shape`` says what a choice is (checked by the decision point before ``apply``), ``describe`` gives the options as typed values for a decider."""
+    ``shape`` says what a choice is (checked by the decision point before ``apply``),
+    ``describe`` gives the options as typed values for a decider."""
 
     shape: ChoiceShape
 
@@ -105,6 +106,7 @@ class OfferHelp:
     """
 
     shape = ChoiceShape.INDEX_OR_NONE
+    may_enter: frozenset[str] = frozenset()  # it takes its rule's next state or stays (STAY)
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         me = ctx.agent.robot
@@ -123,7 +125,6 @@ class OfferHelp:
 
     def needed(self, ctx: DecisionContext) -> int:
         return 0
-
 
     def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]:
         out = []
@@ -167,6 +168,7 @@ class SelectPartner:
     """
 
     shape = ChoiceShape.SUBSET
+    may_enter: frozenset[str] = frozenset()  # it always takes its rule's next state
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         memory = ctx.agent.memory
@@ -191,7 +193,6 @@ class SelectPartner:
         if ctx.agent.memory.job is None:
             return ()
         return tuple(range(min(self.needed(ctx), len(options))))
-
 
     def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]:
         out = []
@@ -240,6 +241,7 @@ class Resolution:
     """
 
     shape = ChoiceShape.INDEX
+    may_enter: frozenset[str] = frozenset({"WAITING"})  # the highest blocked robot waits again
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         agent = ctx.agent
@@ -255,7 +257,6 @@ class Resolution:
 
     def choose(self, ctx: DecisionContext, options: tuple[object, ...]) -> object:
         return 0
-
 
     def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]:
         out = []
