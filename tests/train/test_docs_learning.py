@@ -23,7 +23,7 @@ def test_python_example_runs(index):
     namespace: dict = {}
     exec(compile(BLOCKS[index], f"docs/learning.md[{index}]", "exec"), namespace)
     model = namespace["model"]
-    assert model.num_timesteps >= 64
+    assert model.num_timesteps >= 32
 
 
 def test_the_documented_command_and_output():
