@@ -100,6 +100,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         params = cfg.physics
         rects = partition(cfg.n_robots, params.area_width, params.area_height)
         starts = robot_starts(params, rects)
+        search = SearchModule(params, rects)  # may raise (too many cells): before any change
         if cfg.objects is not None:
             objects = list(cfg.objects)
         else:  # may raise (an area too crowded): before anything of the env has changed
@@ -113,7 +114,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         self._objects = tuple(objects)
         self.world = World(params, starts, objects)
         self.channel = Channel(cfg.n_robots, cfg.latency, record=cfg.record_trace)
-        self.search = SearchModule(params, rects)
+        self.search = search
         self.motion = MotionModule(self.world, self.search)
         self.cooperation = CooperationModule(
             cfg.n_robots, cfg.wait_timeout_ticks, cfg.blocked_timeout_ticks

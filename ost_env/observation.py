@@ -86,7 +86,7 @@ def robot_layout(states: tuple[str, ...]) -> Layout:
             ),
             Field("replies", 1, 0.0, 1.0, "replies waiting to be handled / N"),
             Field("holding", 1, 0.0, 1.0, "1 if holding an object"),
-            Field("subarea_progress", 1, 0.0, 1.0, "fraction of own sweep waypoints passed"),
+            Field("subarea_progress", 1, 0.0, 1.0, "fraction of own subarea cells covered"),
         ]
     )
 

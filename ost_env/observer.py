@@ -55,8 +55,7 @@ class Observer:
         positions = world.robot_positions.tolist()
         velocities = world.robot_velocities.tolist()
         holding = world.robot_holding.tolist()
-        passed = search.next.tolist()
-        lanes = search.n_waypoints.tolist()
+        progress = search.progress().tolist()
         indptr = seen.indptr.tolist()
         sensed_ids = seen.indices.tolist()
         object_xy = world.object_positions.tolist() if sensed_ids else []
@@ -95,7 +94,7 @@ class Observer:
             if agent.deferred:
                 self._deferred(row, agent, x, y, width, height)
             row[c_holding] = 1.0 if holding[r] >= 0 else 0.0
-            row[c_progress] = passed[r] / max(lanes[r], 1)
+            row[c_progress] = progress[r]
             flat.extend(row)
         # Rounding to float32 first and clipping after gives the same values as clipping in
         # float64 first: the bounds are exact in float32 and rounding is monotonic.

@@ -1,7 +1,8 @@
 """Drawing an Object-Sorting Task episode with pygame-ce.
 
 :class:`Renderer` paints the whole scene onto an off-screen ``pygame.Surface``: the area and its
-subareas (light tints, thin borders, the owner's index in a corner) with each robot's sweep lanes,
+subareas (light tints, thin borders, the owner's index in a corner) with each robot's coverage
+cells (faint grid; covered cells darker, the target cell outlined),
 the objects (discs of their physical radius labelled with n_i, a thin line to the destination,
 drawn as a small cross; delivered objects grey), the robots (discs coloured by FSA state, with a
 line to the object a committed robot works for), the messages (an arrow from sender to receiver,
@@ -230,7 +231,7 @@ class Renderer:
         surface.blit(image, rect)
         return rect
 
-    # -- the static layer: area, subareas, lanes ----------------------------------------------
+    # -- the static layer: area, subareas, cells ----------------------------------------------
     def _static(self, env: OSTParallelEnv) -> pygame.Surface:
         key = (id(env.search), self._surface.get_height() if self._surface else 0)
         if self._background is not None and self._background_of == key:
@@ -245,9 +246,12 @@ class Renderer:
             right, bottom = self.world_to_pixel(x1, y0)
             rect = pg.Rect(left, top, right - left, bottom - top)
             pg.draw.rect(bg, tints[i], rect)
-            lanes = [self._px(p) for p in env.search.waypoints[i]]
-            if len(lanes) > 1:
-                pg.draw.lines(bg, mix(tints[i], INK, 0.18), False, lanes, 1)
+            grid = env.search.grids[i]
+            line = mix(tints[i], INK, 0.12)
+            for x in grid.xs[1:-1]:
+                pg.draw.line(bg, line, self._px((x, grid.ys[0])), self._px((x, grid.ys[-1])), 1)
+            for y in grid.ys[1:-1]:
+                pg.draw.line(bg, line, self._px((grid.xs[0], y)), self._px((grid.xs[-1], y)), 1)
             home = self._px(env.search.home[i])
             pg.draw.circle(bg, mix(tints[i], INK, 0.35), home, 3)
         for x0, y0, x1, y1 in np.asarray(env.rects, dtype=float):
@@ -267,18 +271,25 @@ class Renderer:
         return bg
 
     def _draw_progress(self, surface: pygame.Surface, env: OSTParallelEnv) -> None:
-        """The part of each sweep done so far, over the faint lanes."""
+        """The cells each robot has covered so far, and the one it is heading for."""
+        pg = self._pg
         tints = subarea_tints(len(env.rects))
         search = env.search
-        for i, waypoints in enumerate(search.waypoints):
-            k = int(search.next[i])
-            if k == 0:
-                continue
-            points = [self._px(p) for p in waypoints[:k]]
-            if k < len(waypoints):
-                points.append(self._px(search.resume[i]))
-            if len(points) > 1:
-                self._pg.draw.lines(surface, mix(tints[i], INK, 0.4), False, points, 2)
+        for i, grid in enumerate(search.grids):
+            done = mix(tints[i], INK, 0.07)
+            for k in np.flatnonzero(search.covered_of(i)).tolist():
+                pg.draw.rect(surface, done, self._cell_rect(grid.bounds(k)))
+            target = search.target(i)
+            if target >= 0:
+                pg.draw.rect(
+                    surface, mix(tints[i], INK, 0.45), self._cell_rect(grid.bounds(target)), 1
+                )
+
+    def _cell_rect(self, bounds: tuple[float, float, float, float]) -> pygame.Rect:
+        x0, y0, x1, y1 = bounds
+        left, top = self.world_to_pixel(x0, y1)
+        right, bottom = self.world_to_pixel(x1, y0)
+        return self._pg.Rect(left, top, right - left, bottom - top)
 
     # -- the dynamic layer -------------------------------------------------------------------
     def _draw_objects(self, surface: pygame.Surface, env: OSTParallelEnv) -> None:

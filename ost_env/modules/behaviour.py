@@ -6,7 +6,7 @@ import enum
 
 
 class Behaviour(enum.IntEnum):
-    SWEEP = 0  # follow the boustrophedon lanes of its own subarea
+    SWEEP = 0  # head for its target cell of its own subarea (the search module's goal)
     TO_JOB = 1  # go to its place around its job's object and stay there
     CARRY = 2  # go to its place, grasp, and move with the object
     TO_RESUME = 3  # go back to where its sweep stopped

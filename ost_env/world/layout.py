@@ -1,9 +1,9 @@
-"""Partition of the work area into subareas, and the sweep path that searches one subarea.
+"""Partition of the work area into subareas, and each subarea's home point.
 
 In Lin & Hsu's Object-Sorting Task every robot owns one subarea and searches it alone. This
-module decides the subareas (:func:`partition`), the boustrophedon ("lawn-mower") path through a
-subarea that brings every point of it within sensing range (:func:`sweep_waypoints`), and the
-point where that path starts (:func:`home_point`), which is also where the robot starts.
+module decides the subareas (:func:`partition`) and the point where each robot starts and waits
+once its subarea is searched (:func:`home_point`); the cells its search covers are in
+:mod:`ost_env.world.cells`.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["grid_shape", "home_point", "partition", "sweep_waypoints"]
+__all__ = ["grid_shape", "home_point", "partition"]
 
 
 def grid_shape(n_robots: int, width: float, height: float) -> tuple[int, int]:
@@ -56,21 +56,19 @@ def partition(n_robots: int, width: float, height: float) -> NDArray[np.float64]
     return rects
 
 
-def sweep_waypoints(
+def home_point(
     rect: NDArray[np.float64] | tuple[float, float, float, float],
     lane_spacing: float,
     margin: float,
-) -> NDArray[np.float64]:
-    """Waypoints of a boustrophedon sweep of ``rect`` that views all of it.
+) -> tuple[float, float]:
+    """The home point of ``rect``: where its robot starts and where it waits once done.
 
-    Let ``R = lane_spacing / 2`` be the coverage radius (the caller passes two sensing radii, so R
-    is the sensing radius). Lanes run parallel to the rect's longer side and stop ``margin`` short
-    of its ends (``margin`` < R; keeps the robot off the edge). To cover the rect's corners, which
-    lie ``margin`` beyond a lane end, the lanes are packed a little tighter than ``lane_spacing``:
-    with ``h = sqrt(R**2 - margin**2)`` the rect's short side ``s`` gets ``k = ceil(s / (2h))``
-    lanes, evenly spaced ``s / k`` apart with the outer lanes ``s / (2k) <= h`` from the edges.
-    Every point of the rect is then within R of the polyline. Consecutive lanes run in opposite
-    directions and are joined at their ends. Returns a (2k, 2) float64 array (two points per lane).
+    It lies near the rect's lower-left corner, ``margin`` in from the short edge along the rect's
+    longer side, and ``s / (2k)`` in from the long edge, where ``s`` is the short side and ``k``
+    the number of lanes ``lane_spacing`` apart that a lawn-mower path staying ``margin`` off the
+    rect's ends would need to view all of it (``R = lane_spacing / 2``, ``h = sqrt(R**2 -
+    margin**2)``, ``k = ceil(s / (2h))``). That is where the lane sweep the project used to have
+    began; robots still start there so that generated scenes stay what they were.
     """
     x0, y0, x1, y1 = (float(v) for v in rect)
     if not (math.isfinite(x0 + y0 + x1 + y1) and x1 > x0 and y1 > y0):
@@ -85,31 +83,13 @@ def sweep_waypoints(
     long_lo, long_len, short_lo, short_len = (
         (x0, width, y0, height) if horizontal else (y0, height, x0, width)
     )
-    # A lane shorter than two margins shrinks to the midpoint rather than reversing.
+    # A rect shorter than two margins puts home at its middle.
     end_gap = min(float(margin), long_len / 2.0)
     reach = math.sqrt(half * half - end_gap * end_gap)
     k = max(1, math.ceil(short_len / (2.0 * reach) - 1e-12))
-    lanes = short_lo + short_len * (2.0 * np.arange(k) + 1.0) / (2.0 * k)
-    a, b = long_lo + end_gap, long_lo + long_len - end_gap
-    pts = np.empty((2 * k, 2), dtype=np.float64)
-    starts = np.where(np.arange(k) % 2 == 0, a, b)
-    ends = np.where(np.arange(k) % 2 == 0, b, a)
-    along, across = (0, 1) if horizontal else (1, 0)
-    pts[0::2, along] = starts
-    pts[1::2, along] = ends
-    pts[0::2, across] = lanes
-    pts[1::2, across] = lanes
-    return pts
-
-
-def home_point(
-    rect: NDArray[np.float64] | tuple[float, float, float, float],
-    lane_spacing: float,
-    margin: float,
-) -> tuple[float, float]:
-    """Start of the sweep of ``rect``: its first waypoint, near the rect's lower-left corner."""
-    p = sweep_waypoints(rect, lane_spacing, margin)[0]
-    return float(p[0]), float(p[1])
+    along = long_lo + end_gap
+    across = short_lo + short_len * 1.0 / (2.0 * k)
+    return (along, across) if horizontal else (across, along)
 
 
 def _check_sizes(n_robots: int, width: float, height: float) -> None:

@@ -13,6 +13,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ost_env.world.cells import REACHED
+
 __all__ = ["PhysicsParams"]
 
 _REAL = (int, float, np.integer, np.floating)
@@ -90,6 +92,12 @@ class PhysicsParams:
                 f"robot_radius must be < half the smaller area side "
                 f"({min(self.area_width, self.area_height) / 2!r}), got {self.robot_radius!r}"
             )
+        if self.sensing_radius <= REACHED:
+            raise ValueError(
+                f"sensing_radius must exceed {REACHED!r} m, the distance within which a robot "
+                f"counts as at a point (a robot that close to a coverage cell's centre must "
+                f"sense the whole cell), got {self.sensing_radius!r}"
+            )
         if self.sweep_margin >= self.sensing_radius:
             raise ValueError(
                 f"sensing_radius must exceed the sweep margin 2*robot_radius "
@@ -113,12 +121,12 @@ class PhysicsParams:
 
     @property
     def lane_spacing(self) -> float:
-        """Distance between adjacent sweep lanes: two sensing radii, so lanes' views touch."""
+        """Two sensing radii: lanes this far apart have touching views (fixes the home point)."""
         return 2.0 * self.sensing_radius
 
     @property
     def sweep_margin(self) -> float:
-        """Gap kept between sweep lane ends and a subarea's edge (m): one robot diameter."""
+        """Gap between the home point and the subarea's nearer short edge (m): a robot diameter."""
         return 2.0 * self.robot_radius
 
     def object_radius(self, n: int) -> float:

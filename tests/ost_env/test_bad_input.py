@@ -149,8 +149,8 @@ def test_unknown_script_names_the_shipped_ones() -> None:
 # -- steps ---------------------------------------------------------------------------------------
 STEP_CONFIG: dict[str, Any] = {"n_robots": 2, "n_max": 2, "n_objects": 2, "record_trace": True}
 SEED = 0
-WARMUP = 135
-"""At tick 135 of seed 0 robot 0 has just broadcast a help request: a message is in flight."""
+WARMUP = 136
+"""At tick 136 of seed 0 robot 0 has just broadcast a help request: a message is in flight."""
 
 
 def warmed_up() -> Any:

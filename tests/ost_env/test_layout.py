@@ -1,8 +1,6 @@
-"""Area partition, sweep coverage, robot starts and the task generator."""
+"""Area partition, home points, robot starts and the task generator."""
 
 from __future__ import annotations
-
-from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -15,7 +13,6 @@ from ost_env.world import (
     home_point,
     partition,
     robot_starts,
-    sweep_waypoints,
 )
 
 SIZES = [*range(1, 13), 37]
@@ -49,42 +46,30 @@ def test_grid_shapes_on_square_area() -> None:
     assert grid_shape(2, 10, 40) == (2, 1)  # a tall area is cut across its height
 
 
-def _dist_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
-    best = np.full(len(points), np.inf)
-    for a, b in pairwise(path):
-        ab = b - a
-        t = np.clip(((points - a) @ ab) / max(ab @ ab, 1e-300), 0.0, 1.0)
-        proj = a + t[:, None] * ab
-        best = np.minimum(best, np.hypot(*(points - proj).T))
-    if len(path) == 1:
-        best = np.hypot(*(points - path[0]).T)
-    return best
-
-
 @pytest.mark.parametrize(
-    "rect",
-    [(0.0, 0.0, 10.0, 10.0), (0.0, 0.0, 20.0 / 37, 20.0), (3.0, 1.0, 8.0, 21.0), (0, 0, 2.9, 1.0)],
+    ("rect", "home"),
+    [
+        # Pinned: the points where robots have always started (the generated scenes depend on
+        # them). margin 0.5 in along the longer side; across, half a lane of the k lanes that
+        # sqrt(1.5**2 - 0.5**2) = 1.414 m half-width views need: 10 m -> k = 4 -> 1.25 m.
+        ((0.0, 0.0, 10.0, 10.0), (0.5, 1.25)),
+        ((0.0, 0.0, 4.0, 20.0), (1.0, 0.5)),
+        ((3.0, 1.0, 8.0, 21.0), (4.25, 1.5)),
+        ((0.0, 0.0, 2.9, 1.0), (0.5, 0.5)),
+        ((0.0, 0.0, 0.8, 0.3), (0.4, 0.15)),  # shorter than two margins: the middle
+    ],
 )
-@pytest.mark.parametrize("margin", [0.0, 0.5, 1.2])
-def test_sweep_covers_every_point(rect: tuple[float, ...], margin: float) -> None:
-    radius = 1.5
-    path = sweep_waypoints(rect, 2 * radius, margin)
-    x0, y0, x1, y1 = rect
-    gx, gy = np.meshgrid(np.linspace(x0, x1, 161), np.linspace(y0, y1, 161))
-    pts = np.column_stack((gx.ravel(), gy.ravel()))
-    assert _dist_to_polyline(pts, path).max() <= radius + 1e-9
-    # Waypoints stay inside the rect, lanes run along its longer side.
-    assert (path[:, 0] >= x0).all() and (path[:, 0] <= x1).all()
-    assert (path[:, 1] >= y0).all() and (path[:, 1] <= y1).all()
-    along = 0 if (x1 - x0) >= (y1 - y0) else 1
-    assert np.allclose(path[0::2, 1 - along], path[1::2, 1 - along])
+def test_home_point(rect: tuple[float, ...], home: tuple[float, float]) -> None:
+    assert home_point(rect, 3.0, 0.5) == pytest.approx(home, abs=1e-12)
 
 
-def test_sweep_rejects_bad_input() -> None:
+def test_home_point_rejects_bad_input() -> None:
     with pytest.raises(ValueError, match="margin"):
-        sweep_waypoints((0, 0, 10, 10), 3.0, 1.5)
+        home_point((0, 0, 10, 10), 3.0, 1.5)
     with pytest.raises(ValueError, match="rect"):
-        sweep_waypoints((0, 0, -1, 10), 3.0, 0.5)
+        home_point((0, 0, -1, 10), 3.0, 0.5)
+    with pytest.raises(ValueError, match="lane_spacing"):
+        home_point((0, 0, 1, 10), 0.0, 0.5)
     with pytest.raises(ValueError, match="n_robots"):
         partition(0, 20, 20)
 
