@@ -203,8 +203,16 @@ class SearchModule:
         """One tick of the scripted search: :meth:`update`, then a scripted target for every
         sweeping robot that needs one."""
         self.update(positions, sweeping)
+        cells, count, target, covered = (
+            self.cells_per_robot,
+            self._count,
+            self._target,
+            self._covered,
+        )
         for r in sweeping:
-            if self.needs_target(r):
+            # needs_target(r), without validating the env's own robot indices again.
+            t = target[r]
+            if count[r] < cells and (t < 0 or covered[r][t] or self._reached[r] or self._stuck[r]):
                 self.set_target(r, self.scripted_target(r))
 
     def sensed(
