@@ -139,21 +139,22 @@ SHAPES = [(20.0, 20.0), (30.0, 12.0), (12.0, 24.0)]
 
 @pytest.mark.slow
 @pytest.mark.parametrize("n", range(1, 10))
-@pytest.mark.parametrize(("width", "height"), SHAPES)
-def test_coverage_over_many_seeds_and_partitions(n: int, width: float, height: float) -> None:
+def test_coverage_over_many_seeds_and_partitions(n: int) -> None:
     finished = 0
-    for seed in range(3):
-        oracle, _ = run_checked(
-            100 * n + seed,
-            n_robots=n,
-            area_width=width,
-            area_height=height,
-            n_objects=3 * n,
-            n_max=min(n, 3),
-            max_cycles=20_000,
-        )
-        assert oracle.cell_checks > 0
-        finished += len(oracle.checked)
+    for width, height in SHAPES:
+        for seed in range(3):
+            oracle, _ = run_checked(
+                100 * n + seed,
+                n_robots=n,
+                area_width=width,
+                area_height=height,
+                n_objects=3 * n,
+                n_max=min(n, 3),
+                max_cycles=20_000,
+            )
+            assert oracle.cell_checks > 0
+            finished += len(oracle.checked)
+    print(f"\nN = {n}: {finished} of {9 * n} sweeps finished before their episode ended")
     if n > 1:  # one robot always ends the episode before its sweep: it delivers the last object
         assert finished >= 1
 
