@@ -40,14 +40,8 @@ decisions of every robot concerned in that phase of the tick."""
 def check_learnable(script: Script, config: OSTConfig) -> None:
     """Raise ValueError if a learned module has no decision points for some of its robots."""
     for module, robots in config.learned_modules:
-        if module == "search":
-            raise ValueError(
-                "learned_modules: a learned search module is not available yet (its decision, "
-                "the next cell of the subarea, needs the coverage grid); learnable now: "
-                "motion, cooperation"
-            )
         if module != "cooperation":
-            continue  # motion decides in every script this env runs
+            continue  # search and motion decide in every script this env runs
         for robot in robots:
             ps = script.protocol_for(robot)
             ms = next((m for m in ps.module_sets if m.module == module), None)
@@ -59,8 +53,9 @@ def check_learnable(script: Script, config: OSTConfig) -> None:
                 )
 
 
-def decision_fields(k: int) -> list[Field]:
-    return [
+def decision_fields(k: int, cells: int = 0) -> list[Field]:
+    """The observation fields a learned module adds (``cells``: a learned search module's)."""
+    fields = [
         Field(
             "decision",
             len(KINDS),
@@ -86,6 +81,18 @@ def decision_fields(k: int) -> list[Field]:
             "the navigation target the FSA chose: present, dx, dy (/ area)",
         ),
     ]
+    if cells:
+        fields += [
+            Field("subarea", 4, 0.0, 1.0, "own subarea x0, y0, x1, y1 (/ area size)"),
+            Field(
+                "coverage",
+                cells,
+                0.0,
+                1.0,
+                "own cells (row-major, rows along the subarea's longer side): 1 if covered",
+            ),
+        ]
+    return fields
 
 
 class DecisionChannel:
@@ -103,7 +110,8 @@ class DecisionChannel:
             self.observation_space: spaces.Space[Any] = base.space()
             self.action_space: spaces.Space[Any] = spaces.Discrete(1)
             return
-        self.layout = Layout([*base.fields, *decision_fields(self.k)])
+        self.cells = cells if "search" in learned else 0
+        self.layout = Layout([*base.fields, *decision_fields(self.k, self.cells)])
         self.observation_space = spaces.Dict(
             {
                 "observation": self.layout.space(),
@@ -150,6 +158,10 @@ class DecisionChannel:
                 extra += [1.0, (gx - here[0]) / size[0], (gy - here[1]) / size[1]]
             else:
                 extra += [0.0, 0.0, 0.0]
+            if self.cells:
+                x0, y0, x1, y1 = env.rects[r].tolist()
+                extra += [x0 / size[0], y0 / size[1], x1 / size[0], y1 / size[1]]
+                extra += env.search.covered_of(r).astype(np.float64).tolist()
         width = len(extra) // len(names)
         more = np.array(extra, dtype=np.float32).reshape(len(names), width)
         full = np.concatenate([rows, more], axis=1)

@@ -71,7 +71,7 @@ class ActionLayout:
             out[0] = 1
         elif point.kind == SEARCH_KIND:
             for cell in point.options:
-                out[self.search_start + int(cell)] = 1  # type: ignore[call-overload]
+                out[self.search_start + cell.index] = 1  # type: ignore[union-attr]
         else:
             for action in self._coop_actions(point):
                 out[action] = 1
@@ -128,7 +128,7 @@ def option_rows(
     """The ``options`` observation field: K rows of :data:`OPTION_FEATURES` floats."""
     out = [0.0] * (k * OPTION_FEATURES)
     if point is None or point.kind not in COOPERATION_KINDS:
-        return out
+        return out  # a search decision's options are the coverage field
     x, y = here
     w, h = size
     for i, option in enumerate(point.options[:k]):

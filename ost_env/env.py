@@ -18,7 +18,7 @@ from ost_env.capabilities.sensing import objects_within
 from ost_env.channel import Channel
 from ost_env.config import OSTConfig
 from ost_env.decision_channel import Batch, DecisionChannel, check_learnable
-from ost_env.decision_space import MOTION_KIND
+from ost_env.decision_space import MOTION_KIND, SEARCH_KIND
 from ost_env.events import (
     CONDITIONS,
     LARGE,
@@ -45,7 +45,7 @@ from ost_env.world.generator import generate_objects, robot_starts
 from ost_env.world.layout import partition
 from ost_env.world.physics import DELIVERED, World
 from protocols.agent import Agent
-from protocols.decisions import DecisionPoint
+from protocols.decisions import DecisionPoint, Place
 from protocols.engine import Steps
 from protocols.errors import ScriptError
 from protocols.loader import load
@@ -87,7 +87,11 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self.states: tuple[State, ...] = self.script.default.states
         self.layout = robot_layout(tuple(s.name for s in self.states))
         self.learned = cfg.learned
-        self.decisions = DecisionChannel(cfg, self.layout, cells=0)
+        params = cfg.physics
+        rects = partition(cfg.n_robots, params.area_width, params.area_height)
+        self.decisions = DecisionChannel(
+            cfg, self.layout, cells=SearchModule(params, rects).cells_per_robot
+        )
         obs_space = self.decisions.observation_space
         act_space = self.decisions.action_space
         self.observation_spaces = {a: obs_space for a in self.possible_agents}
@@ -425,9 +429,11 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         velocities (a learned motion module's robots give theirs)."""
         behaviours = [self._behaviour[a.state] for a in self.robots]
         sweep = Behaviour.SWEEP
-        self.search.sweep(
-            self.world.robot_positions, [r for r, b in enumerate(behaviours) if b is sweep]
-        )
+        sweeping = [r for r, b in enumerate(behaviours) if b is sweep]
+        if self.learned.get("search"):
+            yield from self._search(sweeping)
+        else:
+            self.search.sweep(self.world.robot_positions, sweeping)
         self.motion.grasp(self.robots, behaviours)
         velocities = self.motion.plan(self.robots, behaviours)
         learned = self.learned.get("motion")
@@ -453,6 +459,37 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
                     velocities[point.robot, 0] = answer[0] * speed
                     velocities[point.robot, 1] = answer[1] * speed
         return velocities
+
+    def _search(self, sweeping: list[int]) -> Generator[Batch, dict[int, object], None]:
+        """The search phase with a learned search module: each sweeping robot that needs a new
+        target cell gets the scripted one, or, if its search is learned, the policy's."""
+        search, learned = self.search, self.learned["search"]
+        search.update(self.world.robot_positions, sweeping)
+        batch = []
+        for r in sweeping:
+            if not search.needs_target(r):
+                continue
+            cell = search.scripted_target(r)
+            if r not in learned:
+                search.set_target(r, cell)
+                continue
+            centres = search.cell_centres(r).tolist()
+            open_cells = np.flatnonzero(~search.covered_of(r)).tolist()
+            options = tuple(Place(k, (centres[k][0], centres[k][1])) for k in open_cells)
+            batch.append(
+                DecisionPoint(
+                    robot=r,
+                    module="search",
+                    kind=SEARCH_KIND,
+                    tick=self.tick,
+                    options=options,
+                    scripted=cell,
+                )
+            )
+        if batch:
+            answers = yield batch
+            for point in batch:
+                search.set_target(point.robot, answers[point.robot])  # type: ignore[arg-type]
 
     def _simulate(self, velocities: NDArray[np.float64]) -> None:
         self.world.step(velocities)

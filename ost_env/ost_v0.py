@@ -35,7 +35,14 @@ script): ``("cooperation",)`` for every robot, or ``{"cooperation": [0], "motion
   it stands in a reply state). ``Box(-1, 1, (2,), float64)``, times the top speed; the world clips
   it to the top speed. The target the FSA chose is in the observation. Grasp and release stay
   scripted.
-- motion with cooperation: ``Dict(decision=Discrete(1 + C), velocity=Box)``.
+- **search**: the next cell of the robot's own subarea to sweep (cells of a grid each small enough
+  that a robot at its centre senses all of it), raised whenever a sweeping robot needs a new
+  target (none yet, the target reached or covered, or no headway on it for 5 s). Actions
+  ``1 + C + g`` for cell g (row-major, rows along the subarea's longer side), masked to the
+  uncovered cells; the robot then navigates to the cell's centre, covering what it passes.
+  C-subarea-searched fires, for scripted and learned search alike, once every own cell is
+  covered. With cooperation the blocks share one ``Discrete``.
+- motion with cooperation or search: ``Dict(decision=Discrete(...), velocity=Box)``.
 
 An action outside the mask raises ValueError and changes nothing; ``illegal_action="noop"`` makes
 it the script's choice instead (the no-op when nothing is pending). ``env.scripted_action(agent)``
@@ -60,7 +67,8 @@ is generated from it; for ``hcp``):
 
 {observation_table}
 With a learned module the observation is ``Dict(observation=Box, action_mask=Box(0, 1, (n,),
-int8))``, the Box extended by these fields (K = 4 shown):
+int8))``, the Box extended by these fields (K = 4 and the default scene's 36 cells shown; the
+subarea and coverage fields only with a learned search module):
 
 {decision_table}
 ``state()`` gives the global state: every robot's observation, then per object its location,
@@ -128,7 +136,7 @@ def _decision_card() -> str:
     from ost_env.decision_channel import decision_fields
     from ost_env.observation import Layout
 
-    return Layout(decision_fields(4)).markdown()
+    return Layout(decision_fields(4, cells=36)).markdown()
 
 
 __doc__ = (

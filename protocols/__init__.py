@@ -19,6 +19,7 @@ from protocols.decisions import (
     FunctionDecider,
     HelpRequest,
     Option,
+    Place,
     Reply,
     ScriptedDecider,
 )
@@ -58,6 +59,7 @@ __all__ = [
     "Message",
     "ModuleSet",
     "Option",
+    "Place",
     "ProtocolManager",
     "ProtocolSet",
     "Reply",

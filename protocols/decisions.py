@@ -54,7 +54,15 @@ class BlockedPeer:
     is_self: bool
 
 
-Option = HelpRequest | Reply | BlockedPeer
+@dataclass(frozen=True, slots=True)
+class Place:
+    """An option of a world's own choice of where to go next (a search module's next cell)."""
+
+    index: int
+    location: Position
+
+
+Option = HelpRequest | Reply | BlockedPeer | Place
 
 
 class ChoiceShape(enum.Enum):

@@ -20,7 +20,13 @@ CONFIGS = {
         "max_cycles": 6000,
     },
 }
-LEARNED = [("cooperation",), ("motion",), ("motion", "cooperation")]
+LEARNED = [
+    ("cooperation",),
+    ("motion",),
+    ("search",),
+    ("search", "cooperation"),
+    ("search", "motion", "cooperation"),
+]
 
 
 def check_identity(config: dict, seeds: range, learned: tuple[str, ...], mode: str) -> None:
@@ -51,7 +57,8 @@ def check_identity(config: dict, seeds: range, learned: tuple[str, ...], mode: s
         ("default", ("cooperation",), "tick"),
         ("dense", ("cooperation",), "decision"),
         ("dense", ("motion",), "tick"),
-        ("wide", ("motion", "cooperation"), "decision"),
+        ("dense", ("search",), "tick"),
+        ("wide", ("search", "motion", "cooperation"), "decision"),
     ],
 )
 def test_scripted_answers_reproduce_the_scripted_episode(name, learned, mode):

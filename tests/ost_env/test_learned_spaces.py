@@ -127,6 +127,32 @@ def test_motion_spaces_and_velocity_validation():
     assert moved[1, 0] > 0.05 and abs(moved[1, 1]) < 0.05  # it went where it was told
 
 
+def test_learned_search_chooses_among_the_uncovered_own_cells():
+    env = ost_v0.parallel_env(learned_modules={"search": [2]})
+    env.reset(seed=0)
+    cells = env.search.cells_per_robot
+    assert env.action_space("robot_0") == spaces.Discrete(1 + cells)
+    layout = env.decisions.layout
+    assert layout.slices["coverage"].stop - layout.slices["coverage"].start == cells
+    first_pending(env)
+    assert list(env.pending()) == ["robot_2"]
+    point = env.pending()["robot_2"]
+    covered = env.search.covered_of(2)
+    assert [p.index for p in point.options] == np.flatnonzero(~covered).tolist()
+    mask = env.action_mask("robot_2")
+    assert np.flatnonzero(mask).tolist() == [1 + k for k in np.flatnonzero(~covered)]
+    # send it to the far corner cell of its subarea, against the sweep's order
+    far = point.options[-1]
+    actions = {a: 0 for a in env.agents}
+    env.step({**actions, "robot_2": 1 + far.index})
+    assert env.search.target(2) == far.index
+    assert tuple(env.search.goal[2]) == far.location
+    if covered.any():
+        closed = 1 + int(np.flatnonzero(covered)[0])
+        with pytest.raises(ValueError, match="not open"):
+            env.step({**actions, "robot_2": closed})
+
+
 def test_motion_and_cooperation_together_take_a_dict_action():
     env = ost_v0.parallel_env(learned_modules=("motion", "cooperation"))
     space = env.action_space("robot_0")
@@ -147,7 +173,6 @@ def test_motion_and_cooperation_together_take_a_dict_action():
         ({"decision_options": 9}, r"decision_options must be an int in 1\.\.8"),
         ({"step_mode": "tock"}, "step_mode must be one of"),
         ({"illegal_action": "ignore"}, "illegal_action must be one of"),
-        ({"learned_modules": ("search",)}, "not available yet"),
         (
             {"learned_modules": ("cooperation",), "script": "docs/examples/polite.ost"},
             None,
