@@ -28,7 +28,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from protocols.decisions import BlockedPeer, DecisionPoint, HelpRequest, Reply
+from protocols.decisions import BlockedPeer, DecisionPoint, HelpRequest, Place, Reply
 
 COOPERATION_KINDS = ("offer-help", "select-partner", "resolution")
 SEARCH_KIND = "next-cell"
@@ -132,6 +132,8 @@ def option_rows(
     x, y = here
     w, h = size
     for i, option in enumerate(point.options[:k]):
+        if isinstance(option, Place):
+            continue
         row = i * OPTION_FEATURES
         ox, oy = option.location
         out[row] = 1.0

@@ -105,7 +105,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self.seed_used: int | None = None
         self._renderer: Any = None
         self._tick_steps: Tick | None = None  # the tick in progress, paused on a batch
-        self._log = []
+        self._log: list[dict[int, object]] = []
         self.time_phases = False
         """Set True to accumulate each phase's seconds in ``phase_seconds`` (benchmarks)."""
         self.phase_seconds: dict[str, float] = dict.fromkeys(PHASES, 0.0)
@@ -175,7 +175,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self.agents = self.possible_agents[:]
         self._reset_done = True
         self._tick_steps = None
-        self._log: list[dict[str, Any]] = []  # every step's checked answers, for copies
+        self._log = []  # every step's checked answers, for copies
         self._delivered_last = 0
         self.decisions.clear()
         self._sense_all()
