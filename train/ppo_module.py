@@ -3,7 +3,7 @@
 ``python -m train.ppo_module --module cooperation --total-timesteps 512``
 
 One policy acts for every robot (parameter sharing through :class:`train.vec_env.OSTVecEnv`):
-sb3-contrib's MaskablePPO for a discrete module (cooperation), SB3's PPO for motion's velocity.
+sb3-contrib's MaskablePPO for a discrete module (cooperation, search), SB3's PPO for motion.
 After training, the policy (deterministic, masked) and the all-scripted env play the same fixed
 evaluation seeds; the script prints both, and writes to ``--out``: ``model.zip`` (atomically,
 with ``model.zip.sha256`` beside it) and ``result.json``.
@@ -43,7 +43,7 @@ from train.vec_env import OSTVecEnv
 @dataclass(frozen=True, kw_only=True)
 class Args:
     module: str = "cooperation"
-    """The learned module of every robot: cooperation (MaskablePPO) or motion (PPO)."""
+    """The learned module of every robot: cooperation or search (MaskablePPO), motion (PPO)."""
     robots: int = 4
     """N: robots per env; each is one slot of the shared policy."""
     objects: int = 8

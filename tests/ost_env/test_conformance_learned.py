@@ -1,10 +1,10 @@
 """PettingZoo's checkers with learned modules bound (issue 7, "Done when").
 
 The kit samples ``action_space(agent).sample(mask=obs["action_mask"])`` when the observation has
-that key, so a learned cooperation module runs with ``illegal_action="raise"``: every sampled
-action must be open. With motion, whose velocity cannot be masked, the kit samples unmasked and
-``illegal_action="noop"`` maps closed decisions to the script. Each run counts the decisions the
-kit answered, so a pass means decisions were taken, not only no-ops.
+that key, so learned cooperation and search modules run with ``illegal_action="raise"``: every
+sampled action must be open. With motion, whose velocity cannot be masked, the kit samples
+unmasked and ``illegal_action="noop"`` maps closed decisions to the script. Each run counts the
+decisions the kit answered, so a pass means decisions were taken, not only no-ops.
 """
 
 from __future__ import annotations
@@ -30,7 +30,14 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "cooperation-tick": {"learned_modules": ("cooperation",), "step_mode": "tick"},
     "cooperation-decision": {"learned_modules": ("cooperation",), **SHORT},
     "cooperation-robot-1": {"learned_modules": {"cooperation": [1]}, **SHORT},
+    "search-decision": {"learned_modules": ("search",), **SHORT},
+    "search-cooperation-tick": {"learned_modules": ("search", "cooperation"), "step_mode": "tick"},
     "motion-tick": {"learned_modules": ("motion",), "illegal_action": "noop"},
+    "search-motion-decision": {
+        "learned_modules": ("search", "motion"),
+        "illegal_action": "noop",
+        **SHORT,
+    },
     "motion-cooperation-decision": {
         "learned_modules": ("motion", "cooperation"),
         "illegal_action": "noop",
@@ -103,7 +110,7 @@ def test_the_mask_key_follows_the_action_space() -> None:
     """``action_mask`` masks the action space itself; beside motion's Box the discrete part's
     mask is ``decision_mask``; motion alone has none."""
     keys = {}
-    for learned in (("cooperation",), ("motion",), ("motion", "cooperation")):
+    for learned in (("cooperation",), ("search",), ("motion",), ("motion", "cooperation")):
         env = OSTParallelEnv(**BASE, learned_modules=learned, step_mode="decision")
         observations, _ = env.reset(seed=0)
         space = env.observation_space("robot_0")
@@ -116,6 +123,7 @@ def test_the_mask_key_follows_the_action_space() -> None:
                 assert (obs[key] == env.action_mask(a)).all()
     assert keys == {
         ("cooperation",): {"observation", "action_mask"},
+        ("search",): {"observation", "action_mask"},
         ("motion",): {"observation"},
         ("motion", "cooperation"): {"observation", "decision_mask"},
     }

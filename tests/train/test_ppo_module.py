@@ -32,7 +32,9 @@ TINY = {
 }
 
 
-@pytest.mark.parametrize("module,algorithm", [("cooperation", MaskablePPO), ("motion", PPO)])
+@pytest.mark.parametrize(
+    "module,algorithm", [("cooperation", MaskablePPO), ("search", MaskablePPO), ("motion", PPO)]
+)
 def test_main_trains_evaluates_and_writes_a_checked_checkpoint(tmp_path, module, algorithm):
     args = Args(module=module, out=str(tmp_path), **TINY)
     result = main(args)

@@ -44,7 +44,7 @@ def _warnings_are_errors() -> Any:
         yield
 
 
-@pytest.mark.parametrize("module", ["cooperation", "motion"])
+@pytest.mark.parametrize("module", ["cooperation", "search", "motion"])
 @pytest.mark.parametrize("mode", ["decision", "tick"])
 def test_gymnasium_and_sb3_checkers(module: str, mode: str) -> None:
     # both checkers sample the action space unmasked: "noop" maps closed actions to the script
@@ -69,7 +69,13 @@ def test_render_rgb_array() -> None:
 
 
 @pytest.mark.parametrize(
-    "module,mode", [("cooperation", "decision"), ("cooperation", "tick"), ("motion", "decision")]
+    "module,mode",
+    [
+        ("cooperation", "decision"),
+        ("cooperation", "tick"),
+        ("search", "decision"),
+        ("motion", "decision"),
+    ],
 )
 def test_scripted_answers_replay_the_scripted_episode(module: str, mode: str) -> None:
     """The oracle: the all-scripted multi-agent env on the same seed."""
@@ -87,7 +93,7 @@ def test_scripted_answers_replay_the_scripted_episode(module: str, mode: str) ->
         terminated = truncated = False
         while not (terminated or truncated):
             mask = env.action_masks()
-            if module == "cooperation":
+            if module != "motion":
                 assert (mask == obs["action_mask"].astype(bool)).all()
                 if mode == "decision" and steps:  # after the first step, each is a decision
                     assert not mask[0] and mask.sum() >= 1
@@ -139,7 +145,7 @@ def test_other_robot_and_errors() -> None:
         ({"learned_modules": ("motion",)}, "learned_modules is set by the single-learner"),
         ({"n_robot": 3}, "n_robot"),
         ({"step_mode": "fast"}, "step_mode"),
-        ({"module": "search"}, "search module is not available yet"),
+        ({"script": "no-such-script"}, "no-such-script"),
     ):
         with pytest.raises(ValueError, match=message):
             make(**kwargs)

@@ -24,6 +24,7 @@ SMALL: dict[str, Any] = {
     "max_cycles": 150,
 }
 COOPERATION = {**SMALL, "learned_modules": ("cooperation",), "step_mode": "decision"}
+SEARCH = {**SMALL, "learned_modules": ("search", "cooperation"), "step_mode": "decision"}
 SHORT = {**COOPERATION, "max_cycles": 50}
 """Episodes of at most 50 ticks: many resets in few steps."""
 MOTION = {**SMALL, "learned_modules": ("motion",), "step_mode": "decision", "max_cycles": 40}
@@ -48,13 +49,14 @@ def _obs_bytes(obs: dict[str, np.ndarray]) -> bytes:
     return b"".join(obs[k].tobytes() for k in sorted(obs))
 
 
-def test_every_slot_matches_its_robot_in_a_hand_stepped_env():
+@pytest.mark.parametrize("config", [COOPERATION, SEARCH], ids=["cooperation", "search"])
+def test_every_slot_matches_its_robot_in_a_hand_stepped_env(config):
     """Observations, masks, rewards, dones, truncation, terminal observations and the reset
     seeds of two envs x two robots, step by step, against two envs stepped directly."""
     n_envs, seed, n = 2, 11, SMALL["n_robots"]
-    venv = OSTVecEnv.from_config(n_envs, seed=seed, **COOPERATION)
+    venv = OSTVecEnv.from_config(n_envs, seed=seed, **config)
     assert venv.num_envs == n_envs * n
-    oracle = [ost_v0.parallel_env(**COOPERATION) for _ in range(n_envs)]
+    oracle = [ost_v0.parallel_env(**config) for _ in range(n_envs)]
     episode = [0] * n_envs
     obs = venv.reset()
     expected = [env.reset(seed=seed + e)[0] for e, env in enumerate(oracle)]
@@ -233,9 +235,10 @@ class DecisionsAnswered(BaseCallback):
         return True
 
 
-def test_maskable_ppo_trains_cooperation_a_few_hundred_steps():
+@pytest.mark.parametrize("learned", ["cooperation", "search"])
+def test_maskable_ppo_trains_a_discrete_module_a_few_hundred_steps(learned):
     torch.set_num_threads(1)
-    venv = VecMonitor(OSTVecEnv.from_config(2, **SHORT))
+    venv = VecMonitor(OSTVecEnv.from_config(2, **{**SHORT, "learned_modules": (learned,)}))
     seen = DecisionsAnswered()
     model = MaskablePPO("MultiInputPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, seed=4)
     model.learn(256, callback=seen)  # illegal_action="raise": a closed choice would raise
