@@ -36,6 +36,7 @@ from ost_env.modules.behaviour import COMMITTED
 from ost_env.observation import object_fields, robot_layout
 from ost_env.observer import Observer
 from ost_env.oracle import DeadlockOracle
+from ost_env.stalls import StallDetector
 from ost_env.validation import check_actions
 from ost_env.world.generator import generate_objects, robot_starts
 from ost_env.world.layout import partition
@@ -132,7 +133,8 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             cfg.wait_timeout_ticks,
             cfg.n_robots,
         )
-        self.oracle = DeadlockOracle(self.world.n_objects)
+        self.oracle = DeadlockOracle(self.world.n_objects, self.channel)
+        self.stall_detector = StallDetector(cfg.n_robots, self.world.object_positions)
         self._conditions = condition_table(
             self.search,
             self.motion,
@@ -169,6 +171,10 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         delivered_now = len(self.world.delivered_this_step)
         self.delivered += delivered_now
         self._update_oracle()
+        motion = self.motion  # the goals it navigated to this tick: progress is measured on them
+        self.stall_detector.update(
+            self.world.robot_positions, motion.goals, motion.active, self.world.object_positions
+        )
         for agent in self.robots:
             self.state_ticks[agent.state.name] += 1
         reward = delivered_now * self.config.delivery_reward - self.config.tick_cost
@@ -347,6 +353,8 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             "deadlocks_resolved": self.oracle.resolved,
             "deadlocks_unresolved": self.oracle.unresolved,
             "deadlocked_ticks": self.oracle.ticks,
+            "deadlocks_transient": self.oracle.transient,
+            **self.stall_detector.record(),
             "time_in_state": {s.name: self.state_ticks.get(s.name, 0) for s in self.states},
             "script": self.script.name,
             "config_digest": self.config.digest(),

@@ -1,0 +1,130 @@
+"""A stall detector that looks at the world only: is anything getting anywhere?
+
+Progress at a tick is one of:
+
+- an object moved: its centre is more than :data:`OBJECT_EPS` from where it was at its last
+  recorded move (an anchor, so that sub-millimetre jitter never adds up to "moving");
+- a robot got closer to its goal: its distance to its current navigation goal is more than
+  :data:`PROGRESS_EPS` below the best (smallest) distance it has had to that same goal. The best
+  distance is reset, without counting as progress, whenever the goal changes (a new waypoint,
+  a new job, a new place around the object) or the robot has no goal (it stands awaiting an
+  answer, or rides with a carried object). A robot pushed back and forth by others therefore
+  makes no progress until it beats its own best, and a robot standing at its goal (a requester
+  waiting at its object, an idle robot at home) makes none at all.
+
+A *stall* is a run of at least :data:`STALL_TICKS` consecutive ticks without progress, whatever
+the protocol states say. A deadlock in which every robot has reached its place is a stall too;
+so is an episode whose remaining robots are all idle at home with objects left undelivered.
+The detector counts the stalls, the ticks inside them (a run counts whole once it reaches the
+threshold) and the longest run without progress (a measure free of the threshold).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+STALL_TICKS = 200
+"""Ticks without progress that make a stall: 20 s at the default 0.1 s tick. A free robot covers
+20 m in that time (the area's width), a carried object 10 m; every motion of a working episode
+makes progress far more often (an approach gains 1 cm in 0.1 s)."""
+
+PROGRESS_EPS = 0.01
+"""Metres a robot must gain on its best distance to its goal to count as progress: a tenth of a
+free robot's travel in one default tick, above the solver's contact jitter (under 5 mm)."""
+
+OBJECT_EPS = 0.01
+"""Metres an object must move from its last recorded position to count as moving."""
+
+
+class StallDetector:
+    """Tracks progress tick by tick; see the module docstring for the definition.
+
+    ``update`` takes the world after a tick's physics: robot positions, each robot's navigation
+    goal and whether it has one (``active``), and object positions.
+    """
+
+    def __init__(
+        self,
+        n_robots: int,
+        object_positions: NDArray[np.float64],
+        threshold: int = STALL_TICKS,
+        robot_eps: float = PROGRESS_EPS,
+        object_eps: float = OBJECT_EPS,
+    ) -> None:
+        if isinstance(threshold, bool) or not isinstance(threshold, int) or threshold < 1:
+            raise ValueError(f"threshold must be an int >= 1 tick, got {threshold!r}")
+        for name, eps in (("robot_eps", robot_eps), ("object_eps", object_eps)):
+            if not (isinstance(eps, int | float) and np.isfinite(eps) and eps > 0):
+                raise ValueError(f"{name} must be a finite number > 0 (metres), got {eps!r}")
+        positions = np.asarray(object_positions, dtype=np.float64)
+        if positions.ndim != 2 or positions.shape[1] != 2:
+            raise ValueError(f"object_positions must have shape (M, 2), got {positions.shape}")
+        self.threshold = threshold
+        self.robot_eps = float(robot_eps)
+        self.object_eps2 = float(object_eps) ** 2
+        self.n_robots = n_robots
+        self._goal = np.zeros((n_robots, 2), dtype=np.float64)
+        self._had_goal = np.zeros(n_robots, dtype=bool)
+        self._best = np.full(n_robots, np.inf, dtype=np.float64)
+        self._anchor = positions.copy()
+        self.run = 0  # ticks since the last progress
+        self.count = 0  # stalls: runs that reached the threshold
+        self.ticks = 0  # ticks inside stalls
+        self.longest = 0  # longest run without progress
+        self.progressed = False  # whether the last tick made progress
+
+    @property
+    def stalled(self) -> bool:
+        """Whether the world is in a stall now (no progress for ``threshold`` ticks or more)."""
+        return self.run >= self.threshold
+
+    def update(
+        self,
+        robot_positions: NDArray[np.float64],
+        goals: NDArray[np.float64],
+        active: NDArray[np.bool_],
+        object_positions: NDArray[np.float64],
+    ) -> bool:
+        """Account one tick; returns whether it made progress."""
+        gap = robot_positions - goals
+        dist = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])
+        same = active & self._had_goal & (goals == self._goal).all(axis=1)
+        closer = same & (dist < self._best - self.robot_eps)
+        # A new goal (or none) starts a new best; a gain moves the best to where the robot is.
+        renew = ~same | closer
+        self._best[renew] = dist[renew]
+        self._goal[:] = goals
+        self._had_goal[:] = active
+        progress = bool(closer.any())
+        if len(object_positions):
+            shift = object_positions - self._anchor
+            moved = shift[:, 0] * shift[:, 0] + shift[:, 1] * shift[:, 1] > self.object_eps2
+            if moved.any():
+                self._anchor[moved] = object_positions[moved]
+                progress = True
+        self._account(progress)
+        return progress
+
+    def _account(self, progress: bool) -> None:
+        self.progressed = progress
+        if progress:
+            self.run = 0
+            return
+        self.run += 1
+        if self.run == self.threshold:
+            self.count += 1
+            self.ticks += self.run
+        elif self.run > self.threshold:
+            self.ticks += 1
+        self.longest = max(self.longest, self.run)
+
+    def record(self) -> dict[str, Any]:
+        """The episode record's stall entries."""
+        return {
+            "stalls": self.count,
+            "stalled_ticks": self.ticks,
+            "longest_no_progress_ticks": self.longest,
+        }
