@@ -21,6 +21,7 @@ threshold) and the longest run without progress (a measure free of the threshold
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -37,6 +38,8 @@ free robot's travel in one default tick, above the solver's contact jitter (unde
 
 OBJECT_EPS = 0.01
 """Metres an object must move from its last recorded position to count as moving."""
+
+_SCALAR_ROBOTS = 32
 
 
 class StallDetector:
@@ -70,6 +73,11 @@ class StallDetector:
         self._had_goal = np.zeros(n_robots, dtype=bool)
         self._best = np.full(n_robots, np.inf, dtype=np.float64)
         self._anchor = positions.copy()
+        self._objects_seen = positions.tobytes()
+        # Up to _SCALAR_ROBOTS robots the goals and best distances live in Python lists.
+        self._scalar = n_robots <= _SCALAR_ROBOTS
+        self._goal_list: list[list[float] | None] = [None] * n_robots
+        self._best_list = [math.inf] * n_robots
         self.run = 0  # ticks since the last progress
         self.count = 0  # stalls: runs that reached the threshold
         self.ticks = 0  # ticks inside stalls
@@ -89,17 +97,14 @@ class StallDetector:
         object_positions: NDArray[np.float64],
     ) -> bool:
         """Account one tick; returns whether it made progress."""
-        gap = robot_positions - goals
-        dist = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])
-        same = active & self._had_goal & (goals == self._goal).all(axis=1)
-        closer = same & (dist < self._best - self.robot_eps)
-        # A new goal (or none) starts a new best; a gain moves the best to where the robot is.
-        renew = ~same | closer
-        self._best[renew] = dist[renew]
-        self._goal[:] = goals
-        self._had_goal[:] = active
-        progress = bool(closer.any())
-        if len(object_positions):
+        if self._scalar:
+            progress = self._robots_scalar(robot_positions, goals, active)
+        else:
+            progress = self._robots_array(robot_positions, goals, active)
+        # Resting objects never change a bit: one bytes comparison settles most ticks.
+        raw = object_positions.tobytes()
+        if raw != self._objects_seen:
+            self._objects_seen = raw
             shift = object_positions - self._anchor
             moved = shift[:, 0] * shift[:, 0] + shift[:, 1] * shift[:, 1] > self.object_eps2
             if moved.any():
@@ -107,6 +112,47 @@ class StallDetector:
                 progress = True
         self._account(progress)
         return progress
+
+    def _robots_scalar(
+        self,
+        robot_positions: NDArray[np.float64],
+        goals: NDArray[np.float64],
+        active: NDArray[np.bool_],
+    ) -> bool:
+        """Python floats: a handful of robots cost less than numpy's per-call overhead."""
+        best, goal_of, eps = self._best_list, self._goal_list, self.robot_eps
+        progress = False
+        for robot, (on, (x, y), g) in enumerate(
+            zip(active.tolist(), robot_positions.tolist(), goals.tolist(), strict=True)
+        ):
+            if not on:
+                goal_of[robot] = None
+                continue
+            dist = math.hypot(x - g[0], y - g[1])
+            if goal_of[robot] != g:  # a new goal starts a new best, without progress
+                goal_of[robot] = g
+                best[robot] = dist
+            elif dist < best[robot] - eps:
+                best[robot] = dist
+                progress = True
+        return progress
+
+    def _robots_array(
+        self,
+        robot_positions: NDArray[np.float64],
+        goals: NDArray[np.float64],
+        active: NDArray[np.bool_],
+    ) -> bool:
+        """The same rule as :meth:`_robots_scalar`, on arrays, for many robots."""
+        gap = robot_positions - goals
+        dist = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])
+        same = active & self._had_goal & (goals == self._goal).all(axis=1)
+        closer = same & (dist < self._best - self.robot_eps)
+        renew = ~same | closer  # a new goal (or none) starts a new best; a gain moves it
+        self._best[renew] = dist[renew]
+        self._goal[:] = goals
+        self._had_goal[:] = active
+        return bool(closer.any())
 
     def _account(self, progress: bool) -> None:
         self.progressed = progress
