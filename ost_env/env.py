@@ -36,7 +36,7 @@ from ost_env.modules.behaviour import COMMITTED
 from ost_env.observation import object_fields, robot_layout
 from ost_env.observer import Observer
 from ost_env.oracle import DeadlockOracle
-from ost_env.stalls import StallDetector
+from ost_env.stalls import StallDetector, stall_threshold
 from ost_env.validation import check_actions
 from ost_env.world.generator import generate_objects, robot_starts
 from ost_env.world.layout import partition
@@ -134,7 +134,9 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
             cfg.n_robots,
         )
         self.oracle = DeadlockOracle(self.world.n_objects, self.channel)
-        self.stall_detector = StallDetector(cfg.n_robots, self.world.object_positions)
+        self.stall_detector = StallDetector(
+            cfg.n_robots, self.world.object_positions, threshold=stall_threshold(cfg)
+        )
         self._conditions = condition_table(
             self.search,
             self.motion,

@@ -12,11 +12,19 @@ Progress at a tick is one of:
   makes no progress until it beats its own best, and a robot standing at its goal (a requester
   waiting at its object, an idle robot at home) makes none at all.
 
-A *stall* is a run of at least :data:`STALL_TICKS` consecutive ticks without progress, whatever
-the protocol states say. A deadlock in which every robot has reached its place is a stall too;
-so is an episode whose remaining robots are all idle at home with objects left undelivered.
-The detector counts the stalls, the ticks inside them (a run counts whole once it reaches the
-threshold) and the longest run without progress (a measure free of the threshold).
+A *stall* is a run of at least K consecutive ticks without progress, whatever the protocol states
+say. Where nothing moves, the protocol changes course only when one of the cooperation module's
+timers fires (a robot standing still senses nothing new): a deadlock the protocol resolves keeps
+the world still for at most the wait timeout, then the blocked timeout, then a message round
+trip, before some robot gives up its place and moves. :func:`stall_threshold` sets K just past
+that (and at least :data:`MIN_STALL_TICKS`), so a stall is a standstill the protocol's timeouts
+did not end: a deadlock it never resolves, a helper wedged short of its place while its group
+counts as complete, an episode whose remaining robots all stand idle at home with objects left
+undelivered. A robot standing at its goal is no progress, so a requester waiting at its object
+does not end a run; its helpers' approach does.
+
+The detector counts the stalls, the ticks inside them (a run counts whole once it reaches K)
+and the longest run without progress (a measure that needs no K).
 """
 
 from __future__ import annotations
@@ -27,10 +35,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-STALL_TICKS = 200
-"""Ticks without progress that make a stall: 20 s at the default 0.1 s tick. A free robot covers
-20 m in that time (the area's width), a carried object 10 m; every motion of a working episode
-makes progress far more often (an approach gains 1 cm in 0.1 s)."""
+from ost_env.config import OSTConfig
+
+MIN_STALL_TICKS = 200
+"""The least K: 20 s at the default 0.1 s tick, in which a free robot covers 20 m (the default
+area's width) and a carried object 10 m. Working episodes make progress every few ticks (an
+approach gains 1 cm per 0.1 s); over 100 default seeds no run without progress reached 50 ticks
+outside deadlocks."""
 
 PROGRESS_EPS = 0.01
 """Metres a robot must gain on its best distance to its goal to count as progress: a tenth of a
@@ -40,6 +51,14 @@ OBJECT_EPS = 0.01
 """Metres an object must move from its last recorded position to count as moving."""
 
 _SCALAR_ROBOTS = 32
+
+
+def stall_threshold(config: OSTConfig) -> int:
+    """K for ``config``: one tick more than the wait timeout, the blocked timeout and a message
+    round trip together, and at least :data:`MIN_STALL_TICKS`; 864 ticks (86.4 s) at the
+    defaults."""
+    timers = config.wait_timeout_ticks + config.blocked_timeout_ticks + 2 * config.latency
+    return max(MIN_STALL_TICKS, timers + 1)
 
 
 class StallDetector:
@@ -53,10 +72,12 @@ class StallDetector:
         self,
         n_robots: int,
         object_positions: NDArray[np.float64],
-        threshold: int = STALL_TICKS,
+        threshold: int = MIN_STALL_TICKS,
         robot_eps: float = PROGRESS_EPS,
         object_eps: float = OBJECT_EPS,
     ) -> None:
+        if isinstance(n_robots, bool) or not isinstance(n_robots, int) or n_robots < 1:
+            raise ValueError(f"n_robots must be an int >= 1, got {n_robots!r}")
         if isinstance(threshold, bool) or not isinstance(threshold, int) or threshold < 1:
             raise ValueError(f"threshold must be an int >= 1 tick, got {threshold!r}")
         for name, eps in (("robot_eps", robot_eps), ("object_eps", object_eps)):

@@ -1,0 +1,83 @@
+"""The repros of issue 8 classified by the stall detector and the deadlock oracle, in episodes.
+
+A stall is a standstill the protocol's timeouts do not end (ost_env.stalls); a deadlock counts
+only once it outlasts the messages in flight (ost_env.oracle).
+"""
+
+from __future__ import annotations
+
+import pytest
+from scenes import twin_deadlock
+
+from ost_env import ost_v0
+from ost_env.stalls import stall_threshold
+
+
+def run(env, seed):
+    env.reset(seed=seed)
+    infos = {}
+    while env.agents:
+        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
+    return infos["robot_0"]["episode"]
+
+
+@pytest.mark.parametrize("seed", [6094, 5260])
+def test_a_wedged_helper_is_a_stall_the_oracle_does_not_see(seed):
+    """Default scene: a helper wedged short of its place, its group counted complete; the owner
+    cycles WAITING -> BLOCKED -> WAITING until truncation. Nothing gets anywhere."""
+    env = ost_v0.parallel_env()
+    record = run(env, seed)
+    assert not record["completed"] and record["ticks"] == env.max_cycles
+    assert record["deadlocks_entered"] == record["deadlocks_unresolved"] == 0
+    assert record["stalls"] >= 1 and record["longest_no_progress_ticks"] >= 1000
+    assert record["stalled_ticks"] >= record["longest_no_progress_ticks"]
+    assert env.stall_detector.stalled  # still in force when the episode is truncated
+
+
+def test_a_one_tick_verdict_with_rejects_in_flight_is_not_a_deadlock():
+    """N = 8, n_max = 8, seed 5580: at tick 865 every robot is committed and no group complete,
+    but robot 5's rejects to six helpers are in flight; a tick later they are free."""
+    env = ost_v0.parallel_env(n_robots=8, n_objects=8, n_max=8)
+    env.reset(seed=5580)
+    while env.tick < 865:
+        assert not env.oracle.verdict, f"an earlier verdict at tick {env.tick}"
+        env.step({a: 0 for a in env.agents})
+    oracle = env.oracle
+    assert oracle.verdict and oracle.held == 1 and not oracle.deadlocked
+    assert {m.kind for m in env.channel.in_flight} == {"reject"}
+    env.step({a: 0 for a in env.agents})
+    assert not oracle.verdict
+    record = env.episode_record()
+    assert record["deadlocks_transient"] == 1
+    assert record["deadlocks_entered"] == record["deadlocked_ticks"] == 0
+
+
+def test_a_clean_episode_has_no_stall():
+    env = ost_v0.parallel_env()
+    record = run(env, 0)
+    assert record["completed"]
+    assert record["stalls"] == record["stalled_ticks"] == 0
+    assert record["longest_no_progress_ticks"] < 50  # progress every few ticks
+
+
+def test_an_unresolved_deadlock_is_also_a_stall():
+    env = ost_v0.parallel_env(
+        n_robots=2, objects=twin_deadlock(), max_cycles=3000, script="hcp-no-deadlock-handling"
+    )
+    record = run(env, 0)
+    assert record["deadlocks_entered"] == record["deadlocks_unresolved"] == 1
+    assert record["deadlocked_ticks"] == 3000
+    assert record["stalls"] == 1 and env.stall_detector.stalled
+    # The two robots reach their places within a few seconds; still from then on.
+    assert 3000 - 100 < record["stalled_ticks"] == record["longest_no_progress_ticks"] < 3000
+
+
+def test_a_deadlock_the_timeouts_resolve_is_not_a_stall():
+    """hcp resolves the twin deadlock after its wait and blocked timeouts: the world stands still
+    for less than the threshold, then a robot gives up its place and moves."""
+    env = ost_v0.parallel_env(n_robots=2, objects=twin_deadlock(), max_cycles=4000)
+    record = run(env, 0)
+    assert record["completed"] and record["deadlocks_entered"] == record["deadlocks_resolved"] == 1
+    assert record["stalls"] == 0
+    still = record["longest_no_progress_ticks"]
+    assert env.config.wait_timeout_ticks - 100 < still < stall_threshold(env.config)
