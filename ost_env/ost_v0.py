@@ -33,8 +33,9 @@ in 1..n_max, no overlaps), or the explicit ``objects`` scene.
 ## Episode End
 Termination when every object is delivered; truncation at ``max_cycles`` ticks. The last step's
 infos carry an ``"episode"`` record for every robot: completed, ticks, seconds, delivered,
-n_objects, messages (by type), deadlocks entered / resolved / unresolved, deadlocked ticks, and
-ticks spent in each state (summed over robots).
+n_objects, messages (by type), deadlocks entered / resolved / unresolved, deadlocked ticks,
+transient deadlock verdicts (``ost_env.oracle``), stalls, stalled ticks and the longest run
+without progress (``ost_env.stalls``), and ticks spent in each state (summed over robots).
 
 ## Arguments
 Every field of :class:`ost_env.config.OSTConfig` is a keyword argument (unknown keys are rejected
