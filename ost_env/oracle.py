@@ -13,7 +13,9 @@ deadlock, at the first tick at which both hold:
   (consecutively), so that a message delivered while it began has had its answer delivered too;
 - no message is in flight on the channel. Every robot is committed while the verdict holds, so
   any message could be the one that makes its receiver give up; the oracle does not read the
-  protocol to tell which.
+  protocol to tell which. (A protocol that keeps a message in flight on every tick therefore
+  never confirms one; the shipped scripts send only on events and timeouts, and the stall
+  detector, ``ost_env.stalls``, sees a standstill whatever is in flight.)
 
 A confirmed deadlock counts from the tick its verdict began (``ticks``); it is *resolved* when
 the verdict stops holding, and *unresolved* if it holds at the episode's end. A verdict that ends
