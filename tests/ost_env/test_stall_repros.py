@@ -21,7 +21,7 @@ def run(env, seed):
     return infos["robot_0"]["episode"]
 
 
-@pytest.mark.parametrize("seed", [6094, 5260])
+@pytest.mark.parametrize("seed", [6094])  # 5260 completes since the coverage search
 def test_a_wedged_helper_is_a_stall_the_oracle_does_not_see(seed):
     """Default scene: a helper wedged short of its place, its group counted complete; the owner
     cycles WAITING -> BLOCKED -> WAITING until truncation. Nothing gets anywhere."""
