@@ -166,10 +166,8 @@ def test_grid_too_fine_for_the_sensing_radius_is_rejected() -> None:
         SearchModule(P, np.zeros((0, 4)))
 
 
-def test_an_area_with_too_many_cells_is_rejected_before_reset_changes_anything() -> None:
+def test_an_area_with_too_many_cells_is_rejected_when_the_env_is_made() -> None:
     from ost_env import ost_v0
 
-    env = ost_v0.parallel_env(area_width=2500.0, area_height=2500.0, n_objects=0)
     with pytest.raises(ValueError, match="too large"):
-        env.reset(seed=0)
-    assert env.agents == [] and not hasattr(env, "world")
+        ost_v0.parallel_env(area_width=2500.0, area_height=2500.0, n_objects=0)
