@@ -1,7 +1,10 @@
 """The environment's configuration: one frozen, keyword-only, validated dataclass.
 
 Build it directly, or from a dict with :meth:`OSTConfig.from_dict` (unknown keys are rejected
-with the list of valid ones). :meth:`OSTConfig.digest` is a stable hash for sweeps.
+with the list of valid ones). :meth:`OSTConfig.digest` is a stable hash for sweeps. Every field
+has a valid range (see each field, :data:`ost_env.world.params.RANGES` and
+:mod:`ost_env.config_checks`); a value outside it raises ValueError naming the field and the
+range before anything is built. numpy numbers are accepted and stored as Python numbers.
 """
 
 from __future__ import annotations
@@ -9,15 +12,31 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+from ost_env.config_checks import (
+    MAX_LATENCY,
+    MAX_OBJECTS,
+    MAX_REWARD,
+    MAX_ROBOTS,
+    MAX_TICKS,
+    check_int,
+    check_real_field,
+    check_room,
+    normalise_numbers,
+    object_specs,
+    resolve_counts,
+)
 from ost_env.world.generator import ObjectSpec
 from ost_env.world.params import PhysicsParams
 
 RENDER_MODES = ("human", "rgb_array")
 PRIORITY_RULES = ("index", "object-size", "discovery-time")
+# n_objects and n_max hold None until __post_init__ fills them, so that a value given together
+# with ``objects`` can be told from the default; once built they are always ints.
+_NOT_GIVEN: Any = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -25,13 +44,17 @@ class OSTConfig:
     """Every setting of an Object-Sorting Task episode. Defaults are ours: the paper gives none."""
 
     n_robots: int = 4
-    """N: robots, one per subarea."""
-    n_objects: int = 8
-    """M: objects placed at random (ignored when ``objects`` is given)."""
-    n_max: int = 3
-    """Each random object needs n_i robots, n_i uniform in 1..n_max."""
+    """N: robots, one per subarea; 1..1024, each subarea at least a robot diameter across."""
+    n_objects: int = _NOT_GIVEN
+    """M: objects placed at random, 0..4096; default 8. With ``objects`` it is their number
+    (leave it out, or give that number)."""
+    n_max: int = _NOT_GIVEN
+    """Each random object needs n_i robots, n_i uniform in 1..n_max; 1..1024, default 3. With
+    ``objects`` it is their largest n_required (leave it out, or give that number)."""
     objects: tuple[ObjectSpec, ...] | None = None
-    """An explicit scene: (location, destination, n) per object, instead of random objects."""
+    """An explicit scene instead of random objects, at most 4096: per object an ObjectSpec, a
+    (location, destination, n) triple or a dict with keys location, destination, n_required;
+    every object inside the area, none overlapping another."""
     depots: bool = False
     """Random objects that need the same n share one destination (the "sorting" reading)."""
     allow_unsolvable: bool = False
@@ -40,61 +63,56 @@ class OSTConfig:
     """The protocol script every robot runs: a shipped name (hcp, hcp-literal,
     hcp-no-deadlock-handling) or a path to a .ost file."""
     max_cycles: int = 10_000
-    """Ticks before the episode is truncated."""
+    """Ticks before the episode is truncated; 1..10**9."""
     render_mode: str | None = None
     """None, "human" or "rgb_array"."""
     # -- physics ---------------------------------------------------------------------------
     area_width: float = 20.0
-    """Area width (m)."""
+    """Area width (m), 1..1000."""
     area_height: float = 20.0
-    """Area height (m)."""
+    """Area height (m), 1..1000."""
     speed: float = 1.0
-    """Top speed of a free robot (m/s)."""
+    """Top speed of a free robot (m/s), 0.01..1000 and below robot_radius * 4 / dt (a robot
+    moves less than its radius per physics substep)."""
     carry_speed: float = 0.5
-    """Speed of a carried object and its group (m/s)."""
+    """Speed of a carried object and its group (m/s), 0.01..speed."""
     sensing_radius: float = 1.5
-    """Object recognition range (m)."""
+    """Object recognition range (m), 3 * robot_radius..1000."""
     dt: float = 0.1
-    """Seconds per tick."""
+    """Seconds per tick, 0.001..10."""
     robot_radius: float = 0.25
-    """Robot radius (m)."""
+    """Robot radius (m), 0.05..5 and below half the smaller area side."""
     # -- protocol --------------------------------------------------------------------------
     latency: int = 1
-    """Ticks between sending a message and its delivery (>= 1)."""
+    """Ticks between sending a message and its delivery, 1..10**6."""
     wait_timeout: int | None = None
-    """Ticks in WAITING before C-wait-timeout; None: 1.5 x the time to cross the diagonal at
-    carrying speed."""
+    """Ticks in WAITING before C-wait-timeout, 1..10**9; None: 1.5 x the time to cross the
+    diagonal at carrying speed."""
     blocked_timeout: int | None = None
     """Ticks in BLOCKED before C-blocked-timeout (then again each time it elapses); must exceed
-    the message round trip 2 x latency. None: 2 x latency + 10."""
+    the message round trip 2 x latency, at most 10**9. None: 2 x latency + 10."""
     priority: str = "index"
     """The total order of deadlock resolution: index, object-size or discovery-time."""
     # -- rewards and recording -------------------------------------------------------------
     delivery_reward: float = 1.0
-    """Team reward per delivered object."""
+    """Team reward per delivered object, -1e6..1e6."""
     tick_cost: float = 0.001
-    """Team cost per tick."""
+    """Team cost per tick, -1e6..1e6."""
     record_trace: bool = False
     """Keep every fired rule and every message, for :meth:`trace`."""
     extra: Mapping[str, Any] = field(default_factory=dict, repr=False)
     """Reserved; must be empty."""
 
     def __post_init__(self) -> None:
-        _check_int(self, "n_robots", 1)
-        _check_int(self, "n_max", 1)
-        _check_int(self, "max_cycles", 1)
-        _check_int(self, "latency", 1)
-        if self.objects is None:
-            _check_int(self, "n_objects", 0)
-        else:
-            if isinstance(self.objects, str | bytes) or not isinstance(self.objects, Sequence):
-                raise ValueError(
-                    f"objects must be a sequence of ObjectSpec or (location, "
-                    f"destination, n) triples, got {self.objects!r}"
-                )
-            object.__setattr__(
-                self, "objects", tuple(_spec(o, i) for i, o in enumerate(self.objects))
-            )
+        normalise_numbers(self)
+        check_int(self, "n_robots", 1, MAX_ROBOTS)
+        check_int(self, "max_cycles", 1, MAX_TICKS)
+        check_int(self, "latency", 1, MAX_LATENCY)
+        if self.objects is not None:
+            object.__setattr__(self, "objects", object_specs(self.objects))
+        resolve_counts(self)
+        check_int(self, "n_objects", 0, MAX_OBJECTS)
+        check_int(self, "n_max", 1, MAX_ROBOTS)
         for name in ("depots", "allow_unsolvable", "record_trace"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
@@ -107,22 +125,17 @@ class OSTConfig:
         if self.priority not in PRIORITY_RULES:
             raise ValueError(f"priority must be one of {PRIORITY_RULES}, got {self.priority!r}")
         for name in ("delivery_reward", "tick_cost"):
-            value = getattr(self, name)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, int | float)
-                or not math.isfinite(value)
-            ):
-                raise ValueError(f"{name} must be a finite number, got {value!r}")
+            check_real_field(self, name, -MAX_REWARD, MAX_REWARD)
         if self.extra:
             raise ValueError(f"extra must be empty, got {dict(self.extra)!r}")
         physics = self.physics  # validates the physical settings now, naming the field
+        check_room(self, physics)
         if self.objects is not None:
             _check_scene(self.objects, physics)
         if self.wait_timeout is not None:
-            _check_int(self, "wait_timeout", 1)
+            check_int(self, "wait_timeout", 1, MAX_TICKS)
         if self.blocked_timeout is not None:
-            _check_int(self, "blocked_timeout", 1)
+            check_int(self, "blocked_timeout", 1, MAX_TICKS)
             if self.blocked_timeout <= 2 * self.latency:
                 raise ValueError(
                     f"blocked_timeout must exceed the message round trip "
@@ -192,12 +205,6 @@ class OSTConfig:
         return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()
 
 
-def _check_int(config: OSTConfig, name: str, low: int) -> None:
-    value = getattr(config, name)
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
-
-
 def _check_scene(objects: tuple[ObjectSpec, ...], p: PhysicsParams) -> None:
     """Every object and destination inside the area, no two objects overlapping."""
     w, h = p.area_width, p.area_height
@@ -221,18 +228,3 @@ def _check_scene(objects: tuple[ObjectSpec, ...], p: PhysicsParams) -> None:
                 raise ValueError(
                     f"objects[{i}] at {o.location} overlaps objects[{k}] at {other.location}"
                 )
-
-
-def _spec(item: object, index: int) -> ObjectSpec:
-    if isinstance(item, ObjectSpec):
-        return item
-    try:
-        parts: Any = item
-        location, destination, n = parts
-        (x, y), (dx, dy) = location, destination
-        return ObjectSpec((float(x), float(y)), (float(dx), float(dy)), n)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(
-            f"objects[{index}] must be an ObjectSpec or a (location, destination, "
-            f"n) triple, got {item!r}: {exc}"
-        ) from None

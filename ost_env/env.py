@@ -12,6 +12,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
+from ost_env.calls import check_options, check_seed
 from ost_env.capabilities.sensing import objects_within
 from ost_env.channel import Channel
 from ost_env.config import OSTConfig
@@ -81,6 +82,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         self.state_space = spaces.Box(0.0 if size == 0 else -1.0, 1.0, (size,), np.float32)
         self._behaviour = {s: BEHAVIOURS[s.name] for s in self.states}
         self._reset_done = False
+        self._closed = False
         self.seed_used: int | None = None
         self._renderer: Any = None
         self._observations: dict[str, NDArray[np.float32]] | None = None
@@ -95,6 +97,8 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
     def reset(
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[dict[str, NDArray[np.float32]], dict[str, dict[str, Any]]]:
+        seed = check_seed(seed)
+        check_options(options)  # accepted and ignored: no option is defined
         cfg = self.config
         rng = np.random.default_rng(seed)
         params = cfg.physics
@@ -146,6 +150,7 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
         self.state_ticks: Counter[str] = Counter()
         self.agents = self.possible_agents[:]
         self._reset_done = True
+        self._closed = False  # reset() reopens a closed env
         self._observations = None
         observations = self._observe()
         infos = {a: self._robot_info(i) for i, a in enumerate(self.agents)}
@@ -211,6 +216,8 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
 
             gymnasium.logger.warn("render() called without a render_mode; set render_mode")
             return None
+        if self._closed:
+            raise RuntimeError("the env is closed; call reset() to reopen it before render()")
         if not self._reset_done:
             raise RuntimeError("call reset() before render()")
         if self._renderer is None:
@@ -229,7 +236,14 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
 
         return records(self)
 
+    @property
+    def closed(self) -> bool:
+        """Whether close() was called since the last reset(); step() and render() then raise."""
+        return self._closed
+
     def close(self) -> None:
+        """Release the renderer; step() and render() raise until reset() reopens the env."""
+        self._closed = True
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
@@ -321,11 +335,24 @@ class OSTParallelEnv(ParallelEnv[str, NDArray[np.float32], int]):
 
     # -- validation ------------------------------------------------------------------------
     def _check_actions(self, actions: Mapping[str, Any]) -> None:
+        self._check_can_step()
+        check_actions(self.agents, self.action_spaces, actions)
+
+    def check_action(self, agent: str, action: Any) -> None:
+        """Raise as step() would for ``agent``'s action alone; changes nothing (the AEC form's
+        per-agent check)."""
+        self._check_can_step()
+        if agent not in self.agents:
+            raise ValueError(f"unknown agent {agent!r}; agents are {self.agents}")
+        check_actions([agent], self.action_spaces, {agent: action})
+
+    def _check_can_step(self) -> None:
+        if self._closed:
+            raise RuntimeError("the env is closed; call reset() to reopen it before step()")
         if not self._reset_done:
             raise RuntimeError("call reset() before step()")
         if not self.agents:
             raise RuntimeError("the episode has ended; call reset() before step()")
-        check_actions(self.agents, self.action_spaces, actions)
 
     # -- infos and records -----------------------------------------------------------------
     def _robot_info(self, robot: int) -> dict[str, Any]:

@@ -41,7 +41,22 @@ Every field of :class:`ost_env.config.OSTConfig` is a keyword argument (unknown 
 with the list of valid ones): n_robots, n_objects, n_max, objects, depots, allow_unsolvable,
 script, max_cycles, render_mode, area_width, area_height, speed, carry_speed, sensing_radius, dt,
 robot_radius, latency, wait_timeout, blocked_timeout, priority, delivery_reward, tick_cost,
-record_trace.
+record_trace. Each has a valid range (in its docstring): a value outside it, a non-finite number
+or a wrong type raises ValueError naming the field and the range, before anything is built;
+numpy numbers are accepted and stored as Python numbers. Sizes are bounded (n_robots <= 1024,
+n_objects <= 4096, area sides <= 1000 m), and a robot moves less than its radius per physics
+substep (``speed * dt / 4 < robot_radius``). With an explicit scene (``objects``) leave out
+n_objects and n_max, or give the values the scene implies: a contradiction is an error.
+
+## Calls
+``reset(seed=None, options=None)``: ``seed`` is None or an int >= 0 (ValueError otherwise, a
+bool included); ``options`` is None or a dict, whose keys are accepted and ignored (the env
+defines no options). ``step`` before ``reset()`` or after the episode ended raises RuntimeError;
+a rejected action raises before anything changes. ``close()`` releases the renderer; afterwards
+``step()`` and ``render()`` raise RuntimeError until ``reset()`` reopens the env (the record and
+the trace stay readable). The AEC form (``env()``, ``raw_env()``) checks each agent's action at
+that agent's own step and keeps nothing of a rejected one; a done agent's step takes ``None``,
+and a step once every agent is done raises RuntimeError.
 
 ## Version History
 - v0: initial release.
@@ -51,10 +66,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from pettingzoo.utils import wrappers
-from pettingzoo.utils.conversions import parallel_to_aec
 from pettingzoo.utils.env import AECEnv
 
+from ost_env.aec import OSTAECEnv, OSTOrderEnforcingWrapper
 from ost_env.env import OSTParallelEnv
 from ost_env.observation import robot_layout
 from protocols.loader import load
@@ -66,13 +80,13 @@ def parallel_env(**config: Any) -> OSTParallelEnv:
 
 
 def raw_env(**config: Any) -> AECEnv[str, Any, Any]:
-    """The AEC form, through PettingZoo's parallel-to-AEC conversion."""
-    return parallel_to_aec(parallel_env(**config))
+    """The AEC form, through PettingZoo's parallel-to-AEC conversion, each action checked."""
+    return OSTAECEnv(parallel_env(**config))
 
 
 def env(**config: Any) -> AECEnv[str, Any, Any]:
-    """The AEC form with PettingZoo's order-enforcing wrapper."""
-    return wrappers.OrderEnforcingWrapper(raw_env(**config))
+    """The AEC form with PettingZoo's order-enforcing wrapper (a step after the end raises)."""
+    return OSTOrderEnforcingWrapper(raw_env(**config))
 
 
 def _card() -> str:

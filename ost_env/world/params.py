@@ -4,18 +4,68 @@ One frozen, keyword-only dataclass holds every number the physical layer needs: 
 area, the robots' size, speeds and sensing range, the time step, the objects' size rule and the
 tolerances of grasping and delivery, and the gains of the reactive motor schema. Units are metres,
 seconds and metres per second. Derived quantities are properties so that nobody re-types them.
+
+Every field has a valid range, :data:`RANGES` (closed intervals), and four rules relate fields:
+
+- a robot moves less than its radius per substep, free (``speed * dt / substeps <
+  robot_radius``) and carrying (the same with ``carry_speed``), so that no disc jumps through
+  another or through a wall between two solver substeps;
+- ``carry_speed <= speed``: holders must keep up with the object they carry;
+- ``2 * robot_radius < min(area_width, area_height)``: a robot fits in the area;
+- ``sensing_radius >= 3 * robot_radius``: sweep lanes (which stop one robot diameter short of a
+  subarea's ends) then lie at least one robot radius from its sides and their number stays
+  proportional to the area, not unbounded as the sensing radius nears the sweep margin.
+
+The bounds keep every derived quantity (lane counts, tick counts, spatial-hash keys) far inside
+what the world's arrays and pymunk handle; numpy numbers are accepted and stored as Python
+``int`` / ``float``.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from types import MappingProxyType
 
 import numpy as np
 
-__all__ = ["PhysicsParams"]
+__all__ = ["RANGES", "PhysicsParams", "check_real"]
 
 _REAL = (int, float, np.integer, np.floating)
+
+RANGES: MappingProxyType[str, tuple[float, float]] = MappingProxyType(
+    {
+        "area_width": (1.0, 1000.0),
+        "area_height": (1.0, 1000.0),
+        # Below 5 cm the solver's fixed contact slop (2 mm) is a sizeable share of a robot.
+        "robot_radius": (0.05, 5.0),
+        "speed": (0.01, 1000.0),
+        "carry_speed": (0.01, 1000.0),
+        "sensing_radius": (0.15, 1000.0),
+        "dt": (0.001, 10.0),
+        "substeps": (1, 100),
+        "object_radius_base": (0.01, 100.0),
+        "object_radius_per_robot": (0.0, 100.0),
+        "grasp_margin": (0.0, 100.0),
+        "delivery_tolerance": (0.001, 1000.0),
+        "avoid_range": (0.001, 1000.0),
+        "avoid_gain": (0.0, 1000.0),
+    }
+)
+"""Valid closed range of every field of :class:`PhysicsParams` (units of the field)."""
+
+
+def check_real(name: str, value: object, low: float, high: float) -> float:
+    """``value`` as a Python float, or ValueError naming ``name`` and the range [low, high]."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, _REAL):
+        raise ValueError(f"{name} must be a real number in [{low:g}, {high:g}], got {value!r}")
+    try:
+        number = float(value)
+    except OverflowError:  # an int beyond the float range
+        number = math.inf
+    if not (math.isfinite(number) and low <= number <= high):
+        raise ValueError(f"{name} must be a finite number in [{low:g}, {high:g}], got {value!r}")
+    return number
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -52,48 +102,48 @@ class PhysicsParams:
     """Repulsion at zero gap, as a multiple of ``speed``."""
 
     def __post_init__(self) -> None:
-        positive = {
-            "area_width",
-            "area_height",
-            "robot_radius",
-            "speed",
-            "carry_speed",
-            "sensing_radius",
-            "dt",
-            "object_radius_base",
-            "delivery_tolerance",
-            "avoid_range",
-        }
-        non_negative = {"object_radius_per_robot", "grasp_margin", "avoid_gain"}
         for f in fields(self):
             value = getattr(self, f.name)
+            low, high = RANGES[f.name]
             if f.name == "substeps":
                 # bool is an int subclass; True would silently mean one substep.
-                if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                    raise ValueError(f"substeps must be an int >= 1, got {value!r}")
+                if (
+                    isinstance(value, bool | np.bool_)
+                    or not isinstance(value, int | np.integer)
+                    or not low <= value <= high
+                ):
+                    raise ValueError(
+                        f"substeps must be an int in [{low:g}, {high:g}], got {value!r}"
+                    )
+                object.__setattr__(self, f.name, int(value))
                 continue
-            if isinstance(value, bool) or not isinstance(value, _REAL):
-                raise ValueError(f"{f.name} must be a real number, got {value!r}")
-            if not math.isfinite(value):
-                raise ValueError(f"{f.name} must be finite, got {value!r}")
-            if f.name in positive and value <= 0:
-                raise ValueError(f"{f.name} must be > 0, got {value!r}")
-            if f.name in non_negative and value < 0:
-                raise ValueError(f"{f.name} must be >= 0, got {value!r}")
+            object.__setattr__(self, f.name, check_real(f.name, value, low, high))
+        self._check_relations()
+
+    def _check_relations(self) -> None:
+        r = self.robot_radius
+        for name in ("speed", "carry_speed"):
+            limit = r * self.substeps / self.dt
+            if getattr(self, name) >= limit:
+                raise ValueError(
+                    f"{name} must be < robot_radius * substeps / dt = {limit:g} m/s (a robot "
+                    f"moves less than its radius per physics substep), got "
+                    f"{getattr(self, name)!r}"
+                )
         if self.carry_speed > self.speed:
             raise ValueError(
                 f"carry_speed must be <= speed ({self.speed!r}), got {self.carry_speed!r}: "
                 "holders could not keep up with the object they carry"
             )
-        if 2 * self.robot_radius >= min(self.area_width, self.area_height):
+        if 2 * r >= min(self.area_width, self.area_height):
             raise ValueError(
                 f"robot_radius must be < half the smaller area side "
-                f"({min(self.area_width, self.area_height) / 2!r}), got {self.robot_radius!r}"
+                f"({min(self.area_width, self.area_height) / 2!r}), got {r!r}"
             )
-        if self.sweep_margin >= self.sensing_radius:
+        if self.sensing_radius < 3 * r:
             raise ValueError(
-                f"sensing_radius must exceed the sweep margin 2*robot_radius "
-                f"({self.sweep_margin!r}), got {self.sensing_radius!r}"
+                f"sensing_radius must be >= 3 * robot_radius = {3 * r:g} (sweep lanes stop "
+                f"2 * robot_radius short of a subarea's ends), got {self.sensing_radius!r}"
             )
 
     @property
