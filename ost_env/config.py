@@ -46,13 +46,13 @@ class OSTConfig:
     n_robots: int = 4
     """N: robots, one per subarea; 1..1024, each subarea at least a robot diameter across."""
     n_objects: int = _NOT_GIVEN
-    """M: objects placed at random, 0..4096; default 8. With ``objects`` it is their number
+    """M: objects placed at random, 0..1024; default 8. With ``objects`` it is their number
     (leave it out, or give that number)."""
     n_max: int = _NOT_GIVEN
     """Each random object needs n_i robots, n_i uniform in 1..n_max; 1..1024, default 3. With
     ``objects`` it is their largest n_required (leave it out, or give that number)."""
     objects: tuple[ObjectSpec, ...] | None = None
-    """An explicit scene instead of random objects, at most 4096: per object an ObjectSpec, a
+    """An explicit scene instead of random objects, at most 1024: per object an ObjectSpec, a
     (location, destination, n) triple or a dict with keys location, destination, n_required;
     every object inside the area, none overlapping another."""
     depots: bool = False

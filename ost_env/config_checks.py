@@ -38,7 +38,7 @@ __all__ = [
 
 MAX_ROBOTS = 1024
 """Largest n_robots (and n_max, and n_required of an explicit object)."""
-MAX_OBJECTS = 4096
+MAX_OBJECTS = 1024
 """Largest n_objects, and the most objects an explicit scene may hold."""
 MAX_TICKS = 10**9
 """Largest max_cycles, wait_timeout and blocked_timeout (ticks)."""
@@ -136,7 +136,11 @@ def resolve_counts(config: Any) -> None:
     largest = max((o.n_required for o in config.objects), default=0)
     for name, implied, what in (
         ("n_objects", count, f"holds {count} objects"),
-        ("n_max", max(largest, 1), f"needs at most {largest} robots per object"),
+        (
+            "n_max",
+            max(largest, 1),
+            f"needs at most {largest} robots per object" if count else "holds no objects",
+        ),
     ):
         given = getattr(config, name)
         if given is None:
@@ -144,7 +148,8 @@ def resolve_counts(config: Any) -> None:
         elif given != implied or isinstance(given, bool):
             raise ValueError(
                 f"{name}={given!r} contradicts objects, which {what}: leave {name} out "
-                f"with an explicit scene (it is taken from objects), or make it {implied}"
+                f"(or None) with an explicit scene, as it is taken from objects, or make it "
+                f"{implied}"
             )
 
 
@@ -211,17 +216,27 @@ def _point(value: object, index: int, name: str) -> tuple[float, float]:
 
 
 def check_room(config: Any, p: PhysicsParams) -> None:
-    """Each robot fits in its own subarea, and the random objects could fit in the area."""
+    """Each robot fits in its own subarea, and the random objects fit in the area."""
     w, h, rr = p.area_width, p.area_height, p.robot_radius
     rows, cols = grid_shape(config.n_robots, w, h)
     cell_w, cell_h = w / cols, h / rows
-    if min(cell_w, cell_h) < 2 * rr:
+    if min(cell_w, cell_h) < 2 * rr * (1 - 1e-9):  # a side divided exactly may round down
         raise ValueError(
             f"n_robots={config.n_robots} splits the {w:g} x {h:g} m area into {rows} x {cols} "
             f"subareas of {cell_w:g} x {cell_h:g} m, each of which must hold a robot (be at "
             f"least 2 * robot_radius = {2 * rr:g} m across): fewer robots, smaller robots or a "
             f"larger area"
         )
+    if config.objects is None:
+        # The generator's rule (checked there too, whatever n_objects): the largest random
+        # object, kept two robot radii from the walls, must fit between them.
+        span = 2 * (p.object_radius(config.n_max) + 2 * rr)
+        if span >= min(w, h):
+            raise ValueError(
+                f"n_max={config.n_max} makes random objects too large for a {w:g} x {h:g} m "
+                f"area: one needing n_max robots spans {span:g} m with its wall clearance, which "
+                f"must be < the smaller side; a smaller n_max or a larger area"
+            )
     if config.objects is None and config.n_objects:
         # Random objects keep r_i + r_j + 4 robot radii between centres: discs of radius
         # r + 2 * robot_radius around them are disjoint and inside the area, so their total

@@ -44,7 +44,7 @@ robot_radius, latency, wait_timeout, blocked_timeout, priority, delivery_reward,
 record_trace. Each has a valid range (in its docstring): a value outside it, a non-finite number
 or a wrong type raises ValueError naming the field and the range, before anything is built;
 numpy numbers are accepted and stored as Python numbers. Sizes are bounded (n_robots <= 1024,
-n_objects <= 4096, area sides <= 1000 m), and a robot moves less than its radius per physics
+n_objects <= 1024, area sides <= 1000 m), and a robot moves less than its radius per physics
 substep (``speed * dt / 4 < robot_radius``). With an explicit scene (``objects``) leave out
 n_objects and n_max, or give the values the scene implies: a contradiction is an error.
 

@@ -7,10 +7,10 @@ seconds and metres per second. Derived quantities are properties so that nobody 
 
 Every field has a valid range, :data:`RANGES` (closed intervals), and four rules relate fields:
 
-- a robot moves less than its radius per substep, free (``speed * dt / substeps <
-  robot_radius``) and carrying (the same with ``carry_speed``), so that no disc jumps through
-  another or through a wall between two solver substeps;
-- ``carry_speed <= speed``: holders must keep up with the object they carry;
+- a robot moves less than its radius per substep (``speed * dt / substeps < robot_radius``), so
+  that no disc jumps through another or through a wall between two solver substeps;
+- ``carry_speed <= speed``: holders must keep up with the object they carry (and so a carrying
+  group too moves less than a robot radius per substep);
 - ``2 * robot_radius < min(area_width, area_height)``: a robot fits in the area;
 - ``sensing_radius >= 3 * robot_radius``: sweep lanes (which stop one robot diameter short of a
   subarea's ends) then lie at least one robot radius from its sides and their number stays
@@ -122,14 +122,12 @@ class PhysicsParams:
 
     def _check_relations(self) -> None:
         r = self.robot_radius
-        for name in ("speed", "carry_speed"):
-            limit = r * self.substeps / self.dt
-            if getattr(self, name) >= limit:
-                raise ValueError(
-                    f"{name} must be < robot_radius * substeps / dt = {limit:g} m/s (a robot "
-                    f"moves less than its radius per physics substep), got "
-                    f"{getattr(self, name)!r}"
-                )
+        limit = r * self.substeps / self.dt
+        if self.speed >= limit:  # carry_speed <= speed keeps carrying below it too
+            raise ValueError(
+                f"speed must be < robot_radius * substeps / dt = {limit:g} m/s (a robot moves "
+                f"less than its radius per physics substep), got {self.speed!r}"
+            )
         if self.carry_speed > self.speed:
             raise ValueError(
                 f"carry_speed must be <= speed ({self.speed!r}), got {self.carry_speed!r}: "
@@ -140,7 +138,7 @@ class PhysicsParams:
                 f"robot_radius must be < half the smaller area side "
                 f"({min(self.area_width, self.area_height) / 2!r}), got {r!r}"
             )
-        if self.sensing_radius < 3 * r:
+        if self.sensing_radius < 3 * r * (1 - 1e-9):  # 3 * 0.05 is 0.15000000000000002
             raise ValueError(
                 f"sensing_radius must be >= 3 * robot_radius = {3 * r:g} (sweep lanes stop "
                 f"2 * robot_radius short of a subarea's ends), got {self.sensing_radius!r}"
