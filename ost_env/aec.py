@@ -53,9 +53,21 @@ class OSTAECEnv(parallel_to_aec_wrapper):
 
 
 class OSTOrderEnforcingWrapper(OrderEnforcingWrapper):
-    """PettingZoo's order checks, with a step after the episode's end an error, not a warning."""
+    """PettingZoo's order checks, with a step after the episode's end an error, not a warning,
+    and a step before reset() a RuntimeError like the parallel env's (not an AssertionError).
+
+    PettingZoo's wrapper marks itself reset before it calls ``reset()``, so a rejected reset
+    (a bad seed) left it "reset" with no agents to read; here the mark follows success.
+    """
+
+    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> None:
+        self.env.reset(seed=seed, options=options)  # raises before anything changes
+        self._has_reset = True
+        self._has_updated = True
 
     def step(self, action: Any) -> None:
-        if self._has_reset and not self.agents:
+        if not self._has_reset:
+            raise RuntimeError("call reset() before step()")
+        if not self.agents:
             raise RuntimeError("the episode has ended; call reset() before step()")
         super().step(action)
