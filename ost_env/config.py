@@ -145,10 +145,9 @@ class OSTConfig:
         needed = self.largest_n
         if needed > self.n_robots and not self.allow_unsolvable:
             raise ValueError(
-                f"n_robots={self.n_robots} is less than the {needed} robots the "
-                f"largest object needs (n_max or an explicit object): the task "
-                f"cannot be completed; pass allow_unsolvable=True to build it "
-                f"anyway"
+                f"n_robots must be >= the {needed} robots the largest object needs "
+                f"(n_max or an explicit object), got {self.n_robots}: the task cannot be "
+                f"completed; pass allow_unsolvable=True to build it anyway"
             )
 
     @property

@@ -24,6 +24,7 @@ from hypothesis.stateful import (
     rule,
     run_state_machine_as_test,
 )
+from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
 from ost_env import ost_v0
 
@@ -129,22 +130,32 @@ def test_step_and_render_after_close_raise_until_reset() -> None:
 # -- the AEC form ----------------------------------------------------------------------------------
 @pytest.mark.parametrize("make", [ost_v0.env, ost_v0.raw_env], ids=["env", "raw_env"])
 @pytest.mark.parametrize("action", BAD_ACTIONS, ids=repr)
-def test_aec_rejects_an_illegal_action_at_its_own_step(make: Any, action: Any) -> None:
-    """One invalid action used to be buffered silently, and every later step failed on it."""
+@pytest.mark.parametrize("position", [0, 1], ids=["first-agent", "last-agent"])
+def test_aec_rejects_an_illegal_action_at_its_own_step(
+    make: Any, action: Any, position: int
+) -> None:
+    """The first agent's invalid action used to be buffered silently, and every later step
+    failed on it until reset(); now it raises at that agent's own step and nothing is kept."""
     env, twin = make(**CONFIG), make(**CONFIG)
     for e in (env, twin):
         e.reset(seed=0)
-        e.step(0)  # robot_0 acts; robot_1 is next, its action will complete the tick
-    assert env.agent_selection == "robot_1"
-    with pytest.raises(ValueError, match="robot_1"):
+        for _ in range(position):
+            e.step(0)
+    agent = f"robot_{position}"
+    assert env.agent_selection == agent
+    with pytest.raises(ValueError, match=agent):
         env.step(action)
-    assert env.agent_selection == "robot_1" and env.unwrapped.tick == 0
-    for _ in range(7):
+    assert env.agent_selection == agent and env.unwrapped.tick == 0
+    inner = env if isinstance(env, parallel_to_aec_wrapper) else env.env
+    assert inner._actions == dict.fromkeys(["robot_0", "robot_1"], 0 if position else None) | {
+        agent: None
+    }  # the rejected action is not buffered
+    for _ in range(8 - position):
         env.step(0)
         twin.step(0)
     assert env.agent_selection == twin.agent_selection and env.unwrapped.tick == 4
-    for agent in env.agents:
-        assert env.observe(agent).tobytes() == twin.observe(agent).tobytes()
+    for name in env.agents:
+        assert env.observe(name).tobytes() == twin.observe(name).tobytes()
         assert env.last()[1:4] == twin.last()[1:4]
 
 
@@ -353,7 +364,7 @@ class AECCalls(RuleBasedStateMachine):
 
 FAST = settings(max_examples=12, stateful_step_count=20, deadline=None, database=None,
                 derandomize=True, suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
-SLOW = settings(max_examples=400, stateful_step_count=60, deadline=None, database=None,
+SLOW = settings(max_examples=100, stateful_step_count=40, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
 
 

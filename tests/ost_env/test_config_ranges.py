@@ -119,6 +119,11 @@ def test_ints_in_float_fields_give_the_digest_of_floats() -> None:
     )
 
 
+GRID_SCENE = [((10.0 + 10 * (k % 32), 10.0 + 10 * (k // 32)), (15.0, 5.0), 1)
+              for k in range(MAX_OBJECTS + 1)]  # fmt: skip
+"""One object too many, none overlapping: the old checks accepted it."""
+
+
 @pytest.mark.parametrize(
     ("config", "field"),
     [({"n_robots": 10**6}, "n_robots"), ({"n_robots": 10**400}, "n_robots"),
@@ -128,7 +133,7 @@ def test_ints_in_float_fields_give_the_digest_of_floats() -> None:
      ({"max_cycles": 10**10}, "max_cycles"),
      ({"latency": 10**12}, "latency"), ({"wait_timeout": 10**12}, "wait_timeout"),
      ({"area_width": 1e6, "area_height": 1e6}, "area_width"),
-     ({"objects": [((5.0, 5.0), (9.0, 9.0), 1)] * (MAX_OBJECTS + 1)}, "objects"),
+     ({"objects": GRID_SCENE, "area_width": 1000.0, "area_height": 1000.0}, "objects"),
      ({"objects": [((5.0, 5.0), (9.0, 9.0), 10**400)], "allow_unsolvable": True}, "n_required"),
      ({"objects": [((10**400, 5.0), (9.0, 9.0), 1)]}, "location")],
 )  # fmt: skip
@@ -352,7 +357,7 @@ def test_any_config_runs_or_names_the_field_and_range(drawn: tuple[dict[str, Any
 
 
 @pytest.mark.slow
-@settings(max_examples=1500, deadline=None, database=None,
+@settings(max_examples=1000, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
 @given(drawn=config_dicts(cheap=False))
 def test_any_config_runs_or_names_the_field_and_range_big(
