@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ost_env.world.cells import MAX_CELLS, REACHED, cell_shape
 from ost_env.world.generator import ObjectSpec
 from ost_env.world.layout import grid_shape
 from ost_env.world.params import PhysicsParams
@@ -65,6 +66,7 @@ _INT_FIELDS = (
     "latency",
     "wait_timeout",
     "blocked_timeout",
+    "decision_options",
 )
 _FLOAT_FIELDS = (
     "area_width",
@@ -216,7 +218,8 @@ def _point(value: object, index: int, name: str) -> tuple[float, float]:
 
 
 def check_room(config: Any, p: PhysicsParams) -> None:
-    """Each robot fits in its own subarea, and the random objects fit in the area."""
+    """Each robot fits in its own subarea, the coverage cells are not too many, and the random
+    objects fit in the area."""
     w, h, rr = p.area_width, p.area_height, p.robot_radius
     rows, cols = grid_shape(config.n_robots, w, h)
     cell_w, cell_h = w / cols, h / rows
@@ -226,6 +229,18 @@ def check_room(config: Any, p: PhysicsParams) -> None:
             f"subareas of {cell_w:g} x {cell_h:g} m, each of which must hold a robot (be at "
             f"least 2 * robot_radius = {2 * rr:g} m across): fewer robots, smaller robots or a "
             f"larger area"
+        )
+    try:
+        rows_c, cols_c = cell_shape(cell_w, cell_h, p.sensing_radius, REACHED)
+    except ValueError:  # too many cells for one subarea: the count below says so
+        rows_c = cols_c = MAX_CELLS
+    cells = config.n_robots * rows_c * cols_c
+    if cells > MAX_CELLS:
+        raise ValueError(
+            f"sensing_radius={p.sensing_radius:g} covers the {w:g} x {h:g} m area in more than "
+            f"{MAX_CELLS} coverage cells (each at most 2 * (sensing_radius - {REACHED:g}) m "
+            f"across; got {cells} for {config.n_robots} subareas): a larger sensing_radius "
+            f"or a smaller area"
         )
     if config.objects is None:
         # The generator's rule (checked there too, whatever n_objects): the largest random

@@ -12,11 +12,12 @@ Every field has a valid range, :data:`RANGES` (closed intervals), and four rules
 - ``carry_speed <= speed``: holders must keep up with the object they carry (and so a carrying
   group too moves less than a robot radius per substep);
 - ``2 * robot_radius < min(area_width, area_height)``: a robot fits in the area;
-- ``sensing_radius >= 3 * robot_radius``: sweep lanes (which stop one robot diameter short of a
-  subarea's ends) then lie at least one robot radius from its sides and their number stays
-  proportional to the area, not unbounded as the sensing radius nears the sweep margin.
+- ``sensing_radius >= 3 * robot_radius``: the home point (where a robot starts, one robot
+  diameter in from a short edge of its subarea and ``s / (2k)`` in from a long edge, see
+  :func:`ost_env.world.layout.home_point`) then lies at least a robot radius inside the
+  subarea, so no robot starts inside a wall or another robot.
 
-The bounds keep every derived quantity (lane counts, tick counts, spatial-hash keys) far inside
+The bounds keep every derived quantity (tick counts, spatial-hash keys) far inside
 what the world's arrays and pymunk handle; numpy numbers are accepted and stored as Python
 ``int`` / ``float``.
 """
@@ -28,6 +29,8 @@ from dataclasses import dataclass, fields
 from types import MappingProxyType
 
 import numpy as np
+
+from ost_env.world.cells import REACHED
 
 __all__ = ["RANGES", "PhysicsParams", "check_real"]
 
@@ -41,7 +44,9 @@ RANGES: MappingProxyType[str, tuple[float, float]] = MappingProxyType(
         "robot_radius": (0.05, 5.0),
         "speed": (0.01, 1000.0),
         "carry_speed": (0.01, 1000.0),
-        "sensing_radius": (0.15, 1000.0),
+        # A robot within REACHED of a coverage cell's centre must still sense the whole cell:
+        # the cell's half-diagonal is sensing_radius - REACHED, kept at least 5 cm.
+        "sensing_radius": (REACHED + 0.05, 1000.0),
         "dt": (0.001, 10.0),
         "substeps": (1, 100),
         "object_radius_base": (0.01, 100.0),
@@ -140,8 +145,9 @@ class PhysicsParams:
             )
         if self.sensing_radius < 3 * r * (1 - 1e-9):  # 3 * 0.05 is 0.15000000000000002
             raise ValueError(
-                f"sensing_radius must be >= 3 * robot_radius = {3 * r:g} (sweep lanes stop "
-                f"2 * robot_radius short of a subarea's ends), got {self.sensing_radius!r}"
+                f"sensing_radius must be >= 3 * robot_radius = {3 * r:g} (the home point, "
+                f"where a robot starts, must lie a robot radius inside its subarea), got "
+                f"{self.sensing_radius!r}"
             )
 
     @property
@@ -161,12 +167,12 @@ class PhysicsParams:
 
     @property
     def lane_spacing(self) -> float:
-        """Distance between adjacent sweep lanes: two sensing radii, so lanes' views touch."""
+        """Two sensing radii: lanes this far apart have touching views (fixes the home point)."""
         return 2.0 * self.sensing_radius
 
     @property
     def sweep_margin(self) -> float:
-        """Gap kept between sweep lane ends and a subarea's edge (m): one robot diameter."""
+        """Gap between the home point and the subarea's nearer short edge (m): a robot diameter."""
         return 2.0 * self.robot_radius
 
     def object_radius(self, n: int) -> float:

@@ -5,12 +5,13 @@ machines, one over the parallel env (reset / step / bad input / render / close) 
 AEC form (reset / agent steps / bad actions / close). Each drives a twin that receives only the
 calls that were accepted: after every rule the two must agree bit for bit, so a rejected call
 that changed anything shows up, and the world's invariants (finite, inside the area, tick
-counted) are checked each time. Copying (``copy.deepcopy``) is left out of the machines: it
-fails on the pymunk buffers after ``reset()`` (issue 9 item 2), and is being redesigned.
+counted) are checked each time. A ``copy.deepcopy`` rule copies the env at any point and goes
+on with the copy or the original, which must both stay the twin's equal.
 """
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -21,6 +22,7 @@ from hypothesis.stateful import (
     RuleBasedStateMachine,
     initialize,
     invariant,
+    precondition,
     rule,
     run_state_machine_as_test,
 )
@@ -263,6 +265,16 @@ class ParallelCalls(RuleBasedStateMachine):
         self.twin.close()
         self.closed = True
 
+    @rule(go_on_with_the_copy=st.booleans())
+    def deepcopy(self, go_on_with_the_copy: bool) -> None:
+        copied = copy.deepcopy(self.env)
+        assert world_state(copied) == world_state(self.env)
+        if go_on_with_the_copy:
+            self.env.close()
+            self.env = copied
+        else:
+            copied.close()
+
     @invariant()
     def agrees_with_the_twin(self) -> None:
         env = getattr(self, "env", None)
@@ -314,6 +326,22 @@ class AECCalls(RuleBasedStateMachine):
             action = None if self.twin.terminations[agent] or self.twin.truncations[agent] else 0
             self.env.step(action)
             self.twin.step(action)
+            if not self.twin.unwrapped.agents:
+                return  # the episode just ended: leave the done agents' None steps to come
+
+    def done_agent_selected(self) -> bool:
+        if not self.has_reset or self.closed or not self.twin.agents:
+            return False
+        agent = self.twin.agent_selection
+        return bool(self.twin.terminations[agent] or self.twin.truncations[agent])
+
+    @precondition(lambda self: self.done_agent_selected())
+    @rule(action=st.sampled_from([0, 1, "a", np.int64(0)]))
+    def done_agent_acts(self, action: Any) -> None:
+        before = self.snapshot()
+        with pytest.raises(ValueError, match="takes None"):
+            self.env.step(action)
+        assert self.snapshot() == before
 
     @rule(action=st.sampled_from([*BAD_ACTIONS, "done-agent-0"]))
     def bad_action(self, action: Any) -> None:
@@ -336,6 +364,13 @@ class AECCalls(RuleBasedStateMachine):
         self.env.close()
         self.twin.close()
         self.closed = True
+
+    @rule(go_on_with_the_copy=st.booleans())
+    def deepcopy(self, go_on_with_the_copy: bool) -> None:
+        copied = copy.deepcopy(self.env)
+        assert self.snapshot(copied) == self.snapshot()
+        if go_on_with_the_copy:
+            self.env = copied
 
     def snapshot(self, env: Any = None) -> tuple[Any, ...]:
         env = self.env if env is None else env
@@ -362,7 +397,7 @@ class AECCalls(RuleBasedStateMachine):
             assert self.env.observe(agent).tobytes() == self.twin.observe(agent).tobytes()
 
 
-FAST = settings(max_examples=12, stateful_step_count=20, deadline=None, database=None,
+FAST = settings(max_examples=25, stateful_step_count=25, deadline=None, database=None,
                 derandomize=True, suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
 SLOW = settings(max_examples=100, stateful_step_count=40, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
