@@ -232,15 +232,17 @@ def check_room(config: Any, p: PhysicsParams) -> None:
         )
     try:
         rows_c, cols_c = cell_shape(cell_w, cell_h, p.sensing_radius, REACHED)
-    except ValueError:  # too many cells for one subarea: the count below says so
-        rows_c = cols_c = MAX_CELLS
+        about = ""
+    except ValueError:  # over MAX_CELLS in one subarea: estimate as cell_shape does
+        side = math.sqrt(2.0) * (p.sensing_radius - REACHED)
+        rows_c, cols_c = math.ceil(cell_h / side), math.ceil(cell_w / side)
+        about = "about "
     cells = config.n_robots * rows_c * cols_c
     if cells > MAX_CELLS:
         raise ValueError(
-            f"sensing_radius={p.sensing_radius:g} covers the {w:g} x {h:g} m area in more than "
-            f"{MAX_CELLS} coverage cells (each at most 2 * (sensing_radius - {REACHED:g}) m "
-            f"across; got {cells} for {config.n_robots} subareas): a larger sensing_radius "
-            f"or a smaller area"
+            f"sensing_radius={p.sensing_radius:g} cuts the {w:g} x {h:g} m area into {about}"
+            f"{cells} coverage cells (each at most 2 * (sensing_radius - {REACHED:g}) m across), "
+            f"more than {MAX_CELLS}: a larger sensing_radius or a smaller area"
         )
     if config.objects is None:
         # The generator's rule (checked there too, whatever n_objects): the largest random

@@ -174,6 +174,16 @@ def test_sensing_radius_keeps_sweep_lanes_off_the_walls() -> None:
     run(ost_v0.parallel_env(sensing_radius=0.75, max_cycles=20), 20)
 
 
+def test_too_many_coverage_cells_are_refused_by_the_config() -> None:
+    """reset() found it (naming no field) once the subarea's cells were counted."""
+    start = time.perf_counter()
+    message = config_error(area_width=1000.0, area_height=1000.0, sensing_radius=0.4,
+                           robot_radius=0.1)  # fmt: skip
+    assert time.perf_counter() - start < 1.0
+    assert "sensing_radius" in message and "coverage cells" in message
+    OSTConfig(area_width=1000.0, area_height=1000.0, sensing_radius=1.5)
+
+
 def test_derived_timeouts_stay_finite_at_the_extremes() -> None:
     cfg = OSTConfig(area_width=1000.0, area_height=1000.0, speed=0.01, carry_speed=0.01,
                     dt=0.001, n_objects=0)  # fmt: skip
