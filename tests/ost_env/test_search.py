@@ -169,7 +169,11 @@ def test_grid_too_fine_for_the_sensing_radius_is_rejected() -> None:
 def test_an_area_with_too_many_cells_is_rejected_before_reset_changes_anything() -> None:
     from ost_env import ost_v0
 
-    env = ost_v0.parallel_env(area_width=2500.0, area_height=2500.0, n_objects=0)
-    with pytest.raises(ValueError, match="too large"):
-        env.reset(seed=0)
-    assert env.agents == [] and not hasattr(env, "world")
+    # The config refuses both before any env exists: an area beyond its 1000 m bound, and a
+    # sensing radius that cuts an area within bounds into too many cells.
+    with pytest.raises(ValueError, match="area_width"):
+        ost_v0.parallel_env(area_width=2500.0, area_height=2500.0, n_objects=0)
+    with pytest.raises(ValueError, match="coverage cells"):
+        ost_v0.parallel_env(
+            area_width=1000.0, area_height=1000.0, n_objects=0, sensing_radius=0.8, robot_radius=0.1
+        )
