@@ -14,6 +14,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
+from ost_env.calls import check_options, check_seed
 from ost_env.capabilities.sensing import objects_within
 from ost_env.channel import Channel
 from ost_env.config import OSTConfig
@@ -103,6 +104,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self.state_space = spaces.Box(0.0 if size == 0 else -1.0, 1.0, (size,), np.float32)
         self._behaviour = {s: BEHAVIOURS[s.name] for s in self.states}
         self._reset_done = False
+        self._closed = False
         self.seed_used: int | None = None
         self._renderer: Any = None
         self._tick_steps: Tick | None = None  # the tick in progress, paused on a batch
@@ -121,6 +123,8 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
     def reset(
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[dict[str, NDArray[np.float32]], dict[str, dict[str, Any]]]:
+        seed = check_seed(seed)
+        check_options(options)  # accepted and ignored: no option is defined
         cfg = self.config
         rng = np.random.default_rng(seed)
         params = cfg.physics
@@ -178,6 +182,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self.state_ticks: Counter[str] = Counter()
         self.agents = self.possible_agents[:]
         self._reset_done = True
+        self._closed = False  # reset() reopens a closed env
         self._tick_steps = None
         self._log = []  # every step's checked answers, for copies
         self._delivered_last = 0
@@ -270,6 +275,8 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
 
             gymnasium.logger.warn("render() called without a render_mode; set render_mode")
             return None
+        if self._closed:
+            raise RuntimeError("the env is closed; call reset() to reopen it before render()")
         if not self._reset_done:
             raise RuntimeError("call reset() before render()")
         if self._renderer is None:
@@ -288,7 +295,14 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
 
         return records(self)
 
+    @property
+    def closed(self) -> bool:
+        """Whether close() was called since the last reset(); step() and render() then raise."""
+        return self._closed
+
     def close(self) -> None:
+        """Release the renderer; step() and render() raise until reset() reopens the env."""
+        self._closed = True
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
@@ -305,6 +319,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
             "seed": self.seed_used,
             "log": list(self._log),
             "time_phases": self.time_phases,
+            "closed": self._closed,
         }
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -317,6 +332,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
                 self._play(answers)
             self.render_mode = human
         self.time_phases = state["time_phases"]
+        self._closed = state["closed"]  # a copy of a closed env is closed too
 
     # -- the step pipeline -----------------------------------------------------------------
     def _advance(self, answers: dict[int, object]) -> tuple[int, int]:
@@ -542,14 +558,30 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
 
     # -- validation ------------------------------------------------------------------------
     def _check_actions(self, actions: Mapping[str, Any]) -> dict[int, object]:
-        if not self._reset_done:
-            raise RuntimeError("call reset() before step()")
-        if not self.agents:
-            raise RuntimeError("the episode has ended; call reset() before step()")
+        self._check_can_step()
         if not self.learned:
             check_actions(self.agents, self.action_spaces, actions)
             return {}
         return self.decisions.check(self.agents, actions)
+
+    def check_action(self, agent: str, action: Any) -> None:
+        """Raise as step() would for ``agent``'s action alone; changes nothing (the AEC form's
+        per-agent check)."""
+        self._check_can_step()
+        if agent not in self.agents:
+            raise ValueError(f"unknown agent {agent!r}; agents are {self.agents}")
+        if not self.learned:
+            check_actions([agent], self.action_spaces, {agent: action})
+        else:
+            self.decisions.check([agent], {agent: action})
+
+    def _check_can_step(self) -> None:
+        if self._closed:
+            raise RuntimeError("the env is closed; call reset() to reopen it before step()")
+        if not self._reset_done:
+            raise RuntimeError("call reset() before step()")
+        if not self.agents:
+            raise RuntimeError("the episode has ended; call reset() before step()")
 
     def _robot_index(self, agent: str) -> int:
         try:
