@@ -68,8 +68,8 @@ is generated from it; for ``hcp``):
 {observation_table}
 With a learned module the observation is ``Dict(observation=Box, action_mask=Box(0, 1, (n,),
 int8))`` (``decision_mask`` instead of ``action_mask`` when motion is learned beside a discrete
-module, and no mask for motion alone), the Box extended by these fields (K = 4 and the default scene's 36 cells shown; the
-subarea and coverage fields only with a learned search module):
+module, and no mask for motion alone), the Box extended by these fields (K = 4 and the default
+scene's 36 cells shown; the subarea and coverage fields only with a learned search module):
 
 {decision_table}
 ``state()`` gives the global state: every robot's observation, then per object its location,
