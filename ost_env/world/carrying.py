@@ -1,15 +1,19 @@
-"""Carrying: the velocities that move held objects and their holders, and the delivery check.
+"""Carrying: held objects and their holders as rigid groups, their commands, and delivery.
 
-An object held by at least its ``n_required`` robots moves straight to its destination at
-``carry_speed``; its holders ride along at the offset where they grasped it. Within
-``delivery_tolerance`` of the destination it is delivered: it stops and stops colliding.
+Every object is a dynamic pymunk body with infinite moment (it never turns). At rest it weighs
+:data:`REST_MASS`, so much that no contact moves it by a representable amount: robots and
+carried groups cannot push it. A robot that grasps is pinned to the object at the offset where
+it grasped by a pivot joint, and stops colliding with that object. An object held by at least
+its ``n_required`` robots weighs :data:`CARRIED_MASS` and, with its holders, forms one rigid
+group that moves toward its destination at ``carry_speed`` (steered round obstacles by
+:mod:`ost_env.world.steering`); the group collides with resting objects, other robots and the
+walls, which stop or deflect it. Within ``delivery_tolerance`` of the destination the object is
+delivered: it stops, weighs :data:`REST_MASS` again and stops colliding.
 
 :class:`Carrying` works on buffers that :class:`ost_env.world.physics.World` owns and lends it
-(the command and state tables, the per-object status and per-robot grasp arrays), in place. Who
-holds and carries what changes only on grasp, release and delivery, so it keeps a digest of that
-(the carry plan) until the World calls :meth:`Carrying.invalidate`. With few holders it does the
-arithmetic on Python floats: at small N numpy's per-call overhead, not arithmetic, is the cost.
-Either path performs the same float64 operations in the same order.
+(the command table, object positions, per-object status and per-robot grasp arrays), in place.
+Who holds and carries what changes only on grasp, release and delivery, so it keeps a digest of
+that (the carry plan) until the World calls :meth:`Carrying.invalidate`.
 """
 
 from __future__ import annotations
@@ -21,8 +25,9 @@ import pymunk
 from numpy.typing import NDArray
 
 from ost_env.world.params import PhysicsParams
+from ost_env.world.steering import Group, GroupSteering
 
-__all__ = ["AT_ORIGIN", "CARRIED", "DELIVERED", "Carrying"]
+__all__ = ["AT_ORIGIN", "CARRIED", "CARRIED_MASS", "DELIVERED", "REST_MASS", "Carrying"]
 
 AT_ORIGIN = 0
 """Resting, not delivered: at its origin unless it was carried and then let go part-way."""
@@ -31,60 +36,71 @@ CARRIED = 1
 DELIVERED = 2
 """Within tolerance of its destination; immobile and collides with nothing."""
 
+REST_MASS = 1e30
+"""Mass of an object that is not carried. A robot (mass 1) pressing on it at top speed changes
+its velocity by ~1e-30 m/s per substep: below half an ulp of any position, so it stays exactly
+where it is, while the solver treats it as an immovable body. (Chipmunk needs a finite mass for
+a dynamic body; kinematic bodies do not collide with one another, and switching a body's type
+reorders pymunk's body list, which the World's batched state exchange relies on.)"""
+CARRIED_MASS = 1.0
+"""Mass of a carried object: one robot's, so its holders' masses count in the group as much."""
+
 _NO_COLLISION = pymunk.ShapeFilter(categories=0, mask=0)
-# Up to this many holders the carrying arithmetic runs on Python floats (about 1 us per holder);
-# beyond it the array path wins, whose ~30 numpy calls cost ~50 us whatever the count.
+# Up to this many holders their commands are written from Python floats; beyond it by numpy
+# fancy indexing, whose few calls cost ~20 us whatever the count.
 _SCALAR_HOLDERS = 24
 
 
 class Carrying:
-    """The carry plan, the carriers' commands and the delivery check of one World.
+    """The carry plan, the groups' commands and the delivery check of one World.
 
     Every array passed in is the World's own buffer, read and written in place, never replaced:
-    ``cmd`` the flat native-order command table (robots, objects, static body), ``state`` the
-    flat position/velocity table of the last read, ``status`` and ``moving`` per object,
-    ``held`` and ``offset`` per robot. ``delivered`` is the World's list of this step's
-    deliveries, which it clears and this appends to.
+    ``cmd`` the flat native-order command table (robots, objects, static body), ``obj_pos``
+    the object positions of the last read, ``status`` and ``moving`` per object, ``held`` and
+    ``offset`` per robot. ``delivered`` is the World's list of this step's deliveries, which it
+    clears and this appends to.
     """
 
     def __init__(
         self,
         params: PhysicsParams,
         cmd: NDArray[np.float64],
-        state: NDArray[np.float64],
+        rob_pos: NDArray[np.float64],
         obj_pos: NDArray[np.float64],
         obj_dst: NDArray[np.float64],
+        obj_r: NDArray[np.float64],
         status: NDArray[np.int8],
         moving: NDArray[np.bool_],
         held: NDArray[np.int64],
         offset: NDArray[np.float64],
         obj_shapes: list[pymunk.Circle],
+        obj_bodies: list[pymunk.Body],
         delivered: list[int],
     ) -> None:
         self.params = params
         self._n, self._m = len(held), len(status)
-        self._cmd, self._state = cmd, state
+        self._cmd = cmd
         self._cmd_rows = cmd.reshape(-1, 2)
-        self._obj_pos, self._obj_dst = obj_pos, obj_dst
+        self._rob_pos = rob_pos
+        self._obj_pos, self._obj_dst, self._obj_r = obj_pos, obj_dst, obj_r
+        self._steering = GroupSteering(params)
         self._status, self._moving = status, moving
         self._held, self._offset = held, offset
-        self._obj_shapes = obj_shapes
+        self._obj_shapes, self._obj_bodies = obj_shapes, obj_bodies
         self._delivered = delivered
         # Objects commanded to move this step: only they can arrive, and the World asks.
         self.moving_ids: list[int] = []
         self._plan_ok = False
-        # Scalar path: (cmd index, object, destination x, y, slot) per carried object and
-        # (cmd index, object, offset x, y, robot slot, object slot) per holder, where a slot
-        # indexes the x, y pairs that _plan_xy gathers from the state table.
-        self._carried_plan: list[tuple[int, int, float, float, int]] = []
-        self._pairs: list[tuple[int, int, float, float, int, int]] = []
-        self._plan_xy = np.zeros(0, dtype=np.intp)
-        # Array path: the same digest as index and coordinate vectors (see _make_plan).
-        none, empty = np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.float64)
-        self._plan_x, self._plan_y, self._carried_idx = none, none, none
-        self._cmd_carried_x, self._cmd_holder_x, self._cmd_held_x = none, none, none
-        self._carried_dst_x, self._carried_dst_y = empty, empty
-        self._holder_off_x, self._holder_off_y = empty, empty
+        # The plan: carried objects (id, destination x, y, members as offset x, y, radius);
+        # obstacle objects (id, radius): every non-delivered one; holders (robot, object); per
+        # holder its command index and the carried-list slot of its object, or -1 if that
+        # object is not carried (the holder then stands still).
+        self._carried: list[tuple[int, float, float, tuple[tuple[float, float, float], ...]]] = []
+        self._obstacles: list[tuple[int, float]] = []
+        self._holding: list[tuple[int, int]] = []
+        self._holder_rows: list[tuple[int, int]] = []
+        none = np.zeros(0, dtype=np.intp)
+        self._hx, self._hslot = none, none
         # Rounding leaves the squared distance and hypot within ~1e-16 of exact, so outside a
         # 1e-9 band around tol**2 the square decides as hypot would. Near float's range limits
         # that no longer holds, and hypot decides every case.
@@ -96,49 +112,31 @@ class Carrying:
         """Forget the carry plan: call on every grasp and release."""
         self._plan_ok = False
 
-    def command(self) -> None:
-        """Write the commands of carried objects and of every holder; at least one robot holds."""
-        if not self._plan_ok:
-            self._make_plan()
-        if len(self._pairs) <= _SCALAR_HOLDERS:
-            self._command_scalar()
-        else:
-            self._command_array()
-
     def stop(self) -> None:
         """Mark no object as moving: nobody holds anything this step."""
         if self.moving_ids:
             self._set_moving([])
 
     def _make_plan(self) -> None:
-        n = self._n
-        carried = np.flatnonzero(self._status == CARRIED)
-        holders = np.flatnonzero(self._held >= 0)
-        objs = self._held[holders].astype(np.intp)
-        off = self._offset[holders]
-        dst = self._obj_dst[carried]
-        nc, nh = len(carried), len(holders)
-        c, h = carried.tolist(), holders.tolist()
-        self._carried_plan = list(
-            zip([2 * (n + j) for j in c], c, dst[:, 0].tolist(), dst[:, 1].tolist(),
-                range(0, 2 * nc, 2), strict=True)
-        )  # fmt: skip
-        self._pairs = list(
-            zip([2 * i for i in h], objs.tolist(), off[:, 0].tolist(), off[:, 1].tolist(),
-                range(2 * nc, 2 * (nc + nh), 2), range(2 * (nc + nh), 2 * (nc + 2 * nh), 2),
-                strict=True)
-        )  # fmt: skip
-        # State-table index of the x of each body the carrying reads: carried objects, then
-        # holders, then the objects they hold; y follows its x.
-        px = 4 * np.concatenate([n + carried, holders, n + objs])
-        self._plan_x, self._plan_y = px, px + 1
-        self._plan_xy = np.stack([px, px + 1], axis=1).ravel()
-        self._carried_idx = carried
-        self._carried_dst_x, self._carried_dst_y = dst[:, 0].copy(), dst[:, 1].copy()
-        self._holder_off_x, self._holder_off_y = off[:, 0].copy(), off[:, 1].copy()
-        # Command-buffer index of the x of carried objects, holders and the holders' objects.
-        self._cmd_carried_x, self._cmd_holder_x = 2 * (n + carried), 2 * holders
-        self._cmd_held_x = 2 * (n + objs)
+        held = self._held.tolist()
+        off = self._offset.tolist()
+        radius = self._obj_r.tolist()
+        status = self._status.tolist()
+        rr = self.params.robot_radius
+        members: list[list[tuple[float, float, float]]] = [[(0.0, 0.0, r)] for r in radius]
+        for i, j in enumerate(held):
+            if j >= 0:
+                members[j].append((off[i][0], off[i][1], rr))
+        dst = self._obj_dst.tolist()
+        carried = [j for j, s in enumerate(status) if s == CARRIED]
+        slot = {j: k for k, j in enumerate(carried)}
+        self._carried = [(j, dst[j][0], dst[j][1], tuple(members[j])) for j in carried]
+        self._steering.forget_all_but(carried)
+        self._obstacles = [(j, radius[j]) for j, s in enumerate(status) if s != DELIVERED]
+        self._holding = [(i, j) for i, j in enumerate(held) if j >= 0]
+        self._holder_rows = [(2 * i, slot.get(j, -1)) for i, j in self._holding]
+        self._hx = np.array([c for c, _ in self._holder_rows], dtype=np.intp)
+        self._hslot = np.array([s for _, s in self._holder_rows], dtype=np.intp)
         self._plan_ok = True
 
     def _set_moving(self, ids: list[int]) -> None:
@@ -150,84 +148,42 @@ class Carrying:
                 mv[j] = True
             self.moving_ids = ids
 
-    def _command_scalar(self) -> None:
-        # The same float64 operations, in the same order, as _command_array, so both give
-        # bit-identical commands; Python floats only skip numpy's per-call overhead. The state
-        # table holds exactly the positions that the World's last read copied out.
-        p = self.params
-        dt, cmd = p.dt, self._cmd
-        xy: list[float] = self._state[self._plan_xy].tolist()
-        obj_vel: dict[int, tuple[float, float]] = {}
+    def command(self) -> None:
+        """Write the commands of carried objects and of every holder; at least one robot holds."""
+        if not self._plan_ok:
+            self._make_plan()
+        cmd, base = self._cmd, 2 * self._n
+        vel: list[tuple[float, float]] = []
         moving: list[int] = []
-        carried = self._carried_plan
-        if carried:
-            dxs = [tx - xy[s] for _, _, tx, _, s in carried]
-            dys = [ty - xy[s + 1] for _, _, _, ty, s in carried]
-            # libm's hypot, as the array path uses: math.hypot differs in the last bit at times.
-            dists: list[float] = np.hypot(dxs, dys).tolist()
-            reach = p.carry_speed * dt
-            for (c, j, _, _, _), dx, dy, dist in zip(carried, dxs, dys, dists, strict=True):
-                # Shorten the last stride to land on the destination: never overshoot it.
-                stride = dist if dist < reach else reach
-                scale = stride / (dist * dt) if dist > 0 else 0.0
-                vx, vy = dx * scale, dy * scale
+        if self._carried:
+            pos = self._obj_pos.tolist()
+            rob = self._rob_pos.tolist()
+            rr = self.params.robot_radius
+            discs = [(pos[j][0], pos[j][1], r, j) for j, r in self._obstacles]
+            discs += [(rob[i][0], rob[i][1], rr, j) for i, j in self._holding]
+            discs.sort()
+            groups = [Group(j, pos[j][0], pos[j][1], gx, gy, mem)
+                      for j, gx, gy, mem in self._carried]  # fmt: skip
+            vel = self._steering.steer(groups, discs)
+            for (j, _, _, _), (vx, vy) in zip(self._carried, vel, strict=True):
+                c = base + 2 * j
                 cmd[c], cmd[c + 1] = vx, vy
-                obj_vel[j] = (vx, vy)
                 if vx != 0.0 or vy != 0.0:
                     moving.append(j)
-        speed = p.speed
-        top2 = speed * speed
-        rest = (0.0, 0.0)
-        for c, j, ox, oy, a, b in self._pairs:
-            # Ride with the object, plus whatever closes the gap to the grasp offset in one
-            # tick, capped at top speed so a blocked holder cannot be flung.
-            cx = (xy[b] + ox - xy[a]) / dt
-            cy = (xy[b + 1] + oy - xy[a + 1]) / dt
-            c2 = cx * cx + cy * cy
-            if c2 > top2:
-                f = speed / math.sqrt(c2)
-                cx, cy = cx * f, cy * f
-            vx, vy = obj_vel.get(j, rest)
-            cmd[c], cmd[c + 1] = vx + cx, vy + cy
+        # A holder moves with its group; the joint keeps it at its place. A holder of an object
+        # that is not carried stands still (its joint pins it to the resting object).
+        if len(self._holder_rows) <= _SCALAR_HOLDERS:
+            rest = (0.0, 0.0)
+            for c, k in self._holder_rows:
+                cmd[c], cmd[c + 1] = vel[k] if k >= 0 else rest
+        else:
+            v = np.zeros((len(vel) + 1, 2), dtype=np.float64)  # last row: standing still
+            if vel:
+                v[:-1] = vel
+            hv = v[self._hslot]
+            cmd[self._hx] = hv[:, 0]
+            cmd[self._hx + 1] = hv[:, 1]
         self._set_moving(moving)
-
-    def _command_array(self) -> None:
-        # Coordinates travel as separate x and y vectors gathered by flat index: numpy's 2-D
-        # fancy indexing and its short-axis reductions cost several times more.
-        p = self.params
-        n, cmd, dt = self._n, self._cmd, p.dt
-        xs, ys = self._state.take(self._plan_x), self._state.take(self._plan_y)
-        carried = self._carried_idx
-        nc, nh = len(carried), len(self._pairs)
-        cmd[2 * n : 2 * (n + self._m)] = 0.0
-        moving = carried
-        if nc:
-            dx, dy = self._carried_dst_x - xs[:nc], self._carried_dst_y - ys[:nc]
-            dist = np.hypot(dx, dy)
-            # Shorten the last stride to land on the destination: never overshoot it.
-            stride = np.minimum(p.carry_speed * dt, dist)
-            scale = np.zeros(nc, dtype=np.float64)
-            np.divide(stride, dist * dt, out=scale, where=dist > 0)
-            vx, vy = dx * scale, dy * scale
-            cx_idx = self._cmd_carried_x
-            cmd[cx_idx], cmd[cx_idx + 1] = vx, vy
-            moving = carried[(vx != 0.0) | (vy != 0.0)]
-        # Ride with the object, plus whatever closes the gap to the grasp offset in one tick,
-        # capped at top speed so a blocked holder cannot be flung.
-        cx = (xs[nc + nh :] + self._holder_off_x - xs[nc : nc + nh]) / dt
-        cy = (ys[nc + nh :] + self._holder_off_y - ys[nc : nc + nh]) / dt
-        c2 = cx * cx + cy * cy
-        big = c2 > p.speed * p.speed
-        if big.any():
-            f = p.speed / np.sqrt(c2[big])
-            cx[big] *= f
-            cy[big] *= f
-        hx, ox = self._cmd_holder_x, self._cmd_held_x
-        cmd[hx] = cmd.take(ox) + cx
-        cmd[hx + 1] = cmd.take(ox + 1) + cy
-        self._moving[:] = False
-        self._moving[moving] = True
-        self.moving_ids = moving.tolist()
 
     def check_deliveries(self) -> None:
         """Deliver every moving object now within tolerance of its destination."""
@@ -253,6 +209,7 @@ class Carrying:
         for j in done:
             self._status[j] = DELIVERED
             self._obj_shapes[j].filter = _NO_COLLISION
+            self._obj_bodies[j].mass = REST_MASS
             self._cmd_rows[self._n + j] = 0.0
             self._delivered.append(j)
         if done:

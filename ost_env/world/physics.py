@@ -25,7 +25,7 @@ import pymunk
 import pymunk.batch as pmb
 from numpy.typing import NDArray
 
-from ost_env.world.carrying import AT_ORIGIN, CARRIED, DELIVERED, Carrying
+from ost_env.world.carrying import AT_ORIGIN, CARRIED, CARRIED_MASS, DELIVERED, REST_MASS, Carrying
 from ost_env.world.generator import ObjectSpec
 from ost_env.world.params import PhysicsParams
 
@@ -40,6 +40,7 @@ _COLLISION_SLOP = 0.002
 # between two robots pushing head-on. 60 % per substep keeps both under 5 mm.
 _OVERLAP_FIX_PER_SUBSTEP = 0.6
 _FREE_ROBOT = pymunk.ShapeFilter()
+GRIP_MAX_BIAS = 1.0
 _STATE_FIELDS = pmb.BodyFields.POSITION | pmb.BodyFields.VELOCITY
 # Spare floats past the state records: pymunk grows (reallocs) an array it appends to once fewer
 # than three free slots remain, and it must never realloc the numpy memory lent to it.
@@ -108,7 +109,7 @@ class World:
             self.shape_robot[shape] = i
             bodies.append(body)
         for j in range(m):
-            body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            body = pymunk.Body(REST_MASS, math.inf)
             body.position = (float(self._obj_pos[j, 0]), float(self._obj_pos[j, 1]))
             shape = pymunk.Circle(body, float(self._obj_r[j]))
             shape.elasticity, shape.friction = 0.0, 0.0
@@ -118,6 +119,8 @@ class World:
             self._obj_shapes.append(shape)
             self.shape_object[shape] = j
             bodies.append(body)
+        self._rob_bodies, self._obj_bodies = bodies[:n], bodies[n:]
+        self._joints: list[pymunk.PivotJoint | None] = [None] * n
         self._check_body_order(bodies)
 
         # Native-order command buffer handed to pymunk once: rows 0..N-1 robots, then objects,
@@ -148,8 +151,9 @@ class World:
         self._n_holding = 0
         self._delivered_now: list[int] = []
         self._carrying = Carrying(
-            params, self._cmd, self._state, self._obj_pos, self._obj_dst, self._status,
-            self._moving, self._held, self._offset, self._obj_shapes, self._delivered_now,
+            params, self._cmd, self._rob_pos, self._obj_pos, self._obj_dst, self._obj_r, self._status,
+            self._moving, self._held, self._offset, self._obj_shapes, self._obj_bodies,
+            self._delivered_now,
         )  # fmt: skip
         # Views made once: callers get the live buffers but cannot write into them.
         self._ro_rob_pos = _readonly(self._rob_pos)
@@ -314,6 +318,12 @@ class World:
         self._holders[j].add(i)
         self._n_holding += 1
         self._robot_shapes[i].filter = pymunk.ShapeFilter(group=j + 1)
+        ox, oy = self._offset[i].tolist()
+        joint = pymunk.PivotJoint(self._obj_bodies[j], self._rob_bodies[i], (ox, oy), (0.0, 0.0))
+        joint.error_bias = self.space.collision_bias
+        joint.max_bias = GRIP_MAX_BIAS
+        self.space.add(joint)
+        self._joints[i] = joint
         self._update_status(j)
         self._carrying.invalidate()
 
@@ -327,6 +337,10 @@ class World:
         self._holders[j].discard(i)
         self._n_holding -= 1
         self._robot_shapes[i].filter = _FREE_ROBOT
+        joint = self._joints[i]
+        if joint is not None:
+            self.space.remove(joint)
+            self._joints[i] = None
         self._update_status(j)
         self._carrying.invalidate()
         if self._status[j] != CARRIED:
@@ -336,7 +350,10 @@ class World:
     def _update_status(self, j: int) -> None:
         if self._status[j] != DELIVERED:
             enough = len(self._holders[j]) >= self._obj_n[j]
+            was = self._status[j]
             self._status[j] = CARRIED if enough else AT_ORIGIN
+            if self._status[j] != was:
+                self._obj_bodies[j].mass = CARRIED_MASS if enough else REST_MASS
 
     # ----------------------------------------------------------------- stepping
     def step(self, desired_velocities: NDArray[np.float64]) -> None:
