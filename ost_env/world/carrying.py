@@ -42,7 +42,7 @@ its velocity by ~1e-30 m/s per substep: below half an ulp of any position, so it
 where it is, while the solver treats it as an immovable body. (Chipmunk needs a finite mass for
 a dynamic body; kinematic bodies do not collide with one another, and switching a body's type
 reorders pymunk's body list, which the World's batched state exchange relies on.)"""
-CARRIED_MASS = 1.0
+CARRIED_MASS = 40.0
 """Mass of a carried object: one robot's, so its holders' masses count in the group as much."""
 
 _NO_COLLISION = pymunk.ShapeFilter(categories=0, mask=0)

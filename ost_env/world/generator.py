@@ -70,7 +70,11 @@ def generate_objects(
       than ``2 * delivery_tolerance`` from the object's own location (a task that is delivered
       before it starts teaches nothing). With ``depots=True`` all objects needing n robots share
       one depot, on the strip along the bottom edge; the depots of n = 1..n_max are spread evenly
-      along it. Destinations may overlap anything: delivered objects stop colliding.
+      along it. Destinations may overlap one another: delivered objects stop colliding.
+    - No object rests where another must be delivered: every destination keeps the spacing of
+      two locations (``r_i + r_j + 2 * robot_diameter``) from every other object's location,
+      so a carried group fits at its destination (a resting object is an obstacle it cannot
+      pass). With depots this holds for every depot and the radius of the objects bound there.
     """
     if isinstance(n_objects, bool) or not isinstance(n_objects, int | np.integer) or n_objects < 0:
         raise ValueError(f"n_objects must be an int >= 0, got {n_objects!r}")
@@ -89,11 +93,17 @@ def generate_objects(
     ns = rng.integers(1, int(n_max) + 1, size=int(n_objects))
     radii = [params.object_radius(int(n)) for n in ns]
     locations: list[tuple[float, float]] = []
+    # With depots the destinations are known before the locations: (x, y, radius bound there).
+    depot_discs = (
+        [(*_depot(n, int(n_max), params), params.object_radius(n)) for n in range(1, n_max + 1)]
+        if depots
+        else []
+    )
     for i, r in enumerate(radii):
         c = r + 2 * rr
         for _ in range(MAX_TRIES):
             x, y = rng.uniform((c, c), (w - c, h - c))
-            if _fits(x, y, r, locations, radii, starts, rr):
+            if _fits(x, y, r, locations, radii, starts, rr) and _clear(x, y, r, depot_discs, rr):
                 locations.append((float(x), float(y)))
                 break
         else:
@@ -111,7 +121,13 @@ def generate_objects(
             c = r + 2 * rr
             for _ in range(MAX_TRIES):
                 x, y = rng.uniform((c, c), (w - c, h - c))
-                if math.hypot(x - loc[0], y - loc[1]) > 2 * params.delivery_tolerance:
+                others = [
+                    (*q, qr)
+                    for k, (q, qr) in enumerate(zip(locations, radii, strict=True))
+                    if k != i
+                ]
+                far = math.hypot(x - loc[0], y - loc[1]) > 2 * params.delivery_tolerance
+                if far and _clear(x, y, r, others, rr):
                     destinations.append((float(x), float(y)))
                     break
             else:
@@ -140,6 +156,14 @@ def _fits(
         if bool((d < r + rr + robot_d).any()):
             return False
     return True
+
+
+def _clear(
+    x: float, y: float, r: float, discs: Sequence[tuple[float, float, float]], rr: float
+) -> bool:
+    """Whether a disc of radius ``r`` at (x, y) keeps the spacing of two object locations
+    (radii plus two robot diameters) from every (x, y, radius) in ``discs``."""
+    return all(math.hypot(x - qx, y - qy) >= r + qr + 4 * rr for qx, qy, qr in discs)
 
 
 def _depot(n: int, n_max: int, params: PhysicsParams) -> tuple[float, float]:

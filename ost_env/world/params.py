@@ -102,6 +102,25 @@ class PhysicsParams:
         return self.speed * self.dt
 
     @property
+    def impact_overlap(self) -> float:
+        """Largest overlap two colliding bodies may reach (m): the solver integrates positions
+        before it resolves contacts, so bodies closing at up to ``2 * speed`` (two robots
+        head-on) overlap by at most one substep of that closing before they are pushed apart."""
+        return 2.0 * self.speed * self.substep_dt
+
+    @property
+    def grip_tolerance(self) -> float:
+        """How far a holder may stray from its place around a carried object (m): one substep
+        of carrying, the most a contact displaces it before its grip joint pulls it back."""
+        return self.carry_speed * self.substep_dt
+
+    @property
+    def speed_tolerance(self) -> float:
+        """Share by which a body's displacement in one tick may exceed its top speed times
+        ``dt``: the solver's overlap correction adds at most one substep's travel."""
+        return 1.0 / self.substeps
+
+    @property
     def diagonal(self) -> float:
         """Length of the area's diagonal (m): the largest possible distance inside it."""
         return math.hypot(self.area_width, self.area_height)

@@ -134,7 +134,7 @@ class GroupSteering:
             a = start + k * TURN
             vx, vy = math.cos(a) * stride, math.sin(a) * stride
             if gaps.allowed(vx, vy):
-                track.heading = a
+                track.heading = math.remainder(a, 2 * math.pi)
                 return vx / dt, vy / dt
         return 0.0, 0.0
 

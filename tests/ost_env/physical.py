@@ -7,8 +7,12 @@ After every step :class:`PhysicalCheck` measures, from the robot and object posi
 - overlaps between every robot pair, robot and object, and object pair that collide (delivered
   objects collide with nothing; a holder and the object it holds are one body);
 - displacement in the tick: a free robot at most ``speed * dt``, a carried object and its
-  holders at most ``carry_speed * dt``, a holder of a resting object hardly at all;
-- that every disc lies inside the area.
+  holders at most ``carry_speed * dt``, both up to ``speed_tolerance``; a holder of a resting
+  object at most ``grip_tolerance``; an object that is not carried not at all;
+- that every disc lies inside the area (up to one substep's travel at top speed).
+
+Tolerances are the World's own (``PhysicsParams.grip_tolerance``, ``impact_overlap``,
+``speed_tolerance``).
 
 Who holds what comes from ``World.robot_holding`` (what the robot is doing); every distance is
 measured. The worst value of each kind, with the tick and bodies where it happened, is kept.
@@ -29,9 +33,11 @@ class Worst:
 
     value: float = 0.0
     where: tuple[object, ...] = ()
-    count: int = 0  # ticks on which the tolerance was exceeded
+    count: int = 0  # measurements over the tolerance
+    seen: int = 0  # measurements
 
     def see(self, value: float, where: tuple[object, ...], tol: float) -> None:
+        self.seen += 1
         if value > tol:
             self.count += 1
         if value > self.value:
@@ -50,15 +56,17 @@ class PhysicalCheck:
     object_object: Worst = field(default_factory=Worst)
     free_speed: Worst = field(default_factory=Worst)  # displacement / (speed * dt)
     carry_speed: Worst = field(default_factory=Worst)  # displacement / (carry_speed * dt)
-    rest_drift: Worst = field(default_factory=Worst)  # displacement of held, resting bodies
+    pinned: Worst = field(default_factory=Worst)  # displacement of holders of resting objects
+    resting: Worst = field(default_factory=Worst)  # displacement of objects not carried
     outside: Worst = field(default_factory=Worst)
-    # Tolerances the worst values are counted against (metres, or a share of top speed).
-    tol_grip: float = 0.02
-    tol_overlap: float = 0.01
-    tol_speed: float = 0.05
-    tol_rest: float = 1e-3
 
     def __post_init__(self) -> None:
+        p = self.world.params
+        # The World's stated tolerances (PhysicsParams): metres, or a share of top speed.
+        self.tol_grip = p.grip_tolerance
+        self.tol_overlap = p.impact_overlap
+        self.tol_speed = p.speed_tolerance
+        self.tol_outside = p.step_length / p.substeps
         self._offsets: dict[int, tuple[int, np.ndarray]] = {}
         self._snapshot()
 
@@ -128,19 +136,26 @@ class PhysicalCheck:
                 share = step_r[i] / (p.carry_speed * p.dt)
                 self.carry_speed.see(share, (t, "holder", i), 1 + self.tol_speed)
             else:
-                self.rest_drift.see(step_r[i], (t, "holder", i), self.tol_rest)
+                # Pinned to a resting object: it may be jostled, by up to the grip tolerance.
+                self.pinned.see(step_r[i], (t, "holder", i), self.tol_grip)
         for j in range(m):
             if carried[j]:
                 share = step_o[j] / (p.carry_speed * p.dt)
                 self.carry_speed.see(share, (t, "object", j), 1 + self.tol_speed)
             else:
-                self.rest_drift.see(step_o[j], (t, "object", j), self.tol_rest)
-        self.outside.see(_outside(w), (t,), self.tol_overlap)
+                # Nothing moves an object that is not carried, not even by a rounding.
+                self.resting.see(step_o[j], (t, "object", j), 0.0)
+        self.outside.see(_outside(w), (t,), self.tol_outside)
+
+    def violations(self) -> list[str]:
+        """One line per measured quantity that exceeded its tolerance on some tick."""
+        return [f"{k}: worst {v:.4g} at {where}, {c} ticks over tolerance"
+                for k, (v, where, c) in self.summary().items() if c]  # fmt: skip
 
     def summary(self) -> dict[str, tuple[float, tuple[object, ...], int]]:
         """The worst value, where, and how many ticks exceeded the tolerance, per quantity."""
         names = ("grip", "robot_robot", "robot_object", "object_object", "free_speed",
-                 "carry_speed", "rest_drift", "outside")  # fmt: skip
+                 "carry_speed", "pinned", "resting", "outside")  # fmt: skip
         return {k: (getattr(self, k).value, getattr(self, k).where, getattr(self, k).count)
                 for k in names}  # fmt: skip
 

@@ -1,0 +1,202 @@
+"""Rigid carrying, measured on every tick: holders keep their places, carried groups collide
+with (and steer round) what they meet, nothing overlaps, nothing outruns its top speed.
+
+Each scene is built by hand in a World and watched by :class:`physical.PhysicalCheck`, which
+measures from positions alone; tolerances are the World's stated ones (PhysicsParams)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from physical import PhysicalCheck, watch
+
+from ost_env.world import AT_ORIGIN, CARRIED, DELIVERED, ObjectSpec, PhysicsParams, World
+
+P = PhysicsParams()
+
+
+def _ring(n: int) -> float:
+    """Distance from an object's centre at which a robot waits to grasp it."""
+    return P.object_radius(n) + P.robot_radius + 0.05
+
+
+def _scene(
+    loc: tuple[float, float],
+    dst: tuple[float, float],
+    n: int,
+    angles_deg: list[float],
+    others: list[ObjectSpec] = (),  # type: ignore[assignment]
+    free: list[tuple[float, float]] = (),  # type: ignore[assignment]
+) -> tuple[World, PhysicalCheck]:
+    """Object 0 at ``loc`` bound for ``dst``, with one holder per angle (robots 0..k-1, all
+    grasping), resting ``others`` (objects 1..) and free robots at ``free`` (robots k..)."""
+    ring = _ring(n)
+    holders = [(loc[0] + ring * math.cos(math.radians(a)), loc[1] + ring * math.sin(math.radians(a)))
+               for a in angles_deg]  # fmt: skip
+    w = World(P, np.array(holders + list(free)), [ObjectSpec(loc, dst, n), *others])
+    for i in range(len(holders)):
+        w.grasp(i, 0)
+    return w, watch(w)
+
+
+def _carry(w: World, check: PhysicalCheck, ticks: int, v: np.ndarray | None = None) -> int:
+    """Step until object 0 is delivered (or ``ticks`` pass); the tick it was delivered, or -1."""
+    cmd = np.zeros((w.n_robots, 2)) if v is None else v
+    for t in range(1, ticks + 1):
+        w.step(cmd)
+        if w.object_status[0] == DELIVERED:
+            return t
+    return -1
+
+
+def _clean(check: PhysicalCheck) -> None:
+    assert check.violations() == []
+
+
+def test_open_ground_group_moves_rigidly_at_carry_speed() -> None:
+    w, check = _scene((5.0, 10.0), (15.0, 12.0), 3, [0.0, 120.0, 240.0])
+    start = w.robot_positions - w.object_positions[0]
+    t = _carry(w, check, 400)
+    # Straight at carry speed: (distance - tolerance) / stride ticks, plus at most one.
+    ideal = (math.hypot(10.0, 2.0) - P.delivery_tolerance) / (P.carry_speed * P.dt)
+    assert 0 <= t - ideal <= 1
+    np.testing.assert_allclose(w.robot_positions - w.object_positions[0], start, atol=1e-9)
+    _clean(check)
+
+
+def test_group_goes_round_a_resting_object_square_in_its_way() -> None:
+    # The obstacle sits on the straight line, and the group is mirror-symmetric about it.
+    block = ObjectSpec((10.0, 10.0), (1.0, 1.0), 3)
+    w, check = _scene((6.0, 10.0), (14.0, 10.0), 2, [90.0, 270.0], [block])
+    t = _carry(w, check, 600)
+    assert t > 0, "the group never got round the obstacle"
+    # A detour, but a bounded one: far less than twice the straight run.
+    assert t < 2 * (8.0 - P.delivery_tolerance) / (P.carry_speed * P.dt)
+    np.testing.assert_array_equal(w.object_positions[1], [10.0, 10.0])
+    assert w.object_status[1] == AT_ORIGIN
+    _clean(check)
+
+
+def test_an_obstacle_in_the_notch_between_object_and_holder_does_not_wedge_the_group() -> None:
+    # One holder below and behind: the straight path takes the obstacle into the notch between
+    # the object and its holder, where both touch it at once and a straight push stalls.
+    block = ObjectSpec((8.0, 9.55), (1.0, 1.0), 2)
+    w, check = _scene((5.0, 10.0), (12.0, 10.0), 1, [-112.0], [block])
+    assert _carry(w, check, 600) > 0
+    np.testing.assert_array_equal(w.object_positions[1], [8.0, 9.55])
+    _clean(check)
+
+
+def test_a_holder_whose_path_crosses_a_resting_object_is_not_left_behind() -> None:
+    # Only the lower holder's path meets the obstacle: without a rigid group the object would
+    # go on and leave that holder caught on it.
+    ring = _ring(2)
+    block = ObjectSpec((9.0, 10.0 - ring - 0.3), (1.0, 1.0), 1)
+    w, check = _scene((5.0, 10.0), (14.0, 10.0), 2, [90.0, 270.0], [block])
+    assert _carry(w, check, 600) > 0
+    _clean(check)
+    assert check.grip.seen >= 2 * check.tick, "the grip was not measured on every tick"
+
+
+def test_two_groups_meeting_head_on_pass_each_other() -> None:
+    n, ring = 2, _ring(2)
+    a, b = (5.0, 10.0), (15.0, 10.0)
+    holders = [(a[0], a[1] + ring), (a[0], a[1] - ring), (b[0], b[1] + ring), (b[0], b[1] - ring)]
+    w = World(P, np.array(holders), [ObjectSpec(a, b, n), ObjectSpec(b, a, n)])
+    for i in range(4):
+        w.grasp(i, i // 2)
+    check = watch(w)
+    for _ in range(800):
+        w.step(np.zeros((4, 2)))
+        if (w.object_status == DELIVERED).all():
+            break
+    assert (w.object_status == DELIVERED).all()
+    _clean(check)
+
+
+def test_a_free_robot_ramming_a_group_barely_speeds_it_up() -> None:
+    w, check = _scene((5.0, 10.0), (15.0, 10.0), 1, [0.0], free=[(3.5, 10.0)])
+    drive = np.array([[0.0, 0.0], [P.speed, 0.0]])
+    for _ in range(150):
+        w.step(drive)  # robot 1 pushes the object from behind at top speed
+    assert check.object_object.where == () or check.object_object.value <= P.impact_overlap
+    assert w.object_positions[0, 0] > 5.0 + 100 * P.carry_speed * P.dt
+    _clean(check)
+
+
+def test_a_group_pressing_a_robot_against_the_wall_cannot_squeeze_it() -> None:
+    # The group heads for a destination by the bottom wall; an idle robot lies in its way there.
+    w, check = _scene((10.0, 6.0), (10.0, 1.0), 1, [90.0], free=[(10.0, 0.3)])
+    _carry(w, check, 300)
+    _clean(check)
+    assert w.all_inside()
+
+
+def test_holders_of_a_resting_object_are_pinned_to_it() -> None:
+    # Object needs 2, one holder: nothing moves; a free robot shoves the holder at top speed.
+    w, check = _scene((5.0, 10.0), (15.0, 10.0), 2, [180.0], free=[(3.0, 10.0)])
+    pinned = w.robot_positions[0].copy()
+    for _ in range(100):
+        w.step(np.array([[0.0, 0.0], [P.speed, 0.0]]))
+    assert w.object_status[0] == AT_ORIGIN
+    np.testing.assert_array_equal(w.object_positions[0], [5.0, 10.0])
+    assert math.dist(w.robot_positions[0], pinned) <= P.grip_tolerance
+    _clean(check)
+
+
+def test_resting_objects_do_not_move_when_rammed() -> None:
+    obj = ObjectSpec((5.0, 5.0), (9.0, 9.0), 1)
+    w = World(P, np.array([[3.0, 5.0], [5.0, 3.0]]), [obj])
+    check = watch(w)
+    for _ in range(100):
+        w.step(np.array([[P.speed, 0.0], [0.0, P.speed]]))
+    np.testing.assert_array_equal(w.object_positions, [[5.0, 5.0]])
+    _clean(check)
+
+
+def test_release_part_way_leaves_the_object_resting_and_immovable() -> None:
+    block = ObjectSpec((15.0, 15.0), (1.0, 1.0), 1)
+    w, check = _scene((5.0, 10.0), (15.0, 10.0), 2, [90.0, 270.0], [block], free=[(3.0, 10.0)])
+    for _ in range(20):
+        w.step(np.zeros((3, 2)))
+    assert w.object_status[0] == CARRIED
+    w.release(1)
+    here = w.object_positions[0].copy()
+    for _ in range(100):
+        w.step(np.array([[0.0, 0.0], [0.0, 0.0], [P.speed, 0.0]]))  # robot 2 rams it
+    np.testing.assert_array_equal(w.object_positions[0], here)
+    _clean(check)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_random_groups_in_a_crowded_area_keep_every_tolerance(seed: int) -> None:
+    """Several groups of every size cross a field of resting objects at once."""
+    rng = np.random.default_rng(seed)
+    specs: list[ObjectSpec] = []
+    while len(specs) < 12:
+        n = int(rng.integers(1, 4))
+        r = P.object_radius(n) + 2 * P.robot_radius + 0.2
+        loc = tuple(rng.uniform(r, 20.0 - r, 2).tolist())
+        dst = tuple(rng.uniform(r, 20.0 - r, 2).tolist())
+        if all(math.dist(loc, o.location) > r + 1.5 for o in specs):
+            specs.append(ObjectSpec(loc, dst, n))  # type: ignore[arg-type]
+    starts, plan = [], []
+    for j, o in enumerate(specs[:4]):  # the first four are carried, the rest rest
+        for k in range(o.n_required):
+            a = 2 * math.pi * k / o.n_required
+            ring = _ring(o.n_required)
+            starts.append((o.location[0] + ring * math.cos(a), o.location[1] + ring * math.sin(a)))
+            plan.append(j)
+    w = World(P, np.array(starts), specs)
+    for i, j in enumerate(plan):
+        w.grasp(i, j)
+    check = watch(w)
+    for _ in range(1500):
+        w.step(np.zeros((w.n_robots, 2)))
+        for j in w.delivered_this_step:
+            for i in sorted(w.holders(j)):
+                w.release(i)
+    _clean(check)
+    assert (w.object_status[:4] == DELIVERED).sum() >= 3
