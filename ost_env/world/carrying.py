@@ -2,13 +2,14 @@
 
 Every object is a dynamic pymunk body with infinite moment (it never turns). At rest it weighs
 :data:`REST_MASS`, so much that no contact moves it by a representable amount: robots and
-carried groups cannot push it. A robot that grasps is pinned to the object at the offset where
-it grasped by a pivot joint, and stops colliding with that object. An object held by at least
-its ``n_required`` robots weighs :data:`CARRIED_MASS` and, with its holders, forms one rigid
-group that moves toward its destination at ``carry_speed`` (steered round obstacles by
-:mod:`ost_env.world.steering`); the group collides with resting objects, other robots and the
-walls, which stop or deflect it. Within ``delivery_tolerance`` of the destination the object is
-delivered: it stops, weighs :data:`REST_MASS` again and stops colliding.
+carried groups cannot push it. A robot that grasps is pinned to the object, at the offset where
+it grasped, by a pivot joint, and stops colliding with that object. An object held by at least
+its ``n_required`` robots is carried: it gets a moderate mass (see
+:data:`CARRIED_MASS_PER_SPEED_RATIO`) and, with its holders, forms one rigid group that moves
+toward its destination at ``carry_speed``, steered round obstacles by
+:mod:`ost_env.world.steering`. The group collides with resting objects, other robots and the
+walls, which stop or deflect it; it never passes through them. Within ``delivery_tolerance`` of
+the destination the object is delivered: it stops, is immovable again and stops colliding.
 
 :class:`Carrying` works on buffers that :class:`ost_env.world.physics.World` owns and lends it
 (the command table, object positions, per-object status and per-robot grasp arrays), in place.
@@ -27,7 +28,14 @@ from numpy.typing import NDArray
 from ost_env.world.params import PhysicsParams
 from ost_env.world.steering import Group, GroupSteering
 
-__all__ = ["AT_ORIGIN", "CARRIED", "CARRIED_MASS", "DELIVERED", "REST_MASS", "Carrying"]
+__all__ = [
+    "AT_ORIGIN",
+    "CARRIED",
+    "CARRIED_MASS_PER_SPEED_RATIO",
+    "DELIVERED",
+    "REST_MASS",
+    "Carrying",
+]
 
 AT_ORIGIN = 0
 """Resting, not delivered: at its origin unless it was carried and then let go part-way."""
@@ -37,13 +45,17 @@ DELIVERED = 2
 """Within tolerance of its destination; immobile and collides with nothing."""
 
 REST_MASS = 1e30
-"""Mass of an object that is not carried. A robot (mass 1) pressing on it at top speed changes
-its velocity by ~1e-30 m/s per substep: below half an ulp of any position, so it stays exactly
-where it is, while the solver treats it as an immovable body. (Chipmunk needs a finite mass for
+"""Mass of an object that is not carried. A robot (mass 1) or a carried group pressing on it
+changes its velocity by ~1e-29 m/s at most, its position by ~1e-30 m per substep: far below the
+rounding step of any coordinate in the area (~1e-16 m), so it stays exactly where it is, while
+the solver treats it as an immovable body. (Chipmunk needs a finite mass for
 a dynamic body; kinematic bodies do not collide with one another, and switching a body's type
 reorders pymunk's body list, which the World's batched state exchange relies on.)"""
-CARRIED_MASS = 40.0
-"""Mass of a carried object: one robot's, so its holders' masses count in the group as much."""
+CARRIED_MASS_PER_SPEED_RATIO = 20.0
+"""A carried object weighs this many robots per ``speed / carry_speed`` (40 by default): a free
+robot ramming a group from behind at top speed then adds at most ``(speed - carry_speed) /
+(1 + mass)``, under 5 % of ``carry_speed``, to the group's speed, while the group still yields
+to what cannot yield (resting objects, walls, a robot pinned against them)."""
 
 _NO_COLLISION = pymunk.ShapeFilter(categories=0, mask=0)
 # Up to this many holders their commands are written from Python floats; beyond it by numpy
@@ -74,7 +86,8 @@ class Carrying:
         held: NDArray[np.int64],
         offset: NDArray[np.float64],
         obj_shapes: list[pymunk.Circle],
-        obj_bodies: list[pymunk.Body],
+        space: pymunk.Space,
+        bodies: list[pymunk.Body],
         delivered: list[int],
     ) -> None:
         self.params = params
@@ -86,7 +99,11 @@ class Carrying:
         self._steering = GroupSteering(params)
         self._status, self._moving = status, moving
         self._held, self._offset = held, offset
-        self._obj_shapes, self._obj_bodies = obj_shapes, obj_bodies
+        self._obj_shapes = obj_shapes
+        self._space = space
+        self._rob_bodies, self._obj_bodies = bodies[: self._n], bodies[self._n :]
+        self._joints: list[pymunk.PivotJoint | None] = [None] * self._n
+        self._carried_mass = CARRIED_MASS_PER_SPEED_RATIO * params.speed / params.carry_speed
         self._delivered = delivered
         # Objects commanded to move this step: only they can arrive, and the World asks.
         self.moving_ids: list[int] = []
@@ -107,6 +124,31 @@ class Carrying:
         tol = params.delivery_tolerance
         band = (tol * tol * (1.0 - 1e-9), tol * tol * (1.0 + 1e-9))
         self._tol2_band = band if 1e-100 < tol < 1e100 else (-1.0, math.inf)
+
+    def attach(self, robot: int, obj: int) -> None:
+        """Pin ``robot`` to ``obj`` at its grasp offset (already in the offset buffer)."""
+        ox, oy = self._offset[robot].tolist()
+        joint = pymunk.PivotJoint(self._obj_bodies[obj], self._rob_bodies[robot], (ox, oy), (0, 0))
+        # The contacts' correction rate, so a holder is held as firmly as a wall holds a robot;
+        # pulled back at no more than carry speed, so a jostled holder is never flung.
+        joint.error_bias = self._space.collision_bias
+        joint.max_bias = self.params.carry_speed
+        self._space.add(joint)
+        self._joints[robot] = joint
+        self._plan_ok = False
+
+    def detach(self, robot: int) -> None:
+        """Unpin ``robot`` (nothing happens if it is not pinned)."""
+        joint = self._joints[robot]
+        if joint is not None:
+            self._space.remove(joint)
+            self._joints[robot] = None
+        self._plan_ok = False
+
+    def weigh(self, obj: int) -> None:
+        """Give ``obj`` the mass of its status: call whenever the status changes."""
+        carried = self._status[obj] == CARRIED
+        self._obj_bodies[obj].mass = self._carried_mass if carried else REST_MASS
 
     def invalidate(self) -> None:
         """Forget the carry plan: call on every grasp and release."""
@@ -209,7 +251,7 @@ class Carrying:
         for j in done:
             self._status[j] = DELIVERED
             self._obj_shapes[j].filter = _NO_COLLISION
-            self._obj_bodies[j].mass = REST_MASS
+            self.weigh(j)
             self._cmd_rows[self._n + j] = 0.0
             self._delivered.append(j)
         if done:

@@ -2,15 +2,17 @@
 
 Robots are dynamic discs (mass 1, infinite moment so they never spin) driven by setting their
 velocity once per tick; the solver's contact response during the tick's substeps is what a bump
-looks like. Objects are kinematic discs: robots cannot push them, and they move only when carried.
-Four static segments close the area. Held objects, their holders and deliveries follow
-:mod:`ost_env.world.carrying`, which works on the World's buffers. The World knows nothing of
-protocols, messages or agents; it needs no randomness.
+looks like. Objects are dynamic discs too, too heavy to move while they rest: robots cannot push
+them, and they move only when carried. Four static segments close the area. Grasping, carried
+groups (an object and its holders, held together by pivot joints, colliding with everything
+else) and deliveries follow :mod:`ost_env.world.carrying`, which works on the World's buffers.
+The World knows nothing of protocols, messages or agents; it needs no randomness.
 
 Velocities go in and states come out through ``pymunk.batch``, one C call each per tick, because
 per-body property access (~1.6 us each) would dominate the tick. Bodies are never removed from the
 space (a delivered object only loses its collisions), so pymunk's body order, which the batch API
-follows, stays the insertion order checked at construction. With few robots the speed check and
+follows, stays the insertion order checked at construction (no body changes type either: that
+would move it between Chipmunk's body lists). With few robots the speed check and
 clipping run on Python floats: at small N numpy's per-call overhead, not arithmetic, is the cost.
 """
 
@@ -25,7 +27,7 @@ import pymunk
 import pymunk.batch as pmb
 from numpy.typing import NDArray
 
-from ost_env.world.carrying import AT_ORIGIN, CARRIED, CARRIED_MASS, DELIVERED, REST_MASS, Carrying
+from ost_env.world.carrying import AT_ORIGIN, CARRIED, DELIVERED, REST_MASS, Carrying
 from ost_env.world.generator import ObjectSpec
 from ost_env.world.params import PhysicsParams
 
@@ -40,7 +42,6 @@ _COLLISION_SLOP = 0.002
 # between two robots pushing head-on. 60 % per substep keeps both under 5 mm.
 _OVERLAP_FIX_PER_SUBSTEP = 0.6
 _FREE_ROBOT = pymunk.ShapeFilter()
-GRIP_MAX_BIAS = 1.0
 _STATE_FIELDS = pmb.BodyFields.POSITION | pmb.BodyFields.VELOCITY
 # Spare floats past the state records: pymunk grows (reallocs) an array it appends to once fewer
 # than three free slots remain, and it must never realloc the numpy memory lent to it.
@@ -119,8 +120,6 @@ class World:
             self._obj_shapes.append(shape)
             self.shape_object[shape] = j
             bodies.append(body)
-        self._rob_bodies, self._obj_bodies = bodies[:n], bodies[n:]
-        self._joints: list[pymunk.PivotJoint | None] = [None] * n
         self._check_body_order(bodies)
 
         # Native-order command buffer handed to pymunk once: rows 0..N-1 robots, then objects,
@@ -151,9 +150,9 @@ class World:
         self._n_holding = 0
         self._delivered_now: list[int] = []
         self._carrying = Carrying(
-            params, self._cmd, self._rob_pos, self._obj_pos, self._obj_dst, self._obj_r, self._status,
-            self._moving, self._held, self._offset, self._obj_shapes, self._obj_bodies,
-            self._delivered_now,
+            params, self._cmd, self._rob_pos, self._obj_pos, self._obj_dst, self._obj_r,
+            self._status, self._moving, self._held, self._offset, self._obj_shapes, self.space,
+            bodies, self._delivered_now,
         )  # fmt: skip
         # Views made once: callers get the live buffers but cannot write into them.
         self._ro_rob_pos = _readonly(self._rob_pos)
@@ -318,12 +317,7 @@ class World:
         self._holders[j].add(i)
         self._n_holding += 1
         self._robot_shapes[i].filter = pymunk.ShapeFilter(group=j + 1)
-        ox, oy = self._offset[i].tolist()
-        joint = pymunk.PivotJoint(self._obj_bodies[j], self._rob_bodies[i], (ox, oy), (0.0, 0.0))
-        joint.error_bias = self.space.collision_bias
-        joint.max_bias = GRIP_MAX_BIAS
-        self.space.add(joint)
-        self._joints[i] = joint
+        self._carrying.attach(i, j)
         self._update_status(j)
         self._carrying.invalidate()
 
@@ -337,10 +331,7 @@ class World:
         self._holders[j].discard(i)
         self._n_holding -= 1
         self._robot_shapes[i].filter = _FREE_ROBOT
-        joint = self._joints[i]
-        if joint is not None:
-            self.space.remove(joint)
-            self._joints[i] = None
+        self._carrying.detach(i)
         self._update_status(j)
         self._carrying.invalidate()
         if self._status[j] != CARRIED:
@@ -350,10 +341,10 @@ class World:
     def _update_status(self, j: int) -> None:
         if self._status[j] != DELIVERED:
             enough = len(self._holders[j]) >= self._obj_n[j]
-            was = self._status[j]
-            self._status[j] = CARRIED if enough else AT_ORIGIN
-            if self._status[j] != was:
-                self._obj_bodies[j].mass = CARRIED_MASS if enough else REST_MASS
+            status = CARRIED if enough else AT_ORIGIN
+            if self._status[j] != status:
+                self._status[j] = status
+                self._carrying.weigh(j)
 
     # ----------------------------------------------------------------- stepping
     def step(self, desired_velocities: NDArray[np.float64]) -> None:

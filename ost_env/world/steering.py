@@ -160,7 +160,8 @@ class _Gaps:
     def anything_near(self) -> bool:
         near = any(gap < 2 * CLEARANCE for *_, gap in self._pairs)
         return near or any(
-            min(mx - r, my - r, fx - mx, fy - my) < 2 * CLEARANCE for mx, my, r, fx, fy in self._walls
+            min(mx - r, my - r, fx - mx, fy - my) < 2 * CLEARANCE
+            for mx, my, r, fx, fy in self._walls
         )
 
     def allowed(self, dx: float, dy: float) -> bool:

@@ -131,7 +131,9 @@ class PhysicalCheck:
         for i in range(n):
             j = int(held[i])
             if j < 0:
-                self.free_speed.see(step_r[i] / (p.speed * p.dt), (t, "robot", i), 1 + self.tol_speed)
+                self.free_speed.see(
+                    step_r[i] / (p.speed * p.dt), (t, "robot", i), 1 + self.tol_speed
+                )
             elif carried[j]:
                 share = step_r[i] / (p.carry_speed * p.dt)
                 self.carry_speed.see(share, (t, "holder", i), 1 + self.tol_speed)

@@ -33,8 +33,8 @@ def _scene(
     """Object 0 at ``loc`` bound for ``dst``, with one holder per angle (robots 0..k-1, all
     grasping), resting ``others`` (objects 1..) and free robots at ``free`` (robots k..)."""
     ring = _ring(n)
-    holders = [(loc[0] + ring * math.cos(math.radians(a)), loc[1] + ring * math.sin(math.radians(a)))
-               for a in angles_deg]  # fmt: skip
+    rad = [math.radians(a) for a in angles_deg]
+    holders = [(loc[0] + ring * math.cos(a), loc[1] + ring * math.sin(a)) for a in rad]
     w = World(P, np.array(holders + list(free)), [ObjectSpec(loc, dst, n), *others])
     for i in range(len(holders)):
         w.grasp(i, 0)
