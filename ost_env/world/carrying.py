@@ -51,11 +51,14 @@ rounding step of any coordinate in the area (~1e-16 m), so it stays exactly wher
 the solver treats it as an immovable body. (Chipmunk needs a finite mass for
 a dynamic body; kinematic bodies do not collide with one another, and switching a body's type
 reorders pymunk's body list, which the World's batched state exchange relies on.)"""
+ROBOT_MASS = 1.0
+"""Mass of a robot that holds nothing."""
 CARRIED_MASS_PER_SPEED_RATIO = 20.0
-"""A carried object weighs this many robots per ``speed / carry_speed`` (40 by default): a free
-robot ramming a group from behind at top speed then adds at most ``(speed - carry_speed) /
-(1 + mass)``, under 5 % of ``carry_speed``, to the group's speed, while the group still yields
-to what cannot yield (resting objects, walls, a robot pinned against them)."""
+"""A carried object, and each robot while it holds, weighs this many free robots per ``speed /
+carry_speed`` (40 by default). A free robot ramming a group from behind at top speed then adds
+less than ``(speed - carry_speed) / (1 + mass)``, under 5 % of ``carry_speed``, to the group's
+speed, and bumping a holder it moves the holder less than 1/40 of the overlap; the group still
+yields to what cannot yield (resting objects, walls, a robot pinned against them)."""
 
 _NO_COLLISION = pymunk.ShapeFilter(categories=0, mask=0)
 # Up to this many holders their commands are written from Python floats; beyond it by numpy
@@ -135,6 +138,9 @@ class Carrying:
         joint.max_bias = self.params.carry_speed
         self._space.add(joint)
         self._joints[robot] = joint
+        # A holder is part of a heavy group: a free robot bumping it is pushed off, instead of
+        # pushing the holder off its place (the solver's overlap correction goes by mass).
+        self._rob_bodies[robot].mass = self._carried_mass
         self._plan_ok = False
 
     def detach(self, robot: int) -> None:
@@ -143,6 +149,7 @@ class Carrying:
         if joint is not None:
             self._space.remove(joint)
             self._joints[robot] = None
+            self._rob_bodies[robot].mass = ROBOT_MASS
         self._plan_ok = False
 
     def weigh(self, obj: int) -> None:

@@ -116,8 +116,15 @@ class PhysicsParams:
 
     @property
     def speed_tolerance(self) -> float:
-        """Share by which a body's displacement in one tick may exceed its top speed times
-        ``dt``: the solver's overlap correction adds at most one substep's travel."""
+        """Share by which a free robot's displacement in one tick may exceed ``speed * dt``: the
+        solver's overlap correction adds at most ``impact_overlap``, ``2 / substeps`` of it."""
+        return self.impact_overlap / self.step_length
+
+    @property
+    def carry_speed_tolerance(self) -> float:
+        """Share by which a carried group's displacement in one tick may exceed ``carry_speed *
+        dt``: the group outweighs every robot, so only its own overlap with what cannot yield
+        (one substep of carrying, ``1 / substeps`` of it) is corrected by moving it."""
         return 1.0 / self.substeps
 
     @property

@@ -27,7 +27,7 @@ import pymunk
 import pymunk.batch as pmb
 from numpy.typing import NDArray
 
-from ost_env.world.carrying import AT_ORIGIN, CARRIED, DELIVERED, REST_MASS, Carrying
+from ost_env.world.carrying import AT_ORIGIN, CARRIED, DELIVERED, REST_MASS, ROBOT_MASS, Carrying
 from ost_env.world.generator import ObjectSpec
 from ost_env.world.params import PhysicsParams
 
@@ -101,7 +101,7 @@ class World:
         self.shape_object: dict[pymunk.Shape, int] = {}
         bodies: list[pymunk.Body] = []
         for i, p in enumerate(starts):
-            body = pymunk.Body(1.0, math.inf)
+            body = pymunk.Body(ROBOT_MASS, math.inf)
             body.position = (float(p[0]), float(p[1]))
             shape = pymunk.Circle(body, rr)
             shape.elasticity, shape.friction = 0.0, 0.0

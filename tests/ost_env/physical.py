@@ -6,13 +6,14 @@ After every step :class:`PhysicalCheck` measures, from the robot and object posi
   positions) on the tick it grasped;
 - overlaps between every robot pair, robot and object, and object pair that collide (delivered
   objects collide with nothing; a holder and the object it holds are one body);
-- displacement in the tick: a free robot at most ``speed * dt``, a carried object and its
-  holders at most ``carry_speed * dt``, both up to ``speed_tolerance``; a holder of a resting
-  object at most ``grip_tolerance``; an object that is not carried not at all;
+- displacement in the tick: a free robot at most ``speed * dt`` (up to ``speed_tolerance``), a
+  carried object and its holders at most ``carry_speed * dt`` (up to ``carry_speed_tolerance``),
+  a holder of a resting object at most ``grip_tolerance``, an object that is not carried not at
+  all;
 - that every disc lies inside the area (up to one substep's travel at top speed).
 
 Tolerances are the World's own (``PhysicsParams.grip_tolerance``, ``impact_overlap``,
-``speed_tolerance``).
+``speed_tolerance``, ``carry_speed_tolerance``).
 
 Who holds what comes from ``World.robot_holding`` (what the robot is doing); every distance is
 measured. The worst value of each kind, with the tick and bodies where it happened, is kept.
@@ -66,6 +67,7 @@ class PhysicalCheck:
         self.tol_grip = p.grip_tolerance
         self.tol_overlap = p.impact_overlap
         self.tol_speed = p.speed_tolerance
+        self.tol_carry_speed = p.carry_speed_tolerance
         self.tol_outside = p.step_length / p.substeps
         self._offsets: dict[int, tuple[int, np.ndarray]] = {}
         self._snapshot()
@@ -136,14 +138,14 @@ class PhysicalCheck:
                 )
             elif carried[j]:
                 share = step_r[i] / (p.carry_speed * p.dt)
-                self.carry_speed.see(share, (t, "holder", i), 1 + self.tol_speed)
+                self.carry_speed.see(share, (t, "holder", i), 1 + self.tol_carry_speed)
             else:
                 # Pinned to a resting object: it may be jostled, by up to the grip tolerance.
                 self.pinned.see(step_r[i], (t, "holder", i), self.tol_grip)
         for j in range(m):
             if carried[j]:
                 share = step_o[j] / (p.carry_speed * p.dt)
-                self.carry_speed.see(share, (t, "object", j), 1 + self.tol_speed)
+                self.carry_speed.see(share, (t, "object", j), 1 + self.tol_carry_speed)
             else:
                 # Nothing moves an object that is not carried, not even by a rounding.
                 self.resting.see(step_o[j], (t, "object", j), 0.0)

@@ -12,7 +12,17 @@ import numpy as np
 import pytest
 from physical import PhysicalCheck, watch
 
-from ost_env.world import AT_ORIGIN, CARRIED, DELIVERED, ObjectSpec, PhysicsParams, World
+from ost_env.world import (
+    AT_ORIGIN,
+    CARRIED,
+    DELIVERED,
+    ObjectSpec,
+    PhysicsParams,
+    World,
+    generate_objects,
+    partition,
+    robot_starts,
+)
 
 P = PhysicsParams()
 
@@ -200,3 +210,19 @@ def test_random_groups_in_a_crowded_area_keep_every_tolerance(seed: int) -> None
                 w.release(i)
     _clean(check)
     assert (w.object_status[:4] == DELIVERED).sum() >= 3
+
+
+@pytest.mark.parametrize("depots", [False, True])
+def test_no_object_rests_where_another_must_be_delivered(depots: bool) -> None:
+    """A carried group cannot pass a resting object, so the generator keeps every destination
+    the spacing of two locations (radii plus two robot diameters) from every other location."""
+    p = PhysicsParams()
+    starts = robot_starts(p, partition(6, p.area_width, p.area_height))
+    gap = 4 * p.robot_radius
+    for seed in range(10):
+        objs = generate_objects(np.random.default_rng(seed), 12, 4, p, starts, depots=depots)
+        for i, a in enumerate(objs):
+            for k, b in enumerate(objs):
+                if i != k:
+                    need = p.object_radius(a.n_required) + p.object_radius(b.n_required) + gap
+                    assert math.dist(a.destination, b.location) >= need
