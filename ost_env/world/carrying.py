@@ -26,7 +26,7 @@ import pymunk
 from numpy.typing import NDArray
 
 from ost_env.world.params import PhysicsParams
-from ost_env.world.steering import Group, GroupSteering
+from ost_env.world.steering import Box, Disc, Group, GroupSteering, Member
 
 __all__ = [
     "AT_ORIGIN",
@@ -111,11 +111,12 @@ class Carrying:
         # Objects commanded to move this step: only they can arrive, and the World asks.
         self.moving_ids: list[int] = []
         self._plan_ok = False
-        # The plan: carried objects (id, destination x, y, members as offset x, y, radius);
+        # The plan: carried objects (id, destination x, y, members, extent, box);
         # obstacle objects (id, radius): every non-delivered one; holders (robot, object); per
         # holder its command index and the carried-list slot of its object, or -1 if that
         # object is not carried (the holder then stands still).
-        self._carried: list[tuple[int, float, float, tuple[tuple[float, float, float], ...]]] = []
+        self._carried: list[tuple[int, float, float, tuple[Member, ...], float, Box]] = []
+        self._biggest = 0.0  # radius of the largest obstacle disc
         self._obstacles: list[tuple[int, float]] = []
         self._holding: list[tuple[int, int]] = []
         self._holder_rows: list[tuple[int, int]] = []
@@ -172,17 +173,19 @@ class Carrying:
         radius = self._obj_r.tolist()
         status = self._status.tolist()
         rr = self.params.robot_radius
-        members: list[list[tuple[float, float, float]]] = [[(0.0, 0.0, r)] for r in radius]
+        members: list[list[Member]] = [[(0.0, 0.0, r)] for r in radius]
         for i, j in enumerate(held):
             if j >= 0:
                 members[j].append((off[i][0], off[i][1], rr))
         dst = self._obj_dst.tolist()
         carried = [j for j, s in enumerate(status) if s == CARRIED]
         slot = {j: k for k, j in enumerate(carried)}
-        self._carried = [(j, dst[j][0], dst[j][1], tuple(members[j])) for j in carried]
+        self._carried = [(j, dst[j][0], dst[j][1], tuple(members[j]), *_reach(members[j]))
+                         for j in carried]  # fmt: skip
         self._steering.forget_all_but(carried)
         self._obstacles = [(j, radius[j]) for j, s in enumerate(status) if s != DELIVERED]
         self._holding = [(i, j) for i, j in enumerate(held) if j >= 0]
+        self._biggest = max([r for _, r in self._obstacles] + [rr] * bool(self._holding) + [0.0])
         self._holder_rows = [(2 * i, slot.get(j, -1)) for i, j in self._holding]
         self._hx = np.array([c for c, _ in self._holder_rows], dtype=np.intp)
         self._hslot = np.array([s for _, s in self._holder_rows], dtype=np.intp)
@@ -208,13 +211,13 @@ class Carrying:
             pos = self._obj_pos.tolist()
             rob = self._rob_pos.tolist()
             rr = self.params.robot_radius
-            discs = [(pos[j][0], pos[j][1], r, j) for j, r in self._obstacles]
+            discs: list[Disc] = [(pos[j][0], pos[j][1], r, j) for j, r in self._obstacles]
             discs += [(rob[i][0], rob[i][1], rr, j) for i, j in self._holding]
             discs.sort()
-            groups = [Group(j, pos[j][0], pos[j][1], gx, gy, mem)
-                      for j, gx, gy, mem in self._carried]  # fmt: skip
-            vel = self._steering.steer(groups, discs)
-            for (j, _, _, _), (vx, vy) in zip(self._carried, vel, strict=True):
+            groups: list[Group] = [(j, pos[j][0], pos[j][1], gx, gy, mem, ext, box)
+                                   for j, gx, gy, mem, ext, box in self._carried]  # fmt: skip
+            vel = self._steering.steer(groups, discs, self._biggest)
+            for (j, *_), (vx, vy) in zip(self._carried, vel, strict=True):
                 c = base + 2 * j
                 cmd[c], cmd[c + 1] = vx, vy
                 if vx != 0.0 or vy != 0.0:
@@ -263,3 +266,12 @@ class Carrying:
             self._delivered.append(j)
         if done:
             self._plan_ok = False
+
+
+def _reach(members: list[Member]) -> tuple[float, Box]:
+    """A group's extent (farthest member surface from the centre) and box (left, bottom, right,
+    top reach from the centre)."""
+    ext = max(math.hypot(ox, oy) + r for ox, oy, r in members)
+    box = (max(r - ox for ox, _, r in members), max(r - oy for _, oy, r in members),
+           max(ox + r for ox, _, r in members), max(oy + r for _, oy, r in members))  # fmt: skip
+    return ext, box

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 from ost_env.world.params import PhysicsParams
 
-__all__ = ["CLEARANCE", "TURN", "GroupSteering"]
+__all__ = ["CLEARANCE", "TURN", "Box", "Disc", "Group", "GroupSteering", "Member"]
 
 CLEARANCE = 0.05
 """Gap (m) a group keeps from obstacles and walls where it can."""
@@ -53,16 +53,15 @@ class _Track:
     heading: float = 0.0
 
 
-@dataclass(frozen=True)
-class Group:
-    """A carried group: object id, centre, destination, members (offset x, y, radius)."""
-
-    obj: int
-    x: float
-    y: float
-    gx: float
-    gy: float
-    members: tuple[tuple[float, float, float], ...]
+Member = tuple[float, float, float]
+"""A group member: offset x, y from the object's centre, radius."""
+Box = tuple[float, float, float, float]
+"""How far a group reaches from its centre to the left, bottom, right and top."""
+Group = tuple[int, float, float, float, float, tuple[Member, ...], float, Box]
+"""A carried group: object id, centre x, y, destination x, y, members (the object first), its
+extent (the largest member distance plus radius from the centre) and its box."""
+Disc = tuple[float, float, float, int]
+"""An obstacle: centre x, y, radius, and the object it is or whose holder it is."""
 
 
 class GroupSteering:
@@ -79,33 +78,37 @@ class GroupSteering:
             del self._tracks[j]
 
     def steer(
-        self, groups: Sequence[Group], discs: Sequence[tuple[float, float, float, int]]
+        self, groups: Sequence[Group], discs: Sequence[Disc], biggest: float
     ) -> list[tuple[float, float]]:
-        """Velocities of ``groups``. ``discs``: (x, y, radius, owner object id) of every
-        obstacle, sorted; a group ignores those it owns (its own object and holders)."""
+        """Velocities of ``groups``. ``discs``: every obstacle, sorted, of radius at most
+        ``biggest``; a group ignores those it owns (its own object and holders)."""
         p = self.params
         xs = [d[0] for d in discs]
-        big = max((d[2] for d in discs), default=0.0)
+        margin = biggest + CLEARANCE + 2 * p.carry_speed * p.dt
+        watch = _watch(p)
+        w, h = p.area_width, p.area_height
+        hypot = math.hypot
         out: list[tuple[float, float]] = []
         for g in groups:
-            # Obstacles near enough to matter this tick: within a stride plus the clearance of
-            # some member, by x first (a strip of the sorted discs), then exactly.
-            ext = max(math.hypot(ox, oy) + r for ox, oy, r in g.members)
-            lim = ext + big + CLEARANCE + 2 * p.carry_speed * p.dt
+            j, x, y, box = g[0], g[1], g[2], g[7]
+            # Obstacles near enough to matter this tick: within two strides plus the clearance
+            # of some member, by x first (a strip of the sorted discs), then exactly.
+            lim = g[6] + margin
             near = [
-                d for d in discs[bisect_left(xs, g.x - lim) : bisect_right(xs, g.x + lim)]
-                if d[3] != g.obj and math.hypot(d[0] - g.x, d[1] - g.y) < lim
+                d for d in discs[bisect_left(xs, x - lim) : bisect_right(xs, x + lim)]
+                if d[3] != j and hypot(d[0] - x, d[1] - y) < lim
             ]  # fmt: skip
-            track = self._tracks.setdefault(g.obj, _Track())
-            out.append(self._one(g, near, track))
+            walls = min(x - box[0], y - box[1], w - x - box[2], h - y - box[3]) < watch
+            track = self._tracks.get(j)
+            if track is None:
+                track = self._tracks[j] = _Track()
+            out.append(self._one(g, near, walls, track))
         return out
 
-    def _one(
-        self, g: Group, near: list[tuple[float, float, float, int]], track: _Track
-    ) -> tuple[float, float]:
+    def _one(self, g: Group, near: list[Disc], walls: bool, track: _Track) -> tuple[float, float]:
         p = self.params
         dt = p.dt
-        tx, ty = g.gx - g.x, g.gy - g.y
+        tx, ty = g[3] - g[1], g[4] - g[2]
         dist = math.hypot(tx, ty)
         if dist <= 0.0:
             return 0.0, 0.0
@@ -113,9 +116,13 @@ class GroupSteering:
         # Shorten the last stride to land on the destination: never overshoot it.
         step = dist if dist < stride else stride
         ux, uy = tx / dist, ty / dist
-        gaps = _Gaps(g, near, p)
-        direct = gaps.allowed(ux * step, uy * step)
         goal_heading = math.atan2(uy, ux)
+        if not near and not walls:
+            # Nothing within reach of a stride: every stride is allowed and nothing is near.
+            track.following, track.heading = False, goal_heading
+            return ux * step / dt, uy * step / dt
+        gaps = _Gaps(g, near, walls, p)
+        direct = gaps.allowed(ux * step, uy * step)
         if track.following and (
             not gaps.anything_near() or (direct and dist <= track.hit - stride)
         ):
@@ -140,38 +147,56 @@ class GroupSteering:
 
 
 class _Gaps:
-    """Member-to-obstacle and member-to-wall gaps of one group, and the stride test."""
+    """Member-to-obstacle and member-to-wall gaps of one group, and the stride test.
 
-    def __init__(
-        self, g: Group, near: list[tuple[float, float, float, int]], p: PhysicsParams
-    ) -> None:
-        # Per pair: member centre x, y, obstacle x, y, touching distance, current gap.
-        pairs: list[tuple[float, float, float, float, float, float]] = []
-        walls: list[tuple[float, float, float, float, float]] = []
-        for ox, oy, r in g.members:
-            mx, my = g.x + ox, g.y + oy
+    Only gaps below ``CLEARANCE + stride`` (and ``2 * CLEARANCE``, what "near" means) are kept:
+    a wider one can neither fall below the clearance in one stride nor count as near, so
+    dropping it changes no answer.
+    """
+
+    def __init__(self, g: Group, near: list[Disc], walls: bool, p: PhysicsParams) -> None:
+        watch = _watch(p)
+        # Per pair: member centre x, y minus obstacle centre x, y; touching distance; gap.
+        pairs: list[tuple[float, float, float, float]] = []
+        # Per wall and member: axis (0 x, 1 y), sign of the gap's change with that coordinate,
+        # and the gap.
+        sides: list[tuple[int, float, float]] = []
+        hypot = math.hypot
+        x, y = g[1], g[2]
+        for ox, oy, r in g[5]:
+            mx, my = x + ox, y + oy
             for cx, cy, cr, _ in near:
                 touch = r + cr
-                pairs.append((mx, my, cx, cy, touch, math.hypot(mx - cx, my - cy) - touch))
-            # Gaps to the left, bottom, right and top walls.
-            walls.append((mx, my, r, p.area_width - r, p.area_height - r))
-        self._pairs, self._walls = pairs, walls
+                gap = hypot(mx - cx, my - cy) - touch
+                if gap < watch:
+                    pairs.append((mx - cx, my - cy, touch, gap))
+            if not walls:
+                continue  # the whole group's box is clear of the walls
+            for axis, sign, gap in ((0, 1.0, mx - r), (1, 1.0, my - r),
+                                    (0, -1.0, p.area_width - r - mx),
+                                    (1, -1.0, p.area_height - r - my)):  # fmt: skip
+                if gap < watch:
+                    sides.append((axis, sign, gap))
+        self._pairs, self._walls = pairs, sides
 
     def anything_near(self) -> bool:
-        near = any(gap < 2 * CLEARANCE for *_, gap in self._pairs)
-        return near or any(
-            min(mx - r, my - r, fx - mx, fy - my) < 2 * CLEARANCE
-            for mx, my, r, fx, fy in self._walls
+        near = 2 * CLEARANCE
+        return any(gap < near for *_, gap in self._pairs) or any(
+            gap < near for *_, gap in self._walls
         )
 
     def allowed(self, dx: float, dy: float) -> bool:
-        for mx, my, cx, cy, touch, gap in self._pairs:
-            new = math.hypot(mx + dx - cx, my + dy - cy) - touch
+        for rx, ry, touch, gap in self._pairs:
+            new = math.hypot(rx + dx, ry + dy) - touch
             if new < CLEARANCE and new < gap:
                 return False
-        for mx, my, r, fx, fy in self._walls:
-            for old, new in ((mx - r, mx + dx - r), (my - r, my + dy - r),
-                             (fx - mx, fx - mx - dx), (fy - my, fy - my - dy)):  # fmt: skip
-                if new < CLEARANCE and new < old:
-                    return False
+        for axis, sign, gap in self._walls:
+            new = gap + sign * (dy if axis else dx)
+            if new < CLEARANCE and new < gap:
+                return False
         return True
+
+
+def _watch(p: PhysicsParams) -> float:
+    """Gaps at or above this can neither fall below the clearance in one stride nor be near."""
+    return max(CLEARANCE + p.carry_speed * p.dt, 2 * CLEARANCE)
