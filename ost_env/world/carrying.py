@@ -111,14 +111,15 @@ class Carrying:
         # Objects commanded to move this step: only they can arrive, and the World asks.
         self.moving_ids: list[int] = []
         self._plan_ok = False
-        # The plan: carried objects (id, destination x, y, members, extent, box);
-        # obstacle objects (id, radius): every non-delivered one; holders (robot, object); per
-        # holder its command index and the carried-list slot of its object, or -1 if that
-        # object is not carried (the holder then stands still).
+        # The plan: carried objects (id, destination x, y, members, extent, box); obstacles
+        # (see _make_plan); per holder its command index and the carried-list slot of its
+        # object, or -1 if that object is not carried (the holder then stands still).
         self._carried: list[tuple[int, float, float, tuple[Member, ...], float, Box]] = []
         self._biggest = 0.0  # radius of the largest obstacle disc
-        self._obstacles: list[tuple[int, float]] = []
-        self._holding: list[tuple[int, int]] = []
+        self._still: list[Disc] = []
+        self._still_xs: list[float] = []
+        self._moving_objs: list[tuple[int, float]] = []
+        self._moving_holders: list[tuple[int, int]] = []
         self._holder_rows: list[tuple[int, int]] = []
         none = np.zeros(0, dtype=np.intp)
         self._hx, self._hslot = none, none
@@ -183,10 +184,21 @@ class Carrying:
         self._carried = [(j, dst[j][0], dst[j][1], tuple(members[j]), *_reach(members[j]))
                          for j in carried]  # fmt: skip
         self._steering.forget_all_but(carried)
-        self._obstacles = [(j, radius[j]) for j, s in enumerate(status) if s != DELIVERED]
-        self._holding = [(i, j) for i, j in enumerate(held) if j >= 0]
-        self._biggest = max([r for _, r in self._obstacles] + [rr] * bool(self._holding) + [0.0])
-        self._holder_rows = [(2 * i, slot.get(j, -1)) for i, j in self._holding]
+        holding = [(i, j) for i, j in enumerate(held) if j >= 0]
+        # Obstacles that stand still while this plan holds: resting objects (exactly) and the
+        # robots pinned to them or to delivered ones (within the grip tolerance), where they
+        # are now; and those that move: carried objects and their holders.
+        pos, rob = self._obj_pos.tolist(), self._rob_pos.tolist()
+        still: list[Disc] = [(*pos[j], radius[j], j) for j, s in enumerate(status)
+                             if s == AT_ORIGIN]  # fmt: skip
+        still += [(*rob[i], rr, j) for i, j in holding if j not in slot]
+        still.sort()
+        self._still, self._still_xs = still, [d[0] for d in still]
+        self._moving_objs = [(j, radius[j]) for j in carried]
+        self._moving_holders = [(i, j) for i, j in holding if j in slot]
+        live = [r for j, r in enumerate(radius) if status[j] != DELIVERED]
+        self._biggest = max([*live, rr] if holding else [*live, 0.0])
+        self._holder_rows = [(2 * i, slot.get(j, -1)) for i, j in holding]
         self._hx = np.array([c for c, _ in self._holder_rows], dtype=np.intp)
         self._hslot = np.array([s for _, s in self._holder_rows], dtype=np.intp)
         self._plan_ok = True
@@ -211,12 +223,14 @@ class Carrying:
             pos = self._obj_pos.tolist()
             rob = self._rob_pos.tolist()
             rr = self.params.robot_radius
-            discs: list[Disc] = [(pos[j][0], pos[j][1], r, j) for j, r in self._obstacles]
-            discs += [(rob[i][0], rob[i][1], rr, j) for i, j in self._holding]
-            discs.sort()
-            groups: list[Group] = [(j, pos[j][0], pos[j][1], gx, gy, mem, ext, box)
+            moving_discs: list[Disc] = [(*pos[j], r, j) for j, r in self._moving_objs]
+            moving_discs += [(*rob[i], rr, j) for i, j in self._moving_holders]
+            moving_discs.sort()
+            groups: list[Group] = [(j, *pos[j], gx, gy, mem, ext, box)
                                    for j, gx, gy, mem, ext, box in self._carried]  # fmt: skip
-            vel = self._steering.steer(groups, discs, self._biggest)
+            vel = self._steering.steer(
+                groups, self._still, self._still_xs, moving_discs, self._biggest
+            )
             for (j, *_), (vx, vy) in zip(self._carried, vel, strict=True):
                 c = base + 2 * j
                 cmd[c], cmd[c + 1] = vx, vy

@@ -78,12 +78,18 @@ class GroupSteering:
             del self._tracks[j]
 
     def steer(
-        self, groups: Sequence[Group], discs: Sequence[Disc], biggest: float
+        self,
+        groups: Sequence[Group],
+        still: Sequence[Disc],
+        still_xs: Sequence[float],
+        moving: Sequence[Disc],
+        biggest: float,
     ) -> list[tuple[float, float]]:
-        """Velocities of ``groups``. ``discs``: every obstacle, sorted, of radius at most
-        ``biggest``; a group ignores those it owns (its own object and holders)."""
+        """Velocities of ``groups``. Obstacles are ``still`` (sorted, with their x in
+        ``still_xs``) and ``moving`` (sorted), of radius at most ``biggest``; a group ignores
+        those it owns (its own object and holders)."""
         p = self.params
-        xs = [d[0] for d in discs]
+        moving_xs = [d[0] for d in moving]
         margin = biggest + CLEARANCE + 2 * p.carry_speed * p.dt
         watch = _watch(p)
         w, h = p.area_width, p.area_height
@@ -94,8 +100,13 @@ class GroupSteering:
             # Obstacles near enough to matter this tick: within two strides plus the clearance
             # of some member, by x first (a strip of the sorted discs), then exactly.
             lim = g[6] + margin
+            lo, hi = x - lim, x + lim
             near = [
-                d for d in discs[bisect_left(xs, x - lim) : bisect_right(xs, x + lim)]
+                d for d in still[bisect_left(still_xs, lo) : bisect_right(still_xs, hi)]
+                if hypot(d[0] - x, d[1] - y) < lim
+            ]  # fmt: skip
+            near += [
+                d for d in moving[bisect_left(moving_xs, lo) : bisect_right(moving_xs, hi)]
                 if d[3] != j and hypot(d[0] - x, d[1] - y) < lim
             ]  # fmt: skip
             walls = min(x - box[0], y - box[1], w - x - box[2], h - y - box[3]) < watch
