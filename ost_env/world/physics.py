@@ -303,7 +303,8 @@ class World:
         return gap <= self.params.grasp_margin
 
     def grasp(self, robot: int, obj: int) -> None:
-        """Attach ``robot`` to ``obj`` at its present offset; ValueError if not allowed."""
+        """Pin ``robot`` to ``obj`` at its present offset (a pivot joint: it keeps that place while
+        the object rests or is carried); ValueError if not allowed."""
         i, j = self._robot_id(robot), self._obj_id(obj)
         if self._held[i] >= 0:
             raise ValueError(f"robot {i} already holds object {int(self._held[i])}")

@@ -226,3 +226,16 @@ def test_no_object_rests_where_another_must_be_delivered(depots: bool) -> None:
                 if i != k:
                     need = p.object_radius(a.n_required) + p.object_radius(b.n_required) + gap
                     assert math.dist(a.destination, b.location) >= need
+
+
+def test_a_group_walks_out_of_a_dead_end() -> None:
+    # Three resting objects form a U open toward the group, the destination behind it: the
+    # straight way leads into the pocket, and only following its boundary leads out and round.
+    u = [((9.0, 10.0), 3), ((8.3, 11.2), 3), ((8.3, 8.8), 3), ((7.4, 11.6), 2), ((7.4, 8.4), 2)]
+    others = [ObjectSpec(loc, (1.0, 1.0), n) for loc, n in u]
+    w, check = _scene((5.0, 10.0), (13.0, 10.0), 1, [180.0], others)
+    t = _carry(w, check, 1500)
+    assert t > 0, "the group never got out of the pocket"
+    for k, (loc, _) in enumerate(u):
+        np.testing.assert_array_equal(w.object_positions[k + 1], loc)
+    _clean(check)
