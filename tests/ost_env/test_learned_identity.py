@@ -3,6 +3,8 @@ script's choice plays exactly the all-scripted episode, for every module and bot
 
 from __future__ import annotations
 
+import functools
+
 import pytest
 from learned import play, scripted_policy
 
@@ -29,11 +31,18 @@ LEARNED = [
 ]
 
 
-def check_identity(config: dict, seeds: range, learned: tuple[str, ...], mode: str) -> None:
-    base = ost_v0.parallel_env(**config, record_trace=True)
+@functools.cache
+def scripted_run(name: str, seed: int) -> tuple[dict, list]:
+    base = ost_v0.parallel_env(**CONFIGS[name], record_trace=True)
+    run = play(base, seed)
+    return run, base.trace()[1:]
+
+
+def check_identity(name: str, seeds: range, learned: tuple[str, ...], mode: str) -> None:
+    config = CONFIGS[name]
     env = ost_v0.parallel_env(**config, record_trace=True, learned_modules=learned, step_mode=mode)
     for seed in seeds:
-        scripted = play(base, seed)
+        scripted, trace = scripted_run(name, seed)
         learned_run = play(env, seed, scripted_policy)
         assert learned_run["decisions"] > 0, "nothing was decided: the test proves nothing"
         record = dict(learned_run["record"])
@@ -41,7 +50,7 @@ def check_identity(config: dict, seeds: range, learned: tuple[str, ...], mode: s
         for key in ("config_digest", "learned_modules", "step_mode"):
             record.pop(key), expected.pop(key)
         assert record == expected
-        assert base.trace()[1:] == env.trace()[1:]  # [0]: the header, with the config
+        assert trace == env.trace()[1:]  # [0]: the header, with the config
         for tick, where in learned_run["positions"].items():
             assert where == scripted["positions"][tick], f"seed {seed}: tick {tick} differs"
         if mode == "decision":
@@ -62,12 +71,12 @@ def check_identity(config: dict, seeds: range, learned: tuple[str, ...], mode: s
     ],
 )
 def test_scripted_answers_reproduce_the_scripted_episode(name, learned, mode):
-    check_identity(CONFIGS[name], range(1), learned, mode)
+    check_identity(name, range(1), learned, mode)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", CONFIGS)
 @pytest.mark.parametrize("learned", LEARNED, ids="+".join)
 def test_scripted_answers_reproduce_the_scripted_episode_on_twenty_seeds(name, learned):
-    check_identity(CONFIGS[name], range(20), learned, "decision")
-    check_identity(CONFIGS[name], range(20, 23), learned, "tick")
+    check_identity(name, range(20), learned, "decision")
+    check_identity(name, range(20, 23), learned, "tick")

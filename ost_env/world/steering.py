@@ -1,0 +1,213 @@
+"""Steering of carried groups: where an object carried to its destination goes next.
+
+A carried object and its holders form one rigid group that only translates (pivot joints in the
+pymunk space, no rotation), so its free placements are those of one point, the object's centre,
+among discs: member i (offset o_i from the centre, radius r_i) clears an obstacle disc (c, R)
+iff the centre stays out of the disc at c - o_i of radius r_i + R, and clears the walls iff the
+centre stays inside the area shrunk by the member's extent. The group steers that point with a
+boundary-following rule (Lumelsky's Bug family), which cannot wedge in the notch between an
+object and one of its holders the way a straight push or a potential field does:
+
+- **go**: a stride of ``carry_speed * dt`` straight at the destination (the last one shortened
+  to land on it), while that stride is *allowed*;
+- **follow**: once blocked, remember the distance to the destination and walk along the
+  blocking boundary, keeping it on the right: each tick try headings from 90 degrees right of
+  the last one, turning left in steps of :data:`TURN`, and take the first allowed stride;
+- go again once the straight stride is allowed and the group is at least a stride closer to its
+  destination than where it was blocked, or when nothing is near any more.
+
+A stride is allowed if it leaves every member at least :data:`CLEARANCE` from every obstacle
+and wall, or at least does not bring it closer to one it is already nearer than that to (so a
+group can slide along, or back away from, what it touches). Obstacles are the other
+non-delivered objects and every robot that holds an object (a holder of a resting object is
+pinned there; one of a carried group moves with it). Free robots are none: the group's contacts
+push them aside and they steer clear of it themselves. If no heading is allowed the group
+waits. Everything runs on Python floats in a fixed order: deterministic, one implementation for
+every size.
+"""
+
+from __future__ import annotations
+
+import math
+from bisect import bisect_left, bisect_right
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from ost_env.world.params import PhysicsParams
+
+__all__ = ["CLEARANCE", "TURN", "Box", "Disc", "Group", "GroupSteering", "Member"]
+
+CLEARANCE = 0.05
+"""Gap (m) a group keeps from obstacles and walls where it can."""
+TURN = math.pi / 18
+"""Heading step (10 degrees) of the boundary-following search."""
+_HEADINGS = 36  # a whole turn of TURN steps
+
+
+@dataclass
+class _Track:
+    """Per carried object: following a boundary or not, and since how far from the goal."""
+
+    following: bool = False
+    hit: float = math.inf  # distance to the destination where the group was blocked
+    heading: float = 0.0
+
+
+Member = tuple[float, float, float]
+"""A group member: offset x, y from the object's centre, radius."""
+Box = tuple[float, float, float, float]
+"""How far a group reaches from its centre to the left, bottom, right and top."""
+Group = tuple[int, float, float, float, float, tuple[Member, ...], float, Box]
+"""A carried group: object id, centre x, y, destination x, y, members (the object first), its
+extent (the largest member distance plus radius from the centre) and its box."""
+Disc = tuple[float, float, float, int]
+"""An obstacle: centre x, y, radius, and the object it is or whose holder it is."""
+
+
+class GroupSteering:
+    """The velocity of each carried group, with its boundary-following memory."""
+
+    def __init__(self, params: PhysicsParams) -> None:
+        self.params = params
+        self._tracks: dict[int, _Track] = {}
+
+    def forget_all_but(self, carried: Sequence[int]) -> None:
+        """Drop the memory of groups no longer carried (a new carry starts afresh)."""
+        keep = set(carried)
+        for j in [j for j in self._tracks if j not in keep]:
+            del self._tracks[j]
+
+    def steer(
+        self,
+        groups: Sequence[Group],
+        still: Sequence[Disc],
+        still_xs: Sequence[float],
+        moving: Sequence[Disc],
+        biggest: float,
+    ) -> list[tuple[float, float]]:
+        """Velocities of ``groups``. Obstacles are ``still`` (sorted, with their x in
+        ``still_xs``) and ``moving`` (sorted), of radius at most ``biggest``; a group ignores
+        those it owns (its own object and holders)."""
+        p = self.params
+        moving_xs = [d[0] for d in moving]
+        margin = biggest + CLEARANCE + 2 * p.carry_speed * p.dt
+        watch = _watch(p)
+        w, h = p.area_width, p.area_height
+        hypot = math.hypot
+        out: list[tuple[float, float]] = []
+        for g in groups:
+            j, x, y, box = g[0], g[1], g[2], g[7]
+            # Obstacles near enough to matter this tick: within two strides plus the clearance
+            # of some member, by x first (a strip of the sorted discs), then exactly.
+            lim = g[6] + margin
+            lo, hi = x - lim, x + lim
+            near = [
+                d for d in still[bisect_left(still_xs, lo) : bisect_right(still_xs, hi)]
+                if hypot(d[0] - x, d[1] - y) < lim
+            ]  # fmt: skip
+            near += [
+                d for d in moving[bisect_left(moving_xs, lo) : bisect_right(moving_xs, hi)]
+                if d[3] != j and hypot(d[0] - x, d[1] - y) < lim
+            ]  # fmt: skip
+            walls = min(x - box[0], y - box[1], w - x - box[2], h - y - box[3]) < watch
+            track = self._tracks.get(j)
+            if track is None:
+                track = self._tracks[j] = _Track()
+            out.append(self._one(g, near, walls, track))
+        return out
+
+    def _one(self, g: Group, near: list[Disc], walls: bool, track: _Track) -> tuple[float, float]:
+        p = self.params
+        dt = p.dt
+        tx, ty = g[3] - g[1], g[4] - g[2]
+        dist = math.hypot(tx, ty)
+        if dist <= 0.0:
+            return 0.0, 0.0
+        stride = p.carry_speed * dt
+        # Shorten the last stride to land on the destination: never overshoot it.
+        step = dist if dist < stride else stride
+        ux, uy = tx / dist, ty / dist
+        goal_heading = math.atan2(uy, ux)
+        if not near and not walls:
+            # Nothing within reach of a stride: every stride is allowed and nothing is near.
+            track.following, track.heading = False, goal_heading
+            return ux * step / dt, uy * step / dt
+        gaps = _Gaps(g, near, walls, p)
+        direct = gaps.allowed(ux * step, uy * step)
+        if track.following and (
+            not gaps.anything_near() or (direct and dist <= track.hit - stride)
+        ):
+            track.following = False
+        if not track.following:
+            if direct:
+                track.heading = goal_heading
+                return ux * step / dt, uy * step / dt
+            # Blocked: turn left from the goal's heading, which puts the obstacle on the right.
+            track.following, track.hit = True, dist
+            start = goal_heading
+        else:
+            # Keep the boundary on the right: look from straight right, then turn left.
+            start = track.heading - math.pi / 2
+        for k in range(_HEADINGS):
+            a = start + k * TURN
+            vx, vy = math.cos(a) * stride, math.sin(a) * stride
+            if gaps.allowed(vx, vy):
+                track.heading = math.remainder(a, 2 * math.pi)
+                return vx / dt, vy / dt
+        return 0.0, 0.0
+
+
+class _Gaps:
+    """Member-to-obstacle and member-to-wall gaps of one group, and the stride test.
+
+    Only gaps below ``CLEARANCE + stride`` (and ``2 * CLEARANCE``, what "near" means) are kept:
+    a wider one can neither fall below the clearance in one stride nor count as near, so
+    dropping it changes no answer.
+    """
+
+    def __init__(self, g: Group, near: list[Disc], walls: bool, p: PhysicsParams) -> None:
+        watch = _watch(p)
+        # Per pair: member centre x, y minus obstacle centre x, y; touching distance; gap.
+        pairs: list[tuple[float, float, float, float]] = []
+        # Per wall and member: axis (0 x, 1 y), sign of the gap's change with that coordinate,
+        # and the gap.
+        sides: list[tuple[int, float, float]] = []
+        hypot = math.hypot
+        x, y = g[1], g[2]
+        for ox, oy, r in g[5]:
+            mx, my = x + ox, y + oy
+            for cx, cy, cr, _ in near:
+                touch = r + cr
+                gap = hypot(mx - cx, my - cy) - touch
+                if gap < watch:
+                    pairs.append((mx - cx, my - cy, touch, gap))
+            if not walls:
+                continue  # the whole group's box is clear of the walls
+            for axis, sign, gap in ((0, 1.0, mx - r), (1, 1.0, my - r),
+                                    (0, -1.0, p.area_width - r - mx),
+                                    (1, -1.0, p.area_height - r - my)):  # fmt: skip
+                if gap < watch:
+                    sides.append((axis, sign, gap))
+        self._pairs, self._walls = pairs, sides
+
+    def anything_near(self) -> bool:
+        near = 2 * CLEARANCE
+        return any(gap < near for *_, gap in self._pairs) or any(
+            gap < near for *_, gap in self._walls
+        )
+
+    def allowed(self, dx: float, dy: float) -> bool:
+        for rx, ry, touch, gap in self._pairs:
+            new = math.hypot(rx + dx, ry + dy) - touch
+            if new < CLEARANCE and new < gap:
+                return False
+        for axis, sign, gap in self._walls:
+            new = gap + sign * (dy if axis else dx)
+            if new < CLEARANCE and new < gap:
+                return False
+        return True
+
+
+def _watch(p: PhysicsParams) -> float:
+    """Gaps at or above this can neither fall below the clearance in one stride nor be near."""
+    return max(CLEARANCE + p.carry_speed * p.dt, 2 * CLEARANCE)
