@@ -110,6 +110,32 @@ class PhysicsParams:
         return self.speed * self.dt
 
     @property
+    def impact_overlap(self) -> float:
+        """Largest overlap two colliding bodies may reach (m): the solver integrates positions
+        before it resolves contacts, so bodies closing at up to ``2 * speed`` (two robots
+        head-on) overlap by at most one substep of that closing before they are pushed apart."""
+        return 2.0 * self.speed * self.substep_dt
+
+    @property
+    def grip_tolerance(self) -> float:
+        """How far a holder may stray from its place around a carried object (m): one substep
+        of carrying, the most a contact displaces it before its grip joint pulls it back."""
+        return self.carry_speed * self.substep_dt
+
+    @property
+    def speed_tolerance(self) -> float:
+        """Share by which a free robot's displacement in one tick may exceed ``speed * dt``: the
+        solver's overlap correction adds at most ``impact_overlap``, ``2 / substeps`` of it."""
+        return self.impact_overlap / self.step_length
+
+    @property
+    def carry_speed_tolerance(self) -> float:
+        """Share by which a carried group's displacement in one tick may exceed ``carry_speed *
+        dt``: the group outweighs every robot, so only its own overlap with what cannot yield
+        (one substep of carrying, ``1 / substeps`` of it) is corrected by moving it."""
+        return 1.0 / self.substeps
+
+    @property
     def diagonal(self) -> float:
         """Length of the area's diagonal (m): the largest possible distance inside it."""
         return math.hypot(self.area_width, self.area_height)
