@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ost_env.capabilities.navigation import approach_point, navigate
+from ost_env.modules.approach import Approach
 from ost_env.modules.behaviour import COMMITTED, Behaviour
 from ost_env.modules.search import REACHED, SearchModule
 from ost_env.world.physics import DELIVERED, World
@@ -30,6 +31,7 @@ class MotionModule:
         self._places: dict[int, tuple[int, int, tuple[float, float]]] = {}
         self._ready: dict[int, bool] = {}
         self._by_object: dict[int, list[int]] = {}
+        self.approach = Approach(world)  # places of groups (n >= 2), re-chosen without headway
 
     # -- behaviour -------------------------------------------------------------------------
     def grasp(self, agents: Sequence[Agent], behaviours: Sequence[Behaviour]) -> None:
@@ -91,6 +93,8 @@ class MotionModule:
         return False
 
     def _place(self, robot: int, obj: int, slot: int, n_slots: int) -> tuple[float, float]:
+        if n_slots >= 2:  # a group's places are chosen by what is reachable (approach.py)
+            return self.approach.goal(robot, obj, n_slots)
         cached = self._places.get(robot)
         if cached is not None and cached[0] == obj and cached[1] == slot:
             return cached[2]
@@ -109,6 +113,7 @@ class MotionModule:
     def forget(self, robot: int) -> None:
         self.intent[robot] = -1
         self._places.pop(robot, None)
+        self.approach.release(robot)
 
     # -- conditions ------------------------------------------------------------------------
     def new_tick(self, agents: Sequence[Agent]) -> None:
@@ -120,6 +125,7 @@ class MotionModule:
             if job is not None:
                 by_object.setdefault(job.object_id, []).append(robot)
         self._by_object = by_object
+        self.approach.prune(by_object)
 
     def state_changed(self) -> None:
         """A robot changed state: group verdicts of this tick must be recomputed."""
@@ -154,6 +160,10 @@ class MotionModule:
     def at(self, robot: int, point: NDArray[np.float64]) -> bool:
         p = self.world.robot_positions[robot]
         return bool((p[0] - point[0]) ** 2 + (p[1] - point[1]) ** 2 <= REACHED * REACHED)
+
+    def approach_failed(self, robot: int) -> bool:
+        """C-approach-failed: the robot found no reachable place at its object (approach.py)."""
+        return bool(self.approach.failed[robot])
 
     def delivered(self, agent: Agent) -> bool:
         job = agent.memory.job

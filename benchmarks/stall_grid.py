@@ -1,0 +1,98 @@
+"""Stress grid for issue 8 item 1: scripted episodes (all actions 0, script hcp) over scenes that
+include n_max = N up to 8, counted by the stall detector and the deadlock oracle.
+
+Run: ``python -m benchmarks.stall_grid [--seeds K] [--processes P] [--out FILE]``. Each scene
+runs seeds 0..K-1; the figures (episodes, completed, stalls, stalled ticks, deadlocks entered /
+resolved / unresolved, and the stalled episodes' seeds) are printed as JSON and, with ``--out``,
+written atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Iterable
+from multiprocessing import Pool
+from typing import Any
+
+from ost_env import ost_v0
+from ost_env.atomic import write_with
+
+SCENES: dict[str, dict[str, Any]] = {
+    "default N=4 M=8 n_max=3": {},
+    **{f"N={n} M=8 n_max={n}": {"n_robots": n, "n_max": n} for n in range(2, 9)},
+}
+"""Name -> config overrides of each scene of the grid."""
+
+
+def episode(job: tuple[str, int]) -> dict[str, Any]:
+    """One scripted episode of scene ``job[0]`` with seed ``job[1]``: its record's counts."""
+    name, seed = job
+    env = ost_v0.parallel_env(**SCENES[name])
+    env.reset(seed=seed)
+    infos: dict[str, Any] = {}
+    while env.agents:
+        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
+    record = infos["robot_0"]["episode"]
+    keys = (
+        "completed",
+        "ticks",
+        "stalls",
+        "stalled_ticks",
+        "deadlocks_entered",
+        "deadlocks_resolved",
+        "deadlocks_unresolved",
+    )
+    return {"scene": name, "seed": seed, **{k: record[k] for k in keys}}
+
+
+def summarise(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
+    """Per scene and in total: episodes, completed, stalls, stalled ticks, deadlocks."""
+    out: dict[str, dict[str, Any]] = {}
+    for row in rows:
+        for key in (row["scene"], "total"):
+            s = out.setdefault(
+                key,
+                {
+                    "episodes": 0,
+                    "completed": 0,
+                    "stalls": 0,
+                    "stalled_ticks": 0,
+                    "deadlocks_entered": 0,
+                    "deadlocks_resolved": 0,
+                    "deadlocks_unresolved": 0,
+                    "stalled_seeds": [],
+                },
+            )
+            s["episodes"] += 1
+            s["completed"] += int(row["completed"])
+            for k in ("stalls", "stalled_ticks", "deadlocks_entered", "deadlocks_resolved"):
+                s[k] += row[k]
+            s["deadlocks_unresolved"] += row["deadlocks_unresolved"]
+            if row["stalls"] and key != "total":
+                s["stalled_seeds"].append(row["seed"])
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--seeds", type=int, default=125, help="seeds per scene (8 scenes)")
+    parser.add_argument("--processes", type=int, default=2)
+    parser.add_argument("--out", default=None, help="write the summary JSON here")
+    args = parser.parse_args(argv)
+    if args.seeds < 1 or args.processes < 1:
+        parser.error("--seeds and --processes must be >= 1")
+    jobs = [(name, seed) for name in SCENES for seed in range(args.seeds)]
+    with Pool(args.processes) as pool:
+        rows = pool.map(episode, jobs, chunksize=4)
+    summary = summarise(rows)
+    text = json.dumps(summary, indent=1)
+    print(text)
+    if args.out:
+        write_with(args.out, lambda f: f.write(text.encode()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,204 @@
+"""Places around an object for a group, chosen by what is reachable, and the approach to them.
+
+An object needing n >= 2 robots has n evenly spread places (slots) on a ring a little off its
+rim. Which robot takes which slot is decided here, not by the protocol's slot numbers:
+
+- **The ring's orientation** is fixed the first time a robot needs a place at the object: the
+  bearing of that robot (usually the owner, which found it), turned by a fraction of one slot
+  spacing so that as few slots as possible lie where a robot cannot stand (inside another
+  object, or against a wall).
+- **A robot's slot** is the free one (claimed by no other robot committed to the object now)
+  nearest its own bearing from the object, so robots take the side they come from and do not
+  cross in front of each other; slots where a robot cannot stand come last.
+- **Going round**: a robot near the object whose slot is on another side does not head for it
+  straight (navigation never repels a robot from its own goal object, so it would press into
+  it): it follows an orbit outside the robots already standing at their places, a bounded arc
+  at a time, then goes in radially.
+- **No headway**: a robot whose distance to its place has not improved by
+  :data:`HEADWAY_EPS` for :data:`PATIENCE` ticks gives its slot up and takes the nearest free
+  slot it has not tried. After :data:`MAX_REPICKS` such changes without arriving, its approach
+  has *failed*: the motion module raises ``C-approach-failed`` for it (the scripts' rule X13:
+  a helper withdraws).
+
+Everything here is a function of positions and robot indices: no randomness, deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ost_env.world.physics import DELIVERED, World
+
+__all__ = ["HEADWAY_EPS", "MAX_REPICKS", "PATIENCE", "Approach"]
+
+PATIENCE = 120
+"""Ticks without headway before a robot gives up its slot (12 s at the default tick, in which a
+free robot covers 12 m): well past a pause while another robot passes, and several times below
+the stall detector's threshold, so a wedged approach is undone before it counts as a stall."""
+
+HEADWAY_EPS = 0.02
+"""Metres a robot must gain on its best distance to its place to count as headway."""
+
+MAX_REPICKS = 2
+"""Slot changes without arriving after which an approach has failed."""
+
+ORBIT_CLEARANCE = 0.1
+"""Extra gap (m) between the orbit and the robots standing at their places."""
+
+ARC = math.radians(50.0)
+"""The largest arc of the orbit a robot aims along at a time."""
+
+ALIGNED = math.radians(30.0)
+"""A robot within this angle of its slot's bearing goes in straight."""
+
+
+def _wrap(angle: float) -> float:
+    """The angle in (-pi, pi]."""
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+class Approach:
+    """Slot claims, ring orientations and headway of every robot; see the module docstring."""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        n = world.n_robots
+        self._base: dict[int, float] = {}  # object -> ring orientation (radians)
+        self._claims: dict[int, dict[int, int]] = {}  # object -> robot -> slot
+        self._tried: dict[int, set[int]] = {}  # robot -> slots it gave up at its object
+        self._of: dict[int, int] = {}  # robot -> the object of its claim
+        self._best = np.full(n, math.inf)
+        self._since = np.zeros(n, dtype=np.int64)
+        self._repicks = np.zeros(n, dtype=np.int64)
+        self.failed = np.zeros(n, dtype=bool)
+
+    # -- claims ----------------------------------------------------------------------------
+    def release(self, robot: int) -> None:
+        """The robot no longer approaches its object: free its slot and its history."""
+        obj = self._of.pop(robot, None)
+        if obj is not None:
+            claims = self._claims.get(obj)
+            if claims is not None:
+                claims.pop(robot, None)
+                if not claims:
+                    del self._claims[obj]
+        self._tried.pop(robot, None)
+        self._best[robot] = math.inf
+        self._since[robot] = 0
+        self._repicks[robot] = 0
+        self.failed[robot] = False
+
+    def prune(self, members: dict[int, list[int]]) -> None:
+        """Free the claims of robots whose job is no longer the claimed object."""
+        for robot, obj in list(self._of.items()):
+            if robot not in members.get(obj, ()):
+                self.release(robot)
+
+    # -- places ----------------------------------------------------------------------------
+    def goal(self, robot: int, obj: int, n_slots: int) -> tuple[float, float]:
+        """Where ``robot`` should head this tick to reach a place at ``obj`` (n_slots >= 2)."""
+        if self._of.get(robot) != obj:
+            self.release(robot)
+        world = self.world
+        pos = world.robot_positions[robot]
+        px, py = float(pos[0]), float(pos[1])
+        centre = world.object_positions[obj]
+        ox, oy = float(centre[0]), float(centre[1])
+        r = world.params.robot_radius
+        ring = float(world.object_radii[obj]) + r + 0.05
+        bearing = math.atan2(py - oy, px - ox)
+        if obj not in self._base:
+            self._base[obj] = self._orient(obj, bearing, ring, n_slots)
+        slot = self._claims.get(obj, {}).get(robot)
+        if slot is None:
+            slot = self._pick(robot, obj, bearing, ring, n_slots)
+        angle = self._base[obj] + 2.0 * math.pi * slot / n_slots
+        tx, ty = ox + ring * math.cos(angle), oy + ring * math.sin(angle)
+        self._headway(robot, obj, bearing, ring, n_slots, math.hypot(tx - px, ty - py))
+        orbit = ring + 2.0 * r + ORBIT_CLEARANCE
+        off = _wrap(angle - bearing)
+        if abs(off) <= ALIGNED or math.hypot(px - ox, py - oy) > orbit + 1.0:
+            return tx, ty
+        # Round the object outside the robots at their places, a bounded arc at a time.
+        step = math.copysign(min(abs(off), ARC), off)
+        wx, wy = ox + orbit * math.cos(bearing + step), oy + orbit * math.sin(bearing + step)
+        p = world.params
+        return min(max(wx, r), p.area_width - r), min(max(wy, r), p.area_height - r)
+
+    def _headway(
+        self, robot: int, obj: int, bearing: float, ring: float, n_slots: int, dist: float
+    ) -> None:
+        if self.world.can_grasp(robot, obj):
+            self._since[robot] = 0
+            return
+        if dist < self._best[robot] - HEADWAY_EPS:
+            self._best[robot] = dist
+            self._since[robot] = 0
+            return
+        self._since[robot] += 1
+        if self._since[robot] < PATIENCE:
+            return
+        if self._repicks[robot] >= MAX_REPICKS:
+            self.failed[robot] = True
+            return
+        # Give the slot up and take the nearest free one not tried yet.
+        self._repicks[robot] += 1
+        claims = self._claims[obj]
+        self._tried.setdefault(robot, set()).add(claims.pop(robot))
+        self._pick(robot, obj, bearing, ring, n_slots)
+        self._best[robot] = math.inf
+        self._since[robot] = 0
+
+    def _pick(self, robot: int, obj: int, bearing: float, ring: float, n_slots: int) -> int:
+        claims = self._claims.setdefault(obj, {})
+        taken = set(claims.values())
+        tried = self._tried.get(robot, set())
+        base = self._base[obj]
+        best: tuple[int, float, int] | None = None
+        for k in range(n_slots):
+            if k in taken:
+                continue
+            angle = base + 2.0 * math.pi * k / n_slots
+            # Standable, untried slots first, then by angle from the robot's side.
+            order = 2 * self._blocked(obj, angle, ring) + (k in tried)
+            cost = (order, abs(_wrap(angle - bearing)), k)
+            if best is None or cost < best:
+                best = cost
+        if best is not None:
+            slot = best[2]
+        else:  # more robots than slots (an extra helper): share the slot on its side
+            slot = round(_wrap(bearing - base) * n_slots / (2.0 * math.pi)) % n_slots
+        claims[robot] = slot
+        self._of[robot] = obj
+        return slot
+
+    def _orient(self, obj: int, bearing: float, ring: float, n_slots: int) -> float:
+        """The ring orientation nearest ``bearing`` with the fewest slots nobody can stand at."""
+        spacing = 2.0 * math.pi / n_slots
+        best = (n_slots + 1, 0.0, bearing)
+        for k in (0, 1, -1, 2, -2, 3, -3):
+            base = bearing + k * spacing / 8.0
+            blocked = sum(self._blocked(obj, base + i * spacing, ring) for i in range(n_slots))
+            cand = (blocked, abs(k), base)
+            if cand[:2] < best[:2]:
+                best = cand
+        return best[2]
+
+    def _blocked(self, obj: int, angle: float, ring: float) -> int:
+        """1 if a robot at this place would overlap a wall or another object, else 0."""
+        world = self.world
+        p = world.params
+        r = p.robot_radius
+        ox, oy = (float(v) for v in world.object_positions[obj])
+        x, y = ox + ring * math.cos(angle), oy + ring * math.sin(angle)
+        if not (r <= x <= p.area_width - r and r <= y <= p.area_height - r):
+            return 1
+        pos, rad, status = world.object_positions, world.object_radii, world.object_status
+        for j in range(len(pos)):
+            if j == obj or status[j] == DELIVERED:
+                continue
+            if math.hypot(x - pos[j, 0], y - pos[j, 1]) < rad[j] + r:
+                return 1
+        return 0
