@@ -26,6 +26,7 @@ CONDITIONS = tuple(
         "partners-arrived",
         "group-complete",
         "delivered",
+        "approach-failed",
         "wait-timeout",
         "blocked-timeout",
     )
@@ -55,6 +56,7 @@ def condition_table(
         "partners-arrived": group,
         "group-complete": group,
         "delivered": lambda r, a: motion.delivered(a),
+        "approach-failed": lambda r, a: motion.approach_failed(r),
         "wait-timeout": lambda r, a: coop.elapsed(a, clock()) >= coop.wait_ticks,
         "blocked-timeout": lambda r, a: coop.elapsed(a, clock()) >= coop.blocked_ticks,
     }

@@ -65,12 +65,39 @@ def _release(agent: Agent, host: Host, message: Message | None) -> None:
     memory.partners.clear()
 
 
+def _withdraw(agent: Agent, host: Host, message: Message | None) -> None:
+    """A helper that cannot reach a place at the object tells the job's owner and drops the job
+    (ours: the scripts' C-approach-failed rules)."""
+    memory = agent.memory
+    job = memory.job
+    if job is not None and job.owner != agent.robot:
+        host.send(agent.robot, job.owner, "withdraw", job)
+    memory.job, memory.slot, memory.offered = None, 0, None
+    memory.partners.clear()
+
+
 def _enqueue(agent: Agent, host: Host, message: Message | None) -> None:
     if message is not None:
         agent.deferred.append(message)
 
 
 # -- effects of firing a rule on an event ----------------------------------------------------
+def _withdrawn(agent: Agent, host: Host, message: Message | None, job: Job | None) -> None:
+    """A withdraw from a partner of the robot's own job frees that partner's place in the group,
+    so the owner's next M-select-partner accepts a new helper for it."""
+    memory = agent.memory
+    own = memory.job
+    if (
+        message is not None
+        and message.job is not None
+        and own is not None
+        and own.owner == agent.robot
+        and message.job.object_id == own.object_id
+        and message.sender in memory.partners
+    ):
+        memory.partners.remove(message.sender)
+
+
 def _adopt_found(agent: Agent, host: Host, message: Message | None, job: Job | None) -> None:
     """A sensed object that fires a rule becomes the robot's own job."""
     memory = agent.memory
@@ -122,6 +149,7 @@ def default_catalog() -> Catalog:
             "grasp": Command(_grasp),
             "release": Command(_release),
             "enqueue help": Command(_enqueue, defers=True),
+            "withdraw": Command(_withdraw),
         },
         decisions=dict(DECISIONS),
         guards={"subarea-unfinished": lambda agent, host: host.subarea_unfinished(agent.robot)},
@@ -130,6 +158,7 @@ def default_catalog() -> Catalog:
             Event(EventKind.SENSED, "small-object"): _adopt_found,
             Event(EventKind.RECEIVED, "accept"): _adopt_accepted,
             Event(EventKind.RECEIVED, "reject"): _answered,
+            Event(EventKind.RECEIVED, "withdraw"): _withdrawn,
         },
         learn=_learn,
     )

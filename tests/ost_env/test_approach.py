@@ -1,0 +1,143 @@
+"""Places of a group chosen by what is reachable (ost_env.modules.approach), and the protocol's
+answer for a helper that cannot arrive (C-approach-failed, rules X13-X16)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ost_env import ost_v0
+from ost_env.config import OSTConfig
+from ost_env.modules.approach import ARC, MAX_REPICKS, PATIENCE, Approach
+from ost_env.world.generator import ObjectSpec
+from ost_env.world.physics import World
+
+CENTRE = (10.0, 10.0)
+
+
+def world(robots, objects=((CENTRE, 3),)):
+    params = OSTConfig(n_robots=max(3, len(robots)), n_max=3).physics
+    specs = [ObjectSpec(tuple(map(float, at)), (float(at[0]), 18.0), n) for at, n in objects]
+    return World(params, np.array(robots, dtype=np.float64), specs)
+
+
+def bearing(point, centre=CENTRE):
+    return math.atan2(point[1] - centre[1], point[0] - centre[0])
+
+
+def gap(a, b):
+    return abs(math.atan2(math.sin(a - b), math.cos(a - b)))
+
+
+def ring(w, obj=0):
+    return float(w.object_radii[obj]) + w.params.robot_radius + 0.05
+
+
+def test_each_robot_takes_the_free_place_on_its_own_side():
+    # Owner east of the object, helpers south-west and north-west: the ring is oriented by the
+    # owner, and each helper's place is the free slot at the least angle from its bearing.
+    w = world([(11.5, 10.0), (9.0, 8.6), (8.7, 11.0)])
+    a = Approach(w)
+    places = [a.goal(r, 0, 3) for r in range(3)]
+    taken: list[float] = []
+    for robot, place in enumerate(places):
+        assert math.hypot(place[0] - CENTRE[0], place[1] - CENTRE[1]) == pytest.approx(ring(w))
+        slots = [bearing(places[0]) + 2 * math.pi * k / 3 for k in range(3)]
+        free = [s for s in slots if all(gap(s, t) > 1e-9 for t in taken)]
+        own = bearing(w.robot_positions[robot])
+        assert gap(bearing(place), own) == pytest.approx(min(gap(s, own) for s in free))
+        taken.append(bearing(place))
+    assert gap(bearing(places[0]), 0.0) < 1e-9  # the owner's place faces where it came from
+
+
+def test_a_robot_on_the_wrong_side_goes_round_outside_the_others():
+    w = world([(10.9, 10.0), (11.8, 10.4), (9.0, 10.0)])
+    a = Approach(w)
+    a.goal(0, 0, 3)
+    a.goal(2, 0, 3)  # takes the west side's slot... robot 1 is left the other one
+    target = a.goal(1, 0, 3)
+    r = w.params.robot_radius
+    dist = math.hypot(target[0] - CENTRE[0], target[1] - CENTRE[1])
+    assert dist > ring(w) + 2 * r  # outside robots standing at their places
+    turned = gap(bearing(target), bearing(w.robot_positions[1]))
+    assert 0 < turned <= ARC + 1e-9
+
+
+def test_no_place_inside_another_object_or_a_wall():
+    # A second object right where the owner-facing ring would put a place.
+    objects = (((10.0, 10.0), 3), ((10.0, 11.3), 1))
+    w = world([(11.5, 10.2), (10.0, 8.0), (8.0, 10.0)], objects)
+    a = Approach(w)
+    r = w.params.robot_radius
+    for robot in range(3):
+        x, y = a.goal(robot, 0, 3) if robot == 0 else a.goal(robot, 0, 3)
+    for robot in range(3):
+        slot = a._claims[0][robot]
+        angle = a._base[0] + 2 * math.pi * slot / 3
+        x, y = CENTRE[0] + ring(w) * math.cos(angle), CENTRE[1] + ring(w) * math.sin(angle)
+        assert math.hypot(x - 10.0, y - 11.3) >= float(w.object_radii[1]) + r
+
+
+def test_no_headway_changes_place_then_fails():
+    w = world([(11.5, 10.0), (13.0, 13.0)])  # the robots never move: no headway at all
+    a = Approach(w)
+    a.goal(0, 0, 3)
+    seen, failed_at = [], None
+    limit = (MAX_REPICKS + 1) * (PATIENCE + 1)
+    for tick in range(limit + 1):
+        a.goal(1, 0, 3)
+        seen.append(a._claims[0][1])
+        if a.failed[1] and failed_at is None:
+            failed_at = tick
+    # PATIENCE ticks without headway per place, each place's first tick setting its best.
+    assert failed_at is not None and (MAX_REPICKS + 1) * PATIENCE <= failed_at <= limit
+    changes = [t for t in range(1, len(seen)) if seen[t] != seen[t - 1]]
+    # The first place's best is set on tick 0, every later one's on the tick after the change.
+    assert changes == [PATIENCE + i * (PATIENCE + 1) for i in range(MAX_REPICKS)]
+    assert set(seen) == {1, 2}  # the two free slots, never the owner's
+    a.release(1)
+    assert not a.failed[1] and 1 not in a._claims.get(0, {})
+
+
+def run(env, seed):
+    env.reset(seed=seed)
+    infos = {}
+    while env.agents:
+        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
+    return infos["robot_0"]["episode"]
+
+
+@pytest.mark.parametrize(("seed", "kwargs"), [(6094, {})])
+def test_wedged_helper_repros_complete_without_a_stall(seed, kwargs):
+    """Issue 8: a helper wedged short of its fixed place, the owner cycling WAITING/BLOCKED
+    until truncation (a stall of 9,261 ticks before the approach chose places)."""
+    env = ost_v0.parallel_env(**kwargs)
+    record = run(env, seed)
+    assert record["completed"] and record["stalls"] == 0
+
+
+def test_a_helper_that_cannot_arrive_withdraws_and_the_owner_asks_again():
+    env = ost_v0.parallel_env()
+    env.reset(seed=0)
+    while True:
+        env.step({a: 0 for a in env.agents})
+        helpers = [r for r, a in enumerate(env.robots) if a.state.name == "HELPING"]
+        if helpers and not env.motion.approach.failed.any():
+            helper = helpers[0]
+            job = env.robots[helper].memory.job
+            owner = env.robots[job.owner]
+            if helper in owner.memory.partners and owner.state.name == "WAITING":
+                break
+        assert env.agents, "no helper in an owner's group before the episode ended"
+    env.motion.approach.failed[helper] = True  # as after (MAX_REPICKS + 1) * PATIENCE ticks
+    env.step({a: 0 for a in env.agents})
+    agent = env.robots[helper]
+    assert agent.state.name in ("RETURNING", "I-RETURNING") and agent.memory.job is None
+    sent = [(m.kind, m.sender, m.receiver) for m in env.channel.in_flight]
+    assert ("withdraw", helper, job.owner) in sent
+    env.step({a: 0 for a in env.agents})
+    assert helper not in owner.memory.partners and owner.state.name == "WAITING"
+    assert any(m.kind == "help" and m.sender == job.owner for m in env.channel.in_flight)
+    assert not env.motion.approach.failed[helper]  # its claim was freed with its job
