@@ -2,9 +2,10 @@
 include n_max = N up to 8, counted by the stall detector and the deadlock oracle.
 
 Run: ``python -m benchmarks.stall_grid [--seeds K] [--processes P] [--out FILE]``. Each scene
-runs seeds 0..K-1; the figures (episodes, completed, stalls, stalled ticks, deadlocks entered /
-resolved / unresolved, and the stalled episodes' seeds) are printed as JSON and, with ``--out``,
-written atomically.
+runs seeds 0..K-1 (seed-major). Every episode's row goes to stderr as it ends (JSON lines;
+``--summarise FILE`` turns them into the summary of a run cut short). The summary (episodes,
+completed, stalls, stalled ticks, deadlocks entered / resolved / unresolved, the seeds that
+stalled or did not complete) is printed as JSON and, with ``--out``, written atomically.
 """
 
 from __future__ import annotations
@@ -63,6 +64,7 @@ def summarise(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
                     "deadlocks_resolved": 0,
                     "deadlocks_unresolved": 0,
                     "stalled_seeds": [],
+                    "incomplete_seeds": [],
                 },
             )
             s["episodes"] += 1
@@ -70,8 +72,11 @@ def summarise(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
             for k in ("stalls", "stalled_ticks", "deadlocks_entered", "deadlocks_resolved"):
                 s[k] += row[k]
             s["deadlocks_unresolved"] += row["deadlocks_unresolved"]
-            if row["stalls"] and key != "total":
-                s["stalled_seeds"].append(row["seed"])
+            if key != "total":
+                if row["stalls"]:
+                    s["stalled_seeds"].append(row["seed"])
+                if not row["completed"]:
+                    s["incomplete_seeds"].append(row["seed"])
     return out
 
 
@@ -80,12 +85,24 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=125, help="seeds per scene (8 scenes)")
     parser.add_argument("--processes", type=int, default=2)
     parser.add_argument("--out", default=None, help="write the summary JSON here")
+    parser.add_argument(
+        "--summarise", default=None, help="summarise the progress lines of an earlier run instead"
+    )
     args = parser.parse_args(argv)
+    if args.summarise:
+        with open(args.summarise, encoding="utf-8") as f:
+            rows = [json.loads(line) for line in f if line.startswith("{")]
+        print(json.dumps(summarise(rows), indent=1))
+        return 0
     if args.seeds < 1 or args.processes < 1:
         parser.error("--seeds and --processes must be >= 1")
-    jobs = [(name, seed) for name in SCENES for seed in range(args.seeds)]
+    # Seed-major, so that a run cut short has covered every scene alike.
+    jobs = [(name, seed) for seed in range(args.seeds) for name in SCENES]
+    rows = []
     with Pool(args.processes) as pool:
-        rows = pool.map(episode, jobs, chunksize=4)
+        for row in pool.imap_unordered(episode, jobs):
+            rows.append(row)
+            print(json.dumps(row), file=sys.stderr, flush=True)  # progress, one line an episode
     summary = summarise(rows)
     text = json.dumps(summary, indent=1)
     print(text)

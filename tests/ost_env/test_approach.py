@@ -56,7 +56,7 @@ def test_a_robot_on_the_wrong_side_goes_round_outside_the_others():
     w = world([(10.9, 10.0), (11.8, 10.4), (9.0, 10.0)])
     a = Approach(w)
     a.goal(0, 0, 3)
-    a.goal(2, 0, 3)  # takes the west side's slot... robot 1 is left the other one
+    a.goal(2, 0, 3)  # the west robot takes a west slot first; robot 1, east, gets the other
     target = a.goal(1, 0, 3)
     r = w.params.robot_radius
     dist = math.hypot(target[0] - CENTRE[0], target[1] - CENTRE[1])
@@ -66,18 +66,36 @@ def test_a_robot_on_the_wrong_side_goes_round_outside_the_others():
 
 
 def test_no_place_inside_another_object_or_a_wall():
-    # A second object right where the owner-facing ring would put a place.
+    # The owner comes from -30 degrees: a ring oriented exactly by it puts a place at 90
+    # degrees, inside a second object; the ring is turned so that no place is.
     objects = (((10.0, 10.0), 3), ((10.0, 11.3), 1))
-    w = world([(11.5, 10.2), (10.0, 8.0), (8.0, 10.0)], objects)
-    a = Approach(w)
+    owner = (10.0 + 1.5 * math.cos(-math.pi / 6), 10.0 + 1.5 * math.sin(-math.pi / 6))
+    w = world([owner, (10.0, 8.0), (8.0, 10.0)], objects)
     r = w.params.robot_radius
-    for robot in range(3):
-        x, y = a.goal(robot, 0, 3) if robot == 0 else a.goal(robot, 0, 3)
-    for robot in range(3):
-        slot = a._claims[0][robot]
-        angle = a._base[0] + 2 * math.pi * slot / 3
+    clear = float(w.object_radii[1]) + r
+
+    def inside(angle):
         x, y = CENTRE[0] + ring(w) * math.cos(angle), CENTRE[1] + ring(w) * math.sin(angle)
-        assert math.hypot(x - 10.0, y - 11.3) >= float(w.object_radii[1]) + r
+        return math.hypot(x - 10.0, y - 11.3) < clear
+
+    assert inside(-math.pi / 6 + 2 * math.pi / 3)  # the naive ring's place at 90 degrees
+    a = Approach(w)
+    for robot in range(3):
+        a.goal(robot, 0, 3)
+    assert sorted(a._claims[0].values()) == [0, 1, 2]
+    assert not any(inside(a._base[0] + 2 * math.pi * k / 3) for k in range(3))
+    # The wall: an object by the left wall, the owner coming from 60 degrees; a ring oriented
+    # exactly by it would put a place at 180 degrees, closer to the wall than a robot's radius.
+    w = world(
+        [(0.9 + 0.75, 10.0 + 1.5 * math.sin(math.pi / 3)), (2.0, 8.5), (2.0, 11.5)],
+        (((0.9, 10.0), 3),),
+    )
+    assert 0.9 - ring(w) < r
+    a = Approach(w)
+    for robot in range(3):
+        a.goal(robot, 0, 3)
+    for k in range(3):
+        assert 0.9 + ring(w) * math.cos(a._base[0] + 2 * math.pi * k / 3) >= r
 
 
 def test_no_headway_changes_place_then_fails():

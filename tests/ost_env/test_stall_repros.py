@@ -6,7 +6,6 @@ only once it outlasts the messages in flight (ost_env.oracle).
 
 from __future__ import annotations
 
-import pytest
 from scenes import twin_deadlock
 
 from ost_env import ost_v0
@@ -21,17 +20,17 @@ def run(env, seed):
     return infos["robot_0"]["episode"]
 
 
-@pytest.mark.parametrize("seed", [6094, 5260])
-def test_a_wedged_helper_is_a_stall_the_oracle_does_not_see(seed):
-    """Default scene: a helper wedged short of its place, its group counted complete; the owner
-    cycles WAITING -> BLOCKED -> WAITING until truncation. Nothing gets anywhere."""
+def test_the_wedged_helper_repro_is_no_longer_a_stall():
+    """Default scene, seed 6094: a helper wedged short of its fixed place while its group counted
+    as complete, the owner cycling WAITING -> BLOCKED -> WAITING until truncation (1 stall of
+    9,261 ticks, 1 of 8 delivered, no deadlock). Places are now chosen by what is reachable
+    (ost_env.modules.approach); seed 5260, the other repro, completes since rigid carrying."""
     env = ost_v0.parallel_env()
-    record = run(env, seed)
-    assert not record["completed"] and record["ticks"] == env.max_cycles
+    record = run(env, 6094)
+    assert record["completed"] and record["ticks"] < env.max_cycles
+    assert record["stalls"] == record["stalled_ticks"] == 0
     assert record["deadlocks_entered"] == record["deadlocks_unresolved"] == 0
-    assert record["stalls"] >= 1 and record["longest_no_progress_ticks"] >= 1000
-    assert record["stalled_ticks"] >= record["longest_no_progress_ticks"]
-    assert env.stall_detector.stalled  # still in force when the episode is truncated
+    assert not env.stall_detector.stalled
 
 
 def test_a_one_tick_verdict_with_rejects_in_flight_is_not_a_deadlock():
