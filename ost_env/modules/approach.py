@@ -14,11 +14,14 @@ rim. Which robot takes which slot is decided here, not by the protocol's slot nu
   straight (navigation never repels a robot from its own goal object, so it would press into
   it): it follows an orbit outside the robots already standing at their places, a bounded arc
   at a time, then goes in radially.
-- **No headway**: a robot whose distance to its place has not improved by
-  :data:`HEADWAY_EPS` for :data:`PATIENCE` ticks gives its slot up and takes the nearest free
-  slot it has not tried. After :data:`MAX_REPICKS` such changes without arriving, its approach
-  has *failed*: the motion module raises ``C-approach-failed`` for it (the scripts' rule X13:
-  a helper withdraws).
+- **No headway**: a robot's remaining way is the arc of the orbit still to go (in its sense
+  of going round) plus its radial distance from the ring. When it has not shrunk by
+  :data:`HEADWAY_EPS` for :data:`PATIENCE` ticks, a robot going round the short way turns to
+  go round the long way (the short way may be shut by a wall and the robots already there);
+  otherwise it gives its slot up and takes the nearest free slot it has not tried at this
+  object (remembered for the episode, so a robot that comes back tries another first). After
+  :data:`MAX_REPICKS` such changes without arriving, its approach has *failed*: the motion
+  module raises ``C-approach-failed`` for it (the scripts' rules X13, X14: a helper withdraws).
 
 Everything here is a function of positions and robot indices: no randomness, deterministic.
 """
@@ -41,8 +44,9 @@ the stall detector's threshold, so a wedged approach is undone before it counts 
 HEADWAY_EPS = 0.02
 """Metres a robot must gain on its best distance to its place to count as headway."""
 
-MAX_REPICKS = 2
-"""Slot changes without arriving after which an approach has failed."""
+MAX_REPICKS = 3
+"""Changes (of sense or of slot) without arriving after which an approach has failed: two
+slots, each both ways round, in at most 4 x PATIENCE ticks."""
 
 ORBIT_CLEARANCE = 0.1
 """Extra gap (m) between the orbit and the robots standing at their places."""
@@ -67,7 +71,8 @@ class Approach:
         n = world.n_robots
         self._base: dict[int, float] = {}  # object -> ring orientation (radians)
         self._claims: dict[int, dict[int, int]] = {}  # object -> robot -> slot
-        self._tried: dict[int, set[int]] = {}  # robot -> slots it gave up at its object
+        self._tried: dict[tuple[int, int], set[int]] = {}  # (robot, object) -> slots given up
+        self._sense = np.zeros(n, dtype=np.int64)  # 0: round the short way, +-1: that sense
         self._of: dict[int, int] = {}  # robot -> the object of its claim
         self._best = np.full(n, math.inf)
         self._since = np.zeros(n, dtype=np.int64)
@@ -84,7 +89,7 @@ class Approach:
                 claims.pop(robot, None)
                 if not claims:
                     del self._claims[obj]
-        self._tried.pop(robot, None)
+        self._sense[robot] = 0
         self._best[robot] = math.inf
         self._since[robot] = 0
         self._repicks[robot] = 0
@@ -116,25 +121,40 @@ class Approach:
             slot = self._pick(robot, obj, bearing, ring, n_slots)
         angle = self._base[obj] + 2.0 * math.pi * slot / n_slots
         tx, ty = ox + ring * math.cos(angle), oy + ring * math.sin(angle)
-        self._headway(robot, obj, bearing, ring, n_slots, math.hypot(tx - px, ty - py))
         orbit = ring + 2.0 * r + ORBIT_CLEARANCE
         off = _wrap(angle - bearing)
-        if abs(off) <= ALIGNED or math.hypot(px - ox, py - oy) > orbit + 1.0:
+        short = 1 if off >= 0 else -1
+        sense = int(self._sense[robot]) or short
+        arc = (off * sense) % (2.0 * math.pi)  # still to go round, in the robot's sense
+        radial = math.hypot(px - ox, py - oy)
+        rounding = arc > ALIGNED and radial <= orbit + 1.0
+        remaining = orbit * arc + abs(radial - ring)
+        self._headway(robot, obj, bearing, ring, n_slots, remaining, -short if rounding else 0)
+        if not rounding:
             return tx, ty
         # Round the object outside the robots at their places, a bounded arc at a time.
-        step = math.copysign(min(abs(off), ARC), off)
-        wx, wy = ox + orbit * math.cos(bearing + step), oy + orbit * math.sin(bearing + step)
+        step = bearing + sense * min(arc, ARC)
+        wx, wy = ox + orbit * math.cos(step), oy + orbit * math.sin(step)
         p = world.params
         return min(max(wx, r), p.area_width - r), min(max(wy, r), p.area_height - r)
 
     def _headway(
-        self, robot: int, obj: int, bearing: float, ring: float, n_slots: int, dist: float
+        self,
+        robot: int,
+        obj: int,
+        bearing: float,
+        ring: float,
+        n_slots: int,
+        remaining: float,
+        long_way: int,
     ) -> None:
+        """Track the remaining way; on no headway turn to ``long_way`` (the sense opposite to the
+        short way's, 0 when not going round) if not tried yet, else change slot."""
         if self.world.can_grasp(robot, obj):
             self._since[robot] = 0
             return
-        if dist < self._best[robot] - HEADWAY_EPS:
-            self._best[robot] = dist
+        if remaining < self._best[robot] - HEADWAY_EPS:
+            self._best[robot] = remaining
             self._since[robot] = 0
             return
         self._since[robot] += 1
@@ -143,10 +163,16 @@ class Approach:
         if self._repicks[robot] >= MAX_REPICKS:
             self.failed[robot] = True
             return
-        # Give the slot up and take the nearest free one not tried yet.
         self._repicks[robot] += 1
+        self._best[robot] = math.inf
+        self._since[robot] = 0
+        if self._sense[robot] == 0 and long_way:
+            self._sense[robot] = long_way
+            return
+        # Give the slot up and take the nearest free one not tried yet.
+        self._sense[robot] = 0
         claims = self._claims[obj]
-        self._tried.setdefault(robot, set()).add(claims.pop(robot))
+        self._tried.setdefault((robot, obj), set()).add(claims.pop(robot))
         self._pick(robot, obj, bearing, ring, n_slots)
         self._best[robot] = math.inf
         self._since[robot] = 0
@@ -154,7 +180,7 @@ class Approach:
     def _pick(self, robot: int, obj: int, bearing: float, ring: float, n_slots: int) -> int:
         claims = self._claims.setdefault(obj, {})
         taken = set(claims.values())
-        tried = self._tried.get(robot, set())
+        tried = self._tried.get((robot, obj), set())
         base = self._base[obj]
         best: tuple[int, float, int] | None = None
         for k in range(n_slots):

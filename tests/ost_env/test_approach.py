@@ -112,8 +112,9 @@ def test_no_headway_changes_place_then_fails():
     # PATIENCE ticks without headway per place, each place's first tick setting its best.
     assert failed_at is not None and (MAX_REPICKS + 1) * PATIENCE <= failed_at <= limit
     changes = [t for t in range(1, len(seen)) if seen[t] != seen[t - 1]]
-    # The first place's best is set on tick 0, every later one's on the tick after the change.
-    assert changes == [PATIENCE + i * (PATIENCE + 1) for i in range(MAX_REPICKS)]
+    # The first place's best is set on tick 0, every later one's on the tick after the change;
+    # once both free slots were tried, the third change keeps the nearer one.
+    assert changes == [PATIENCE, 2 * PATIENCE + 1] and a._repicks[1] == MAX_REPICKS == 3
     assert set(seen) == {1, 2}  # the two free slots, never the owner's
     a.release(1)
     assert not a.failed[1] and 1 not in a._claims.get(0, {})
@@ -159,3 +160,21 @@ def test_a_helper_that_cannot_arrive_withdraws_and_the_owner_asks_again():
     assert helper not in owner.memory.partners and owner.state.name == "WAITING"
     assert any(m.kind == "help" and m.sender == job.owner for m in env.channel.in_flight)
     assert not env.motion.approach.failed[helper]  # its claim was freed with its job
+
+
+def test_without_headway_going_round_turns_to_the_long_way_first():
+    # Robot 1 just east of the object; the owner (north) and robot 2 (south-east) have taken
+    # the places at 90 and -30 degrees, so its own is at 210: it goes round the short way
+    # (clockwise, past robot 2); with no headway it turns to the long way, same place.
+    w = world([(10.0, 11.5), (11.3, 10.0), (10.8, 9.0)])
+    a = Approach(w)
+    a.goal(0, 0, 3)
+    a.goal(2, 0, 3)
+    first = a.goal(1, 0, 3)
+    slot = a._claims[0][1]
+    for _ in range(PATIENCE):
+        a.goal(1, 0, 3)
+    turned = a.goal(1, 0, 3)
+    assert slot == 1 and a._claims[0][1] == slot  # the same place, the other way round
+    side = bearing(w.robot_positions[1])
+    assert math.sin(bearing(first) - side) * math.sin(bearing(turned) - side) < 0
