@@ -1,0 +1,73 @@
+"""The stall grid's harness: one episode's row, and the summary counted from rows."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from benchmarks import stall_grid
+
+
+def test_scenes_include_n_max_equal_to_n_up_to_8():
+    assert {(s.get("n_robots"), s.get("n_max")) for s in stall_grid.SCENES.values()} >= {
+        (n, n) for n in range(2, 9)
+    }
+
+
+def test_summary_counts_rows_per_scene_and_in_total():
+    rows = [
+        {
+            "scene": "a",
+            "seed": 0,
+            "completed": True,
+            "stalls": 0,
+            "stalled_ticks": 0,
+            "deadlocks_entered": 1,
+            "deadlocks_resolved": 1,
+            "deadlocks_unresolved": 0,
+        },
+        {
+            "scene": "a",
+            "seed": 1,
+            "completed": False,
+            "stalls": 2,
+            "stalled_ticks": 900,
+            "deadlocks_entered": 0,
+            "deadlocks_resolved": 0,
+            "deadlocks_unresolved": 0,
+        },
+        {
+            "scene": "b",
+            "seed": 0,
+            "completed": False,
+            "stalls": 0,
+            "stalled_ticks": 0,
+            "deadlocks_entered": 1,
+            "deadlocks_resolved": 0,
+            "deadlocks_unresolved": 1,
+        },
+    ]
+    s = stall_grid.summarise(rows)
+    assert s["a"]["episodes"] == 2 and s["a"]["completed"] == 1
+    assert s["a"]["stalls"] == 2 and s["a"]["stalled_ticks"] == 900
+    assert s["a"]["stalled_seeds"] == [1] and s["a"]["incomplete_seeds"] == [1]
+    assert s["b"]["deadlocks_unresolved"] == 1 and s["b"]["incomplete_seeds"] == [0]
+    assert s["total"]["episodes"] == 3 and s["total"]["deadlocks_entered"] == 2
+    assert s["total"]["stalls"] == 2 and s["total"]["completed"] == 1
+
+
+def test_an_episode_row_and_the_summary_of_progress_lines(tmp_path, capsys):
+    row = stall_grid.episode(("N=2 M=8 n_max=2", 0))
+    assert row["scene"] == "N=2 M=8 n_max=2" and row["seed"] == 0
+    assert row["completed"] and row["stalls"] == 0 and 0 < row["ticks"] < 10_000
+    log = tmp_path / "rows.jsonl"
+    log.write_text(json.dumps(row) + "\n", encoding="utf-8")
+    assert stall_grid.main(["--summarise", str(log)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["total"]["episodes"] == 1 and summary["total"]["completed"] == 1
+
+
+def test_bad_arguments_are_rejected():
+    with pytest.raises(SystemExit):
+        stall_grid.main(["--seeds", "0"])
