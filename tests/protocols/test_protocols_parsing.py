@@ -251,6 +251,10 @@ EXTRA_ROWS = {
     ("X8", "RETURNING", "C-at-resume-point", "-", "SEARCHING"),
     ("X9", "I-RETURNING", "C-at-home", "-", "IDLE"),
     ("X10", "~{WAITING, BLOCKED}", "R-reply", "S-reject", "-"),
+    ("X13", "HELPING", "C-approach-failed", "withdraw", "RETURNING"),
+    ("X14", "HELPING", "C-approach-failed", "withdraw", "I-RETURNING"),
+    ("X15", "WAITING", "R-withdraw", "S-help", "-"),
+    ("X16", "BLOCKED", "R-withdraw", "S-help", "WAITING"),
 }
 
 
@@ -262,7 +266,10 @@ def test_hcp_literal_is_the_paper_plus_the_documented_rows():
     ps = load("hcp-literal").default
     assert ps.name == "hcp-literal"
     assert _rows(ps) == PAPER_ROWS | EXTRA_ROWS
-    assert {r.label: r.guard for r in ps.rules if r.guard} == {"X6": "subarea-unfinished"}
+    assert {r.label: r.guard for r in ps.rules if r.guard} == {
+        "X6": "subarea-unfinished",
+        "X13": "subarea-unfinished",
+    }
     assert len(_by_label(ps, "H14")) == len(ALL_STATES) - 1
 
 
@@ -287,7 +294,9 @@ def test_hcp_differs_from_literal_exactly_in_h14_and_x11_x12():
 def test_hcp_no_deadlock_handling_has_no_h13_to_h19_and_no_blocked():
     ps = load("hcp-no-deadlock-handling").default
     labels = {r.label for r in ps.rules}
-    assert labels == {f"H{i}" for i in range(1, 13)} | {f"X{i}" for i in range(1, 11)}
+    assert labels == {f"H{i}" for i in range(1, 13)} | {
+        f"X{i}" for i in (*range(1, 11), 13, 14, 15)
+    }
     assert State("BLOCKED") not in ps.states
     assert {s.name for s in ps.states} == set(ALL_STATES) - {"BLOCKED"}
     assert not ps.keep

@@ -78,7 +78,7 @@ def test_table_of_one_module_lists_only_its_rows():
     rows = _table_rows(result.stdout)
     assert {row[-1] for row in rows} == {"cooperation"}
     labels = [row[0] for row in rows]
-    assert labels == [f"H{i}" for i in range(2, 20)] + ["X10", "X11", "X12"]
+    assert labels == [f"H{i}" for i in range(2, 20)] + ["X10", "X11", "X12", "X15", "X16"]
     assert "kept" not in result.stdout  # the keep lines belong to the whole protocol set
 
 
@@ -88,7 +88,14 @@ def test_table_rows_keep_the_written_state_expressions():
     assert rows["H8"][1] == "R-AVAIL"
     assert rows["H14"][1] == "\\~WAITING"
     assert rows["X6"][5] == "subarea-unfinished"
-    assert len(rows) == 29
+    assert rows["X13"][1:6] == [
+        "HELPING",
+        "C-approach-failed",
+        "withdraw",
+        "RETURNING",
+        "subarea-unfinished",
+    ]
+    assert len(rows) == 33
 
 
 def test_mermaid_of_one_module_has_only_the_states_its_edges_touch():
@@ -143,7 +150,7 @@ def test_check_hcp_exits_0():
     assert (result.returncode, result.stderr) == (0, "")
     assert result.stdout == (
         "hcp: protocol set hcp: ok (3 module sets search, motion, cooperation; "
-        "56 rules after expansion; 12 states)\n"
+        "60 rules after expansion; 12 states)\n"
     )
 
 

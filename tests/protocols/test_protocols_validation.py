@@ -203,7 +203,7 @@ def test_command_with_no_implementation(tmp_path: Path):
     message = _only(tmp_path, _with_rule("r3: (B, D-go, dance a jig, A)"), 7, 3)
     assert message == (
         "r3: command 'dance a jig' has no implementation; "
-        "known: enqueue help, grasp, pick up, release"
+        "known: enqueue help, grasp, pick up, release, withdraw"
     )
 
 
