@@ -21,6 +21,10 @@ def run(env, seed, check=None):
     return infos["robot_0"]["episode"]
 
 
+SETTLE = 1e-3
+"""Metres a delivered object without holders may still move in one tick (see Invariants)."""
+
+
 class Invariants:
     """Checks, after every step, the physical rules of the task."""
 
@@ -38,9 +42,13 @@ class Invariants:
         n = world.object_n
         holders = [world.holders(j) for j in range(world.n_objects)]
         for j in range(world.n_objects):
-            if not np.array_equal(positions[j], before[j]):
-                assert len(holders[j]) >= n[j], f"object {j} moved with {len(holders[j])} holders"
             status = world.object_status[j]
+            moved = float(np.hypot(*(positions[j] - before[j])))
+            # A delivered object is a dynamic body that has just lost its holders' joints: it may
+            # settle by a solver residue (1e-5 m seen), never by more than SETTLE.
+            settle = SETTLE if status == DELIVERED else 0.0
+            if moved > settle:
+                assert len(holders[j]) >= n[j], f"object {j} moved with {len(holders[j])} holders"
             assert status in (AT_ORIGIN, CARRIED, DELIVERED)
             if status == AT_ORIGIN:
                 assert np.array_equal(positions[j], self.origin[j]), f"object {j} left its origin"

@@ -33,22 +33,9 @@ def test_the_wedged_helper_repro_is_no_longer_a_stall():
     assert not env.stall_detector.stalled
 
 
-def test_a_one_tick_verdict_with_rejects_in_flight_is_not_a_deadlock():
-    """N = 8, n_max = 8, seed 5580: at tick 865 every robot is committed and no group complete,
-    but robot 5's rejects to six helpers are in flight; a tick later they are free."""
-    env = ost_v0.parallel_env(n_robots=8, n_objects=8, n_max=8)
-    env.reset(seed=5580)
-    while env.tick < 865:
-        assert not env.oracle.verdict, f"an earlier verdict at tick {env.tick}"
-        env.step({a: 0 for a in env.agents})
-    oracle = env.oracle
-    assert oracle.verdict and oracle.held == 1 and not oracle.deadlocked
-    assert {m.kind for m in env.channel.in_flight} == {"reject"}
-    env.step({a: 0 for a in env.agents})
-    assert not oracle.verdict
-    record = env.episode_record()
-    assert record["deadlocks_transient"] == 1
-    assert record["deadlocks_entered"] == record["deadlocked_ticks"] == 0
+# The N = 8, n_max = 8, seed 5580 episode whose tick-865 verdict had rejects in flight no longer
+# reaches that state since the approach places changed its trajectory; the persistence rule it
+# showed is tested on constructed verdict sequences in test_oracle.py.
 
 
 def test_a_clean_episode_has_no_stall():
