@@ -249,7 +249,8 @@ class World:
 
     @property
     def object_moving(self) -> NDArray[np.bool_]:
-        """(M,) whether each object moved during the last step."""
+        """(M,) whether each object was driven toward its destination during the last step (a
+        carried group is driven even where a robot pinned in its way holds it up)."""
         return self._ro_moving
 
     @property
