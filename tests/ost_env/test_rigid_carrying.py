@@ -7,6 +7,7 @@ measures from positions alone; tolerances are the World's stated ones (PhysicsPa
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pytest
@@ -37,8 +38,8 @@ def _scene(
     dst: tuple[float, float],
     n: int,
     angles_deg: list[float],
-    others: list[ObjectSpec] = (),  # type: ignore[assignment]
-    free: list[tuple[float, float]] = (),  # type: ignore[assignment]
+    others: Sequence[ObjectSpec] = (),
+    free: Sequence[tuple[float, float]] = (),
 ) -> tuple[World, PhysicalCheck]:
     """Object 0 at ``loc`` bound for ``dst``, with one holder per angle (robots 0..k-1, all
     grasping), resting ``others`` (objects 1..) and free robots at ``free`` (robots k..)."""
@@ -188,10 +189,10 @@ def test_random_groups_in_a_crowded_area_keep_every_tolerance(seed: int) -> None
     while len(specs) < 12:
         n = int(rng.integers(1, 4))
         r = P.object_radius(n) + 2 * P.robot_radius + 0.2
-        loc = tuple(rng.uniform(r, 20.0 - r, 2).tolist())
-        dst = tuple(rng.uniform(r, 20.0 - r, 2).tolist())
+        lx, ly, dx, dy = rng.uniform(r, 20.0 - r, 4).tolist()
+        loc, dst = (lx, ly), (dx, dy)
         if all(math.dist(loc, o.location) > r + 1.5 for o in specs):
-            specs.append(ObjectSpec(loc, dst, n))  # type: ignore[arg-type]
+            specs.append(ObjectSpec(loc, dst, n))
     starts, plan = [], []
     for j, o in enumerate(specs[:4]):  # the first four are carried, the rest rest
         for k in range(o.n_required):
