@@ -14,7 +14,9 @@ from test_episodes import Invariants
 from ost_env import ost_v0
 from ost_env.world.physics import DELIVERED
 
-COMBINATIONS = [c for k in (1, 2) for c in itertools.combinations(("motion", "cooperation"), k)]
+COMBINATIONS = [
+    c for k in (1, 2, 3) for c in itertools.combinations(("search", "motion", "cooperation"), k)
+]
 
 
 class Checked(Invariants):
@@ -23,8 +25,15 @@ class Checked(Invariants):
     def __init__(self, env):
         super().__init__(env)
         self.delivered: set[int] = set()
+        self.last_tick = 0
 
     def __call__(self, env):
+        # "Moved only with n_i holders" compares consecutive ticks; a decision-mode step that ran
+        # several ticks is checked for everything else only.
+        done = env.tick - 1 if env.pending() else env.tick
+        if done - self.last_tick != 1 and self.origin is not None:
+            self.before = env.world.object_positions.copy()
+        self.last_tick = done
         super().__call__(env)
         status = env.world.object_status
         assert all(status[j] == DELIVERED for j in self.delivered), "an object left delivery"
