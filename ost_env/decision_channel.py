@@ -25,6 +25,7 @@ from ost_env.decision_space import (
     option_rows,
 )
 from ost_env.observation import Field, Layout
+from ost_env.validation import check_agents
 from protocols.decisions import DecisionPoint
 from protocols.model import ActionKind
 from protocols.protocol_set import Script
@@ -203,12 +204,7 @@ class DecisionChannel:
         naming the agent, before anything changes); the choices for the pending decisions."""
         if not isinstance(actions, Mapping):
             raise TypeError(f"actions must be a dict agent -> action, got {type(actions)}")
-        unknown = sorted(set(actions) - set(agents), key=repr)
-        if unknown:
-            raise ValueError(f"unknown agents {unknown}; agents are {list(agents)}")
-        missing = sorted(set(agents) - set(actions))
-        if missing:
-            raise ValueError(f"actions missing for agents {missing}; every agent must act")
+        check_agents(agents, actions)
         choices: dict[int, object] = {}
         for name in agents:
             robot = int(name.rsplit("_", 1)[1])

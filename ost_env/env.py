@@ -38,6 +38,7 @@ from ost_env.modules import (
     Services,
 )
 from ost_env.modules.behaviour import COMMITTED
+from ost_env.modules.search import grid_shape
 from ost_env.observation import object_fields, robot_layout
 from ost_env.observer import Observer
 from ost_env.oracle import DeadlockOracle
@@ -57,6 +58,11 @@ from protocols.model import Event, State
 from protocols.protocol_set import Script
 
 _FIELDS = tuple(f.name for f in dataclasses.fields(OSTConfig) if f.name != "extra")
+
+StepResult = tuple[
+    dict[str, Any], dict[str, float], dict[str, bool], dict[str, bool], dict[str, dict[str, Any]]
+]
+"""observations, rewards, terminations, truncations, infos"""
 
 Tick = Generator[Batch, dict[int, object], None]
 """One tick's pipeline: yields each batch of learned decisions, receives their choices."""
@@ -91,9 +97,8 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self.learned = cfg.learned
         params = cfg.physics
         rects = partition(cfg.n_robots, params.area_width, params.area_height)
-        self.decisions = DecisionChannel(
-            cfg, self.layout, cells=SearchModule(params, rects).cells_per_robot
-        )
+        rows, cols = grid_shape(params, rects)
+        self.decisions = DecisionChannel(cfg, self.layout, cells=rows * cols)
         obs_space = self.decisions.observation_space
         act_space = self.decisions.action_space
         self.observation_spaces = {a: obs_space for a in self.possible_agents}
@@ -194,28 +199,12 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
             self.render()
         return observations, infos
 
-    def step(
-        self, actions: Mapping[str, Any]
-    ) -> tuple[
-        dict[str, Any],
-        dict[str, float],
-        dict[str, bool],
-        dict[str, bool],
-        dict[str, dict[str, Any]],
-    ]:
+    def step(self, actions: Mapping[str, Any]) -> StepResult:
         answers = self._check_actions(actions)
         self._log.append(answers)
         return self._play(answers)
 
-    def _play(
-        self, answers: dict[int, object]
-    ) -> tuple[
-        dict[str, Any],
-        dict[str, float],
-        dict[str, bool],
-        dict[str, bool],
-        dict[str, dict[str, Any]],
-    ]:
+    def _play(self, answers: dict[int, object]) -> StepResult:
         """The step itself, on already checked answers (a copy replays these)."""
         ticks, delivered_now = self._advance(answers)
         reward = delivered_now * self.config.delivery_reward - ticks * self.config.tick_cost

@@ -10,6 +10,16 @@ import numpy as np
 from gymnasium import spaces
 
 
+def check_agents(agents: Sequence[str], actions: Mapping[str, Any]) -> None:
+    """Raise ValueError unless ``actions`` names exactly the live agents."""
+    unknown = sorted(set(actions) - set(agents), key=repr)
+    if unknown:
+        raise ValueError(f"unknown agents {unknown}; agents are {list(agents)}")
+    missing = sorted(set(agents) - set(actions))
+    if missing:
+        raise ValueError(f"actions missing for agents {missing}; every agent must act")
+
+
 def check_actions(
     agents: Sequence[str], action_spaces: Mapping[str, spaces.Space[Any]], actions: object
 ) -> None:
@@ -20,12 +30,7 @@ def check_actions(
         type(actions.get(a, None)) is int and actions[a] == 0 for a in agents
     ):
         return  # the common case, checked without building sets or numpy scalars
-    unknown = sorted(set(actions) - set(agents), key=repr)
-    if unknown:
-        raise ValueError(f"unknown agents {unknown}; agents are {list(agents)}")
-    missing = sorted(set(agents) - set(actions))
-    if missing:
-        raise ValueError(f"actions missing for agents {missing}; every agent must act")
+    check_agents(agents, actions)
     for name, action in actions.items():
         space = action_spaces[name]
         ok = isinstance(action, int | np.integer) and not isinstance(action, bool | np.bool_)

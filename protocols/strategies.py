@@ -127,21 +127,7 @@ class OfferHelp:
         return 0
 
     def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]:
-        out = []
-        for o in options:
-            m = _msg(o)
-            job = _job(m)
-            out.append(
-                HelpRequest(
-                    m.sender,
-                    job.object_id,
-                    job.location,
-                    job.n_required,
-                    _sender_position(m),
-                    m.sent_tick,
-                )
-            )
-        return tuple(out)
+        return _about_jobs(HelpRequest, options)
 
     def apply(self, ctx: DecisionContext, options: tuple[object, ...], choice: object) -> Outcome:
         if ctx.message is not None:
@@ -195,21 +181,7 @@ class SelectPartner:
         return tuple(range(min(self.needed(ctx), len(options))))
 
     def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]:
-        out = []
-        for o in options:
-            m = _msg(o)
-            job = _job(m)
-            out.append(
-                Reply(
-                    m.sender,
-                    job.object_id,
-                    job.location,
-                    job.n_required,
-                    _sender_position(m),
-                    m.sent_tick,
-                )
-            )
-        return tuple(out)
+        return _about_jobs(Reply, options)
 
     def apply(self, ctx: DecisionContext, options: tuple[object, ...], choice: object) -> Outcome:
         memory = ctx.agent.memory
@@ -283,6 +255,27 @@ class Resolution:
             agent.memory.offered = job
             ctx.host.send(agent.robot, robot, "reply", job)
         return None
+
+
+def _about_jobs(
+    kind: type[HelpRequest] | type[Reply], options: tuple[object, ...]
+) -> tuple[Option, ...]:
+    """Message options as typed values: sender, its job's object, where the sender was, when."""
+    out: list[Option] = []
+    for o in options:
+        m = _msg(o)
+        job = _job(m)
+        out.append(
+            kind(
+                m.sender,
+                job.object_id,
+                job.location,
+                job.n_required,
+                _sender_position(m),
+                m.sent_tick,
+            )
+        )
+    return tuple(out)
 
 
 def _replies(ctx: DecisionContext) -> list[Message]:

@@ -49,6 +49,16 @@ STUCK_PROGRESS = 0.1
 """Headway towards the target that counts as progress (m)."""
 
 
+def grid_shape(params: PhysicsParams, rects: NDArray[np.float64]) -> tuple[int, int]:
+    """(rows, cols) of every subarea's cell grid."""
+    rects = np.asarray(rects, dtype=np.float64)
+    # partition() makes equal rects up to the last ulp of their shared edges: the largest
+    # extents give one shape whose cells fit the bound in every rect.
+    width = float((rects[:, 2] - rects[:, 0]).max())
+    height = float((rects[:, 3] - rects[:, 1]).max())
+    return cell_shape(width, height, float(params.sensing_radius), REACHED)
+
+
 class SearchModule:
     """Per robot: its coverage grid, which cells are covered, its target and its sweep points."""
 
@@ -59,11 +69,7 @@ class SearchModule:
         n = len(rects)
         self.params = params
         self.radius = float(params.sensing_radius)
-        # partition() makes equal rects up to the last ulp of their shared edges: the largest
-        # extents give one shape whose cells fit the bound in every rect.
-        width = float((rects[:, 2] - rects[:, 0]).max())
-        height = float((rects[:, 3] - rects[:, 1]).max())
-        rows, cols = cell_shape(width, height, self.radius, REACHED)
+        rows, cols = grid_shape(params, rects)
         if n * rows * cols > MAX_CELLS:
             raise ValueError(
                 f"{n} subareas of {rows} x {cols} cells are {n * rows * cols} cells, more than "
