@@ -46,10 +46,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.no_gif:
         env = ost_v0.parallel_env(script=args.script)
         env.reset(seed=args.seed)
-        infos: dict = {}
         while env.agents:
-            _, _, _, _, infos = env.step({a: 0 for a in env.agents})
-        record = infos["robot_0"]["episode"]
+            env.step({a: 0 for a in env.agents})
+        record = env.episode_record()
     else:
         gif = out / "episode.gif"
         record = record_episode(

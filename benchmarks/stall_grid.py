@@ -32,10 +32,9 @@ def episode(job: tuple[str, int]) -> dict[str, Any]:
     name, seed = job
     env = ost_v0.parallel_env(**SCENES[name])
     env.reset(seed=seed)
-    infos: dict[str, Any] = {}
     while env.agents:
-        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
-    record = infos["robot_0"]["episode"]
+        env.step({a: 0 for a in env.agents})
+    record = env.episode_record()
     keys = (
         "completed",
         "ticks",

@@ -109,6 +109,11 @@ class OSTConfig:
     """Team cost per tick, -1e6..1e6."""
     record_trace: bool = False
     """Keep every fired rule and every message, for :meth:`trace`."""
+    record_in_infos: bool = False
+    """Also put the episode record (nested, with strings) into every robot's infos of the last
+    step, under ``"ost_episode"``. Off by default: clients that build tensor specs from the
+    infos (TorchRL, Tianshou) need the same numeric keys on every step. The record is always
+    available as ``env.episode_record()``."""
     # -- learned modules -------------------------------------------------------------------
     learned_modules: Any = ()
     """Modules whose decisions are the robots' actions instead of the script's: a sequence of
@@ -139,7 +144,7 @@ class OSTConfig:
         resolve_counts(self)
         check_int(self, "n_objects", 0, MAX_OBJECTS)
         check_int(self, "n_max", 1, MAX_ROBOTS)
-        for name in ("depots", "allow_unsolvable", "record_trace"):
+        for name in ("depots", "allow_unsolvable", "record_trace", "record_in_infos"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if not isinstance(self.script, str) or not self.script:
@@ -248,9 +253,11 @@ class OSTConfig:
         return out
 
     def digest(self) -> str:
-        """A stable sha256 of every setting but the render mode, for sweep records."""
+        """A stable sha256 of every setting that can change an episode (all but the render mode
+        and ``record_in_infos``), for sweep records."""
         values = self.to_dict()
         values.pop("render_mode")
+        values.pop("record_in_infos")
         return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()
 
 

@@ -79,7 +79,7 @@ _FLOAT_FIELDS = (
     "delivery_reward",
     "tick_cost",
 )
-_BOOL_FIELDS = ("depots", "allow_unsolvable", "record_trace")
+_BOOL_FIELDS = ("depots", "allow_unsolvable", "record_trace", "record_in_infos")
 _REAL = (int, float, np.integer, np.floating)
 
 

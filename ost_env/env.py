@@ -67,6 +67,10 @@ StepResult = tuple[
 Tick = Generator[Batch, dict[int, object], None]
 """One tick's pipeline: yields each batch of learned decisions, receives their choices."""
 
+EPISODE_KEY = "ost_episode"
+"""The infos key of the episode record with ``record_in_infos`` (``"episode"`` is Gymnasium's
+and SB3's monitors')."""
+
 PHASES = ("modules", "navigation", "physics", "observation")
 """The phases ``phase_seconds`` times, when ``time_phases`` is on."""
 
@@ -94,6 +98,17 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self.agents: list[str] = []
         self.states: tuple[State, ...] = self.script.default.states
         self.layout = robot_layout(tuple(s.name for s in self.states))
+        sets = (self.script.default, *self.script.protocol_sets.values())
+        self.state_names: tuple[str, ...] = tuple(
+            dict.fromkeys(s.name for p in sets for s in p.states)
+        )
+        """Names of the states ``infos[agent]["state"]`` indexes."""
+        self.rule_labels: tuple[str, ...] = tuple(
+            dict.fromkeys(r.label for p in sets for r in p.rules)
+        )
+        """Labels of the rules ``infos[agent]["last_rule"]`` indexes (-1: none fired yet)."""
+        self._state_index = {name: i for i, name in enumerate(self.state_names)}
+        self._rule_index = {label: i for i, label in enumerate(self.rule_labels)}
         self.learned = cfg.learned
         params = cfg.physics
         rects = partition(cfg.n_robots, params.area_width, params.area_height)
@@ -194,7 +209,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self.decisions.clear()
         self._sense_all()
         observations = self._observe()
-        infos = {a: self._robot_info(i, 0) for i, a in enumerate(self.agents)}
+        infos = {a: self._robot_info(i, 0, 0) for i, a in enumerate(self.agents)}
         if self.render_mode == "human":
             self.render()
         return observations, infos
@@ -215,20 +230,12 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         rewards = {a: float(reward) for a in names}
         terminations = {a: bool(done) for a in names}
         truncations = {a: bool(truncated) for a in names}
-        components = {
-            "delivered": delivered_now,
-            "delivery_reward": delivered_now * self.config.delivery_reward,
-            "tick_cost": -ticks * self.config.tick_cost,
-        }
-        infos = {}
-        for i, a in enumerate(names):
-            info = self._robot_info(i, ticks)
-            info["reward_components"] = dict(components)
-            infos[a] = info
+        infos = {a: self._robot_info(i, ticks, delivered_now) for i, a in enumerate(names)}
         if done or truncated:
-            record = self.episode_record()
-            for a in names:
-                infos[a]["episode"] = copy.deepcopy(record)
+            if self.config.record_in_infos:
+                record = self.episode_record()
+                for a in names:
+                    infos[a][EPISODE_KEY] = copy.deepcopy(record)
             self.agents = []
         if self.render_mode == "human":
             self.render()
@@ -581,14 +588,18 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
             ) from None
 
     # -- infos and records -----------------------------------------------------------------
-    def _robot_info(self, robot: int, ticks: int) -> dict[str, Any]:
+    def _robot_info(self, robot: int, ticks: int, delivered: int) -> dict[str, Any]:
+        """The step's infos of one robot: numbers only, the same keys from ``reset()`` on."""
         agent = self.robots[robot]
         rule = agent.last_rule
         return {
-            "state": agent.state.name,
-            "last_rule": rule.label if rule else None,
+            "state": self._state_index[agent.state.name],
+            "last_rule": self._rule_index[rule.label] if rule else -1,
             "ticks": ticks,
             "decision": self.decisions.kind_index(robot),
+            "delivered": delivered,
+            "delivery_reward": delivered * self.config.delivery_reward,
+            "tick_cost": -ticks * self.config.tick_cost,
         }
 
     def episode_record(self) -> dict[str, Any]:

@@ -46,7 +46,7 @@ def record_episode(
     every ``every`` ticks and at the last tick; when more than ``max_frames`` would be kept, every
     other one is dropped and ``every`` doubles, so the GIF always spans the whole episode. Frames
     wider than ``width`` pixels are scaled down. Each frame shows ``1 / fps`` seconds, the last
-    one ``hold_last`` seconds. Returns the episode record of the last step's infos.
+    one ``hold_last`` seconds. Returns the episode record (``game.episode_record()``).
     """
     if isinstance(every, bool) or not isinstance(every, int) or every < 1:
         raise ValueError(f"every must be an int >= 1, got {every!r}")
@@ -77,10 +77,10 @@ def record_episode(
         keep()
         record: dict[str, Any] = {}
         while game.agents:
-            *_, infos = game.step({a: 0 for a in game.agents})
+            game.step({a: 0 for a in game.agents})
             renderer.observe(game)
             if not game.agents:
-                record = next(iter(infos.values())).get("episode", {})
+                record = game.episode_record()
                 keep(last=True)
             elif game.tick % every == 0:
                 keep()

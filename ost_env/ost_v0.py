@@ -61,6 +61,12 @@ ticks a step ran; ``infos[agent]["ticks"]`` says how many (0 for a step that end
 before its tick finished), ``infos[agent]["decision"]`` the kind of its pending decision (an index
 into ``ost_env.decision_space.KINDS``, -1 for none).
 
+Infos hold numbers only, with the same keys from ``reset()`` on (clients such as TorchRL and
+Tianshou build tensor specs from them): ``state`` (an index into ``env.state_names``),
+``last_rule`` (an index into ``env.rule_labels``, -1 before any rule fired), ``ticks``,
+``decision``, and the step's reward components ``delivered``, ``delivery_reward`` and
+``tick_cost`` (their sum is the reward).
+
 ## Observation Space
 A ``Box`` of float32 per robot, laid out by ``ost_env.observation.robot_layout`` (the table below
 is generated from it; for ``hcp``):
@@ -77,31 +83,34 @@ destination, n_i / n_max and a one-hot status (at origin, carried, delivered).
 
 ## Rewards
 Shared team reward: ``delivery_reward`` (1.0) per object delivered this tick minus ``tick_cost``
-(0.001) per tick. The components are in ``infos[agent]["reward_components"]``.
+(0.001) per tick. The components are in ``infos[agent]``: ``delivered``, ``delivery_reward``,
+``tick_cost``.
 
 ## Starting State
 Robots at the home points of their subareas; objects placed at random from the seed (n_i uniform
 in 1..n_max, no overlaps), or the explicit ``objects`` scene.
 
 ## Episode End
-Termination when every object is delivered; truncation at ``max_cycles`` ticks. The last step's
-infos carry an ``"episode"`` record for every robot: completed, ticks, seconds, delivered,
+Termination when every object is delivered; truncation at ``max_cycles`` ticks.
+``env.episode_record()`` gives the episode's record (with ``record_in_infos=True`` the last step's
+infos carry it too, under ``"ost_episode"``; ``"episode"`` belongs to Gymnasium's and SB3's
+monitors): completed, ticks, seconds, delivered,
 n_objects, messages (by type), deadlocks entered / resolved / unresolved, deadlocked ticks,
 transient deadlock verdicts (``ost_env.oracle``), stalls, stalled ticks and the longest run
 without progress (``ost_env.stalls``), and ticks spent in each state (summed over robots).
 
 ## Arguments
 Every field of :class:`ost_env.config.OSTConfig` is a keyword argument (unknown keys are rejected
-with the list of valid ones): n_robots, n_objects, n_max, objects, depots, allow_unsolvable, script,
-max_cycles, render_mode, area_width, area_height, speed, carry_speed, sensing_radius, dt,
+with the list of valid ones): n_robots, n_objects, n_max, objects, depots, allow_unsolvable,
+script, max_cycles, render_mode, area_width, area_height, speed, carry_speed, sensing_radius, dt,
 robot_radius, latency, wait_timeout, blocked_timeout, priority, delivery_reward, tick_cost,
-record_trace, learned_modules, step_mode, decision_options, illegal_action. Each has a valid range
-(in its docstring): a value outside it, a non-finite number or a wrong type raises ValueError naming
-the field and the range, before anything is built; numpy numbers are accepted and stored as Python
-numbers. Sizes are bounded (n_robots <= 1024, n_objects <= 1024, area sides <= 1000 m), and a robot
-moves less than its radius per physics substep (``speed * dt / 4 < robot_radius``). With an explicit
-scene (``objects``) leave out n_objects and n_max, or give the values the scene implies: a
-contradiction is an error.
+record_trace, record_in_infos, learned_modules, step_mode, decision_options, illegal_action. Each
+has a valid range (in its docstring): a value outside it, a non-finite number or a wrong type
+raises ValueError naming the field and the range, before anything is built; numpy numbers are
+accepted and stored as Python numbers. Sizes are bounded (n_robots <= 1024, n_objects <= 1024, area
+sides <= 1000 m), and a robot moves less than its radius per physics substep (``speed * dt / 4 <
+robot_radius``). With an explicit scene (``objects``) leave out n_objects and n_max, or give the
+values the scene implies: a contradiction is an error.
 
 ## Calls
 ``reset(seed=None, options=None)``: ``seed`` is None or an int >= 0 (ValueError otherwise, a

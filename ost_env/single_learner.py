@@ -16,11 +16,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ost_env.config import MODULES, OSTConfig
-from ost_env.env import OSTParallelEnv
+from ost_env.env import EPISODE_KEY, OSTParallelEnv
 
-EPISODE_KEY = "ost_episode"
-"""Where the env's episode record goes in the last step's info: Gymnasium's
-``RecordEpisodeStatistics`` and SB3's ``Monitor`` own ``info["episode"]``."""
+__all__ = ["EPISODE_KEY", "ObjectSortingModuleEnv"]
 
 
 class ObjectSortingModuleEnv(gymnasium.Env[Any, Any]):
@@ -81,8 +79,6 @@ class ObjectSortingModuleEnv(gymnasium.Env[Any, Any]):
         actions[self.agent] = action
         observations, rewards, terminations, truncations, infos = env.step(actions)
         info = infos[self.agent]
-        if "episode" in info:
-            info[EPISODE_KEY] = info.pop("episode")
         return (
             observations[self.agent],
             float(rewards[self.agent]),
@@ -90,6 +86,10 @@ class ObjectSortingModuleEnv(gymnasium.Env[Any, Any]):
             bool(truncations[self.agent]),
             info,
         )
+
+    def episode_record(self) -> dict[str, Any]:
+        """The episode so far (see ``OSTParallelEnv.episode_record``)."""
+        return self.env.episode_record()
 
     def action_masks(self) -> NDArray[np.bool_]:
         """The learning robot's discrete actions open now, for sb3-contrib's MaskablePPO."""

@@ -41,8 +41,7 @@ def test_example_script_checks_and_runs():
     path = ROOT / "docs" / "examples" / "polite.ost"
     env = ost_v0.parallel_env(script=str(path), n_robots=3, n_max=2, n_objects=4)
     env.reset(seed=0)
-    infos = {}
     while env.agents:
-        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
-    assert infos["robot_0"]["episode"]["script"] == "polite"
-    assert infos["robot_0"]["episode"]["completed"]
+        env.step({a: 0 for a in env.agents})
+    assert env.episode_record()["script"] == "polite"
+    assert env.episode_record()["completed"]

@@ -182,12 +182,11 @@ def play(env: OSTParallelEnv, seed: int, model: BaseAlgorithm | None) -> dict[st
     masked), or the no-op 0 (``model=None``, the all-scripted env)."""
     observations, _ = env.reset(seed=seed)
     team_return = 0.0
-    infos: dict[str, dict[str, Any]] = {}
     while env.agents:
         actions = {a: 0 for a in env.agents} if model is None else act(env, observations, model)
-        observations, rewards, _, _, infos = env.step(actions)
+        observations, rewards, _, _, _ = env.step(actions)
         team_return += rewards[env.possible_agents[0]]
-    record = infos[env.possible_agents[0]]["episode"]
+    record = env.episode_record()
     return {
         "seed": seed,
         "completed": record["completed"],

@@ -13,6 +13,7 @@ truncation as termination and hides the action masks (shared/notes/engineering.m
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -28,8 +29,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 )
 
 from ost_env import ost_v0
-from ost_env.env import OSTParallelEnv
-from ost_env.single_learner import EPISODE_KEY
+from ost_env.env import EPISODE_KEY, OSTParallelEnv
 
 
 class RobotSlot:
@@ -140,15 +140,14 @@ class OSTVecEnv(VecEnv):
             observations, rews, terms, truncs, env_infos = env.step(step)
             for j, a in enumerate(names):
                 rewards[e * n + j] = rews[a]
-                info = dict(env_infos[a])
-                if "episode" in info:
-                    info[EPISODE_KEY] = info.pop("episode")
-                infos.append(info)
+                infos.append(dict(env_infos[a]))
             if env.agents:
                 self._store(e, observations)
                 continue
+            record = env.episode_record()
             for j, a in enumerate(names):  # the episode ended: every slot of the env is done
                 dones[e * n + j] = True
+                infos[e * n + j][EPISODE_KEY] = copy.deepcopy(record)
                 infos[e * n + j]["terminal_observation"] = _copy(observations[a])
                 infos[e * n + j]["TimeLimit.truncated"] = bool(truncs[a] and not terms[a])
             self._reset_env(e)

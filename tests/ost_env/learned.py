@@ -52,7 +52,7 @@ def play(env: Any, seed: int, policy=None, on_tick=None) -> dict[str, Any]:
             positions[done] = world.robot_positions.tobytes() + world.object_positions.tobytes()
             if on_tick is not None:
                 on_tick(env)
-    record = next(iter(infos.values()))["episode"]
+    record = env.episode_record()
     return {
         "record": record,
         "positions": positions,

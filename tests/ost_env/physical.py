@@ -195,8 +195,6 @@ def run_checked(env: object, seed: int) -> tuple[dict[str, object], PhysicalChec
     """One whole episode of ``env`` (all actions 0) with every world step checked."""
     env.reset(seed=seed)  # type: ignore[attr-defined]
     check = watch(env.world)  # type: ignore[attr-defined]
-    infos: dict[str, dict[str, object]] = {}
     while env.agents:  # type: ignore[attr-defined]
-        acts = {a: 0 for a in env.agents}  # type: ignore[attr-defined]
-        infos = env.step(acts)[4]  # type: ignore[attr-defined]
-    return infos["robot_0"]["episode"], check  # type: ignore[return-value]
+        env.step({a: 0 for a in env.agents})  # type: ignore[attr-defined]
+    return env.episode_record(), check  # type: ignore[attr-defined]

@@ -122,10 +122,9 @@ def test_no_headway_changes_place_then_fails():
 
 def run(env, seed):
     env.reset(seed=seed)
-    infos = {}
     while env.agents:
-        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
-    return infos["robot_0"]["episode"]
+        env.step({a: 0 for a in env.agents})
+    return env.episode_record()
 
 
 @pytest.mark.parametrize(("seed", "kwargs"), [(6094, {})])

@@ -106,8 +106,8 @@ def test_numpy_numbers_are_accepted_and_normalised() -> None:
     env.reset(seed=np.int64(3))
     assert type(env.seed_used) is int
     while env.agents:
-        *_, infos = env.step({a: 0 for a in env.agents})
-    assert env.tick == 5 and infos["robot_0"]["episode"]["ticks"] == 5
+        env.step({a: 0 for a in env.agents})
+    assert env.tick == 5 and env.episode_record()["ticks"] == 5
     json.dumps(env.episode_record())
     plain = OSTConfig(**{**cfg.to_dict(), "objects": None})
     assert plain.digest() == cfg.digest() and json.dumps(cfg.to_dict())

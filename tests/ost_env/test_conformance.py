@@ -206,7 +206,12 @@ def test_reset_infos_keyed_by_every_agent(name: str) -> None:
 
 
 def test_agents_cleared_after_termination() -> None:
-    env = ost_v0.parallel_env(n_robots=2, objects=[((5.0, 6.0), (8.0, 6.0), 1)], max_cycles=2000)
+    env = ost_v0.parallel_env(
+        n_robots=2,
+        objects=[((5.0, 6.0), (8.0, 6.0), 1)],
+        max_cycles=2000,
+        record_in_infos=True,
+    )
     env.reset(seed=0)
     while env.agents:
         _, rewards, terminations, truncations, infos = env.step(zero_actions(env))
@@ -214,8 +219,10 @@ def test_agents_cleared_after_termination() -> None:
     assert all(terminations.values()) and not any(truncations.values())
     assert set(rewards) == set(infos) == set(env.possible_agents)
     for info in infos.values():
-        assert info["episode"]["completed"] is True
-        assert info["episode"]["delivered"] == 1
+        assert "episode" not in info  # Gymnasium's and SB3's monitors own that key
+        assert info["ost_episode"] == env.episode_record()
+        assert info["ost_episode"]["completed"] is True
+        assert info["ost_episode"]["delivered"] == 1
     assert env.tick < 2000
 
 
@@ -227,7 +234,8 @@ def test_agents_cleared_after_truncation() -> None:
         _, _, terminations, truncations, infos = env.step(zero_actions(env))
     assert env.agents == []
     assert all(truncations.values()) and not any(terminations.values())
-    assert all(info["episode"]["ticks"] == 7 for info in infos.values())
+    assert all("ost_episode" not in info for info in infos.values())  # record_in_infos is off
+    assert env.episode_record()["ticks"] == 7
     # a new episode brings every agent back
     env.reset(seed=1)
     assert env.agents == env.possible_agents

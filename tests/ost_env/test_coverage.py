@@ -105,11 +105,11 @@ def run_checked(
     record = None
     while env.agents and len(oracle.checked) < len(env.robots):
         oracle.before(env)
-        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
+        env.step({a: 0 for a in env.agents})
         oracle.after(env)
         if env.tick % every == 0:
             oracle.check_covered_cells(env)
-        record = infos["robot_0"].get("episode")
+        record = None if env.agents else env.episode_record()
     oracle.check_covered_cells(env)
     return oracle, record
 
@@ -165,9 +165,8 @@ def test_lane_skip_repro_seeds_complete(seed: int) -> None:
     object (all robots IDLE until truncation at 50,000 ticks). Both episodes complete now."""
     env = ost_v0.parallel_env(n_robots=8, n_objects=16, n_max=1, max_cycles=50_000)
     env.reset(seed=seed)
-    infos: dict[str, Any] = {}
     while env.agents:
-        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
-    record = infos["robot_0"]["episode"]
+        env.step({a: 0 for a in env.agents})
+    record = env.episode_record()
     assert record["completed"], record
     assert record["ticks"] < 10_000, record

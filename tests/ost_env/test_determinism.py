@@ -97,7 +97,7 @@ def test_a_full_episode_is_reproducible_to_its_end() -> None:
             )
             _feed(h, observations, infos)
             h.update(repr((rewards, terminations, truncations)).encode())
-        return h.hexdigest(), infos["robot_0"]["episode"]
+        return h.hexdigest(), env.episode_record()
 
     (h1, record1), (h2, record2) = run(), run()
     assert h1 == h2

@@ -13,12 +13,11 @@ from ost_env.world.physics import AT_ORIGIN, CARRIED, DELIVERED
 
 def run(env, seed, check=None):
     env.reset(seed=seed)
-    infos = {}
     while env.agents:
-        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
+        env.step({a: 0 for a in env.agents})
         if check is not None:
             check(env)
-    return infos["robot_0"]["episode"]
+    return env.episode_record()
 
 
 SETTLE = 1e-3

@@ -14,10 +14,9 @@ from ost_env.stalls import stall_threshold
 
 def run(env, seed):
     env.reset(seed=seed)
-    infos = {}
     while env.agents:
-        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
-    return infos["robot_0"]["episode"]
+        env.step({a: 0 for a in env.agents})
+    return env.episode_record()
 
 
 def test_the_wedged_helper_repro_is_no_longer_a_stall():

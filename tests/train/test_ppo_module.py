@@ -52,8 +52,8 @@ def test_main_trains_evaluates_and_writes_a_checked_checkpoint(tmp_path, module,
     for episode, seed in zip(result["eval"]["scripted"]["episodes"], (0, 1), strict=True):
         plain.reset(seed=seed)
         while plain.agents:
-            _, _, _, _, infos = plain.step({a: 0 for a in plain.agents})
-        record = infos["robot_0"]["episode"]
+            plain.step({a: 0 for a in plain.agents})
+        record = plain.episode_record()
         assert (episode["ticks"], episode["delivered"]) == (record["ticks"], record["delivered"])
     model = load_checkpoint(tmp_path / "model.zip", algorithm)
     env = ost_v0.parallel_env(**args.env_config())

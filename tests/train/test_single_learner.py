@@ -85,8 +85,8 @@ def test_scripted_answers_replay_the_scripted_episode(module: str, mode: str) ->
     for seed in (0, 1):
         base.reset(seed=seed)
         while base.agents:
-            _, _, _, _, base_infos = base.step({a: 0 for a in base.agents})
-        expected = base_infos["robot_0"]["episode"]
+            base.step({a: 0 for a in base.agents})
+        expected = base.episode_record()
 
         obs, _ = env.reset(seed=seed)
         total, steps, decisions = 0.0, 0, 0
@@ -105,8 +105,8 @@ def test_scripted_answers_replay_the_scripted_episode(module: str, mode: str) ->
         assert decisions > 0, "robot 0 decided nothing: the test proves nothing"
         if mode == "decision":  # the first step (nothing pending at reset) runs to decision 1
             assert steps == decisions + 1
-        record = info["ost_episode"]
-        assert "episode" not in info  # Gymnasium's and SB3's monitors own that key
+        assert "episode" not in info and "ost_episode" not in info  # record_in_infos is off
+        record = env.episode_record()
         for key in ("learned_modules", "step_mode", "config_digest"):
             record.pop(key), expected.pop(key, None)
         assert record == expected

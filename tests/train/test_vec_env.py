@@ -75,7 +75,7 @@ def test_every_slot_matches_its_robot_in_a_hand_stepped_env(config):
         obs, rewards, dones, infos = venv.step(actions)
         for e, env in enumerate(oracle):
             step = {a: int(actions[e * n + j]) for j, a in enumerate(env.possible_agents)}
-            expected[e], rews, terms, truncs, env_infos = env.step(step)
+            expected[e], rews, terms, truncs, _ = env.step(step)
             slots = range(e * n, e * n + n)
             assert [rewards[s] for s in slots] == [np.float32(rews[a]) for a in rews]
             assert len({rews[a] for a in rews}) == 1  # the team reward, the same for every slot
@@ -86,7 +86,7 @@ def test_every_slot_matches_its_robot_in_a_hand_stepped_env(config):
             for j, a in enumerate(env.possible_agents):
                 info = infos[e * n + j]
                 assert "episode" not in info  # SB3's monitors own that key
-                assert info["ost_episode"] == env_infos[a]["episode"]
+                assert info["ost_episode"] == env.episode_record()
                 assert info["TimeLimit.truncated"] is (truncs[a] and not terms[a])
                 for key, value in expected[e][a].items():
                     assert info["terminal_observation"][key].tobytes() == value.tobytes()
