@@ -1,10 +1,12 @@
-"""Parameter sharing for stable-baselines3: every robot of one or more OST envs is a VecEnv slot.
+"""Parameter sharing for stable-baselines3: every learning robot of one or more OST envs is a
+VecEnv slot.
 
-Slot ``e * N + j`` is robot ``j`` of env ``e`` (N robots per env), so ``num_envs = n_envs * N``
-and one policy acts for every robot. Each step sends every slot's action to its robot; every
-slot gets its env's team reward. When an env's episode ends all its slots are done together
-(``TimeLimit.truncated`` says whether it was the time limit), their infos carry the
-``terminal_observation`` and the env's episode record under ``"ost_episode"``
+Slot ``e * N + j`` is the j-th learning robot of env ``e`` (N learning robots per env: every robot,
+or the ``robots`` given), so ``num_envs = n_envs * N`` and one policy acts for each of them; the
+other robots answer with the script's choice (``env.scripted_action``). Each step sends every
+slot's action to its robot; every slot gets its env's team reward. When an env's episode ends all
+its slots are done together (``TimeLimit.truncated`` says whether it was the time limit), their
+infos carry the ``terminal_observation`` and the env's episode record under ``"ost_episode"``
 (``info["episode"]`` is SB3's monitors'), and the env is reset at once with its next seed.
 
 Why not SuperSuit: 3.11 cannot be seeded, replays identical episodes in its copies, reports
@@ -55,13 +57,28 @@ class OSTVecEnv(VecEnv):
     """
 
     def __init__(
-        self, env_fns: Sequence[Callable[[], OSTParallelEnv]], seed: int | None = None
+        self,
+        env_fns: Sequence[Callable[[], OSTParallelEnv]],
+        seed: int | None = None,
+        robots: Sequence[int] | None = None,
     ) -> None:
         if len(env_fns) == 0:
             raise ValueError("env_fns must build at least one env")
         self.envs = [fn() for fn in env_fns]
         first = self.envs[0]
-        agent = first.possible_agents[0]
+        n_all = len(first.possible_agents)
+        learners = tuple(range(n_all)) if robots is None else tuple(robots)
+        if (
+            not learners
+            or len(set(learners)) != len(learners)
+            or not all(isinstance(r, int) and 0 <= r < n_all for r in learners)
+        ):
+            raise ValueError(
+                f"robots must be distinct robot indices in 0..{n_all - 1}, got {robots!r}"
+            )
+        self.learners = learners
+        """The robots (indices) that are slots, in slot order within an env."""
+        agent = first.possible_agents[learners[0]]
         obs_space, act_space = first.observation_space(agent), first.action_space(agent)
         for e, env in enumerate(self.envs):
             if not isinstance(env, OSTParallelEnv):
@@ -79,8 +96,8 @@ class OSTVecEnv(VecEnv):
                 f"the action space is {act_space}: SB3 takes Discrete or Box actions only; "
                 "learn motion and a discrete module in separate runs"
             )
-        self.n_robots = len(first.possible_agents)
-        self.slots = [RobotSlot(env, j) for env in self.envs for j in range(self.n_robots)]
+        self.n_robots = len(learners)  # slots per env
+        self.slots = [RobotSlot(env, r) for env in self.envs for r in learners]
         super().__init__(len(self.slots), obs_space, act_space)
         self._keys: tuple[str, ...] | None = (
             tuple(obs_space.spaces) if isinstance(obs_space, spaces.Dict) else None
@@ -93,11 +110,17 @@ class OSTVecEnv(VecEnv):
             self.seed(seed)
 
     @classmethod
-    def from_config(cls, n_envs: int = 1, seed: int | None = None, **config: Any) -> OSTVecEnv:
+    def from_config(
+        cls,
+        n_envs: int = 1,
+        seed: int | None = None,
+        robots: Sequence[int] | None = None,
+        **config: Any,
+    ) -> OSTVecEnv:
         """``n_envs`` copies of ``ost_v0.parallel_env(**config)``."""
         if not isinstance(n_envs, int) or isinstance(n_envs, bool) or n_envs < 1:
             raise ValueError(f"n_envs must be an int >= 1, got {n_envs!r}")
-        return cls([lambda: ost_v0.parallel_env(**config)] * n_envs, seed=seed)
+        return cls([lambda: ost_v0.parallel_env(**config)] * n_envs, seed=seed, robots=robots)
 
     # -- seeding ---------------------------------------------------------------------------
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
@@ -135,8 +158,9 @@ class OSTVecEnv(VecEnv):
         dones = np.zeros(self.num_envs, dtype=bool)
         infos: list[dict[str, Any]] = []
         for e, env in enumerate(self.envs):
-            names = env.possible_agents
-            step = {a: self._action(actions[e * n + j]) for j, a in enumerate(names)}
+            names = self._names(env)
+            step = {a: env.scripted_action(a) for a in env.agents}  # robots that are no slot
+            step.update({a: self._action(actions[e * n + j]) for j, a in enumerate(names)})
             observations, rews, terms, truncs, env_infos = env.step(step)
             for j, a in enumerate(names):
                 rewards[e * n + j] = rews[a]
@@ -207,7 +231,7 @@ class OSTVecEnv(VecEnv):
     def _reset_env(self, e: int) -> None:
         options = self._options[e * self.n_robots] or None
         observations, infos = self.envs[e].reset(seed=self._next_seed(e), options=options)
-        for j, a in enumerate(self.envs[e].possible_agents):
+        for j, a in enumerate(self._names(self.envs[e])):
             self.reset_infos[e * self.n_robots + j] = infos[a]
         self._store(e, observations)
 
@@ -265,12 +289,16 @@ class OSTVecEnv(VecEnv):
 
     def _store(self, e: int, observations: dict[str, Any]) -> None:
         n = self.n_robots
-        for j, a in enumerate(self.envs[e].possible_agents):
+        for j, a in enumerate(self._names(self.envs[e])):
             if isinstance(self._obs, dict):
                 for k in self._obs:
                     self._obs[k][e * n + j] = observations[a][k]
             else:
                 self._obs[e * n + j] = observations[a]
+
+    def _names(self, env: OSTParallelEnv) -> list[str]:
+        """The agents of ``env`` that are slots, in slot order."""
+        return [env.possible_agents[r] for r in self.learners]
 
     def _copy_obs(self) -> VecEnvObs:
         return _copy(self._obs)
