@@ -1,11 +1,15 @@
-"""Stress grid for issue 8 item 1: scripted episodes (all actions 0, script hcp) over scenes that
-include n_max = N up to 8, counted by the stall detector and the deadlock oracle.
+"""Stress grid for issue 8: scripted episodes (all actions 0, script hcp) over scenes that
+include n_max = N up to 8, counted by the stall detector and the deadlock oracle, with the
+world's invariants (:mod:`ost_env.invariants`) checked on every tick from the pymunk bodies.
 
 Run: ``python -m benchmarks.stall_grid [--seeds K] [--processes P] [--out FILE]``. Each scene
 runs seeds 0..K-1 (seed-major). Every episode's row goes to stderr as it ends (JSON lines;
 ``--summarise FILE`` turns them into the summary of a run cut short). The summary (episodes,
-completed, stalls, stalled ticks, deadlocks entered / resolved / unresolved, the seeds that
-stalled or did not complete) is printed as JSON and, with ``--out``, written atomically.
+completed, stalls, stalled ticks, deadlocks entered / resolved / unresolved, invariant
+violations by kind (ticks over tolerance) and ticks checked, the seeds that stalled, did not
+complete or broke an invariant) is printed as JSON and, with ``--out``, written atomically. An
+episode that did not complete without a stall was still progressing at ``max_cycles``: its
+``longest_no_progress_ticks`` says how far it was from one.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from typing import Any
 
 from ost_env import ost_v0
 from ost_env.atomic import write_with
+from ost_env.invariants import KINDS, watch
 
 SCENES: dict[str, dict[str, Any]] = {
     "default N=4 M=8 n_max=3": {},
@@ -28,29 +33,38 @@ SCENES: dict[str, dict[str, Any]] = {
 
 
 def episode(job: tuple[str, int]) -> dict[str, Any]:
-    """One scripted episode of scene ``job[0]`` with seed ``job[1]``: its record's counts."""
+    """One scripted episode of scene ``job[0]`` with seed ``job[1]``, every tick checked: its
+    record's counts and the invariant violations (ticks over tolerance) by kind."""
     name, seed = job
     env = ost_v0.parallel_env(**SCENES[name])
     env.reset(seed=seed)
-    infos: dict[str, Any] = {}
+    check = watch(env.world)
     while env.agents:
-        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
-    record = infos["robot_0"]["episode"]
+        env.step({a: 0 for a in env.agents})
+    record = env.episode_record()
     keys = (
         "completed",
         "ticks",
+        "delivered",
         "stalls",
         "stalled_ticks",
+        "longest_no_progress_ticks",
         "deadlocks_entered",
         "deadlocks_resolved",
         "deadlocks_unresolved",
     )
-    return {"scene": name, "seed": seed, **{k: record[k] for k in keys}}
+    row = {"scene": name, "seed": seed, **{k: record[k] for k in keys}}
+    row["ticks_checked"] = check.tick
+    row["violations"] = {k: c for k, c in check.counts().items() if c}
+    return row
 
 
 def summarise(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
-    """Per scene and in total: episodes, completed, stalls, stalled ticks, deadlocks."""
+    """Per scene and in total: episodes, completed, stalls, stalled ticks, deadlocks, ticks
+    checked and invariant violations by kind (ticks over tolerance), and per scene the seeds
+    that stalled, did not complete or broke an invariant."""
     out: dict[str, dict[str, Any]] = {}
+    sums = ("stalls", "stalled_ticks", "deadlocks_entered", "deadlocks_resolved")
     for row in rows:
         for key in (row["scene"], "total"):
             s = out.setdefault(
@@ -58,25 +72,33 @@ def summarise(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
                 {
                     "episodes": 0,
                     "completed": 0,
-                    "stalls": 0,
-                    "stalled_ticks": 0,
-                    "deadlocks_entered": 0,
-                    "deadlocks_resolved": 0,
+                    **dict.fromkeys(sums, 0),
                     "deadlocks_unresolved": 0,
+                    "ticks_checked": 0,
+                    "violations": dict.fromkeys(KINDS, 0),
                     "stalled_seeds": [],
                     "incomplete_seeds": [],
+                    "violating_seeds": [],
                 },
             )
             s["episodes"] += 1
             s["completed"] += int(row["completed"])
-            for k in ("stalls", "stalled_ticks", "deadlocks_entered", "deadlocks_resolved"):
+            for k in sums:
                 s[k] += row[k]
             s["deadlocks_unresolved"] += row["deadlocks_unresolved"]
+            s["ticks_checked"] += row.get("ticks_checked", 0)
+            for kind, count in row.get("violations", {}).items():
+                s["violations"][kind] += count
             if key != "total":
                 if row["stalls"]:
                     s["stalled_seeds"].append(row["seed"])
                 if not row["completed"]:
                     s["incomplete_seeds"].append(row["seed"])
+                if row.get("violations"):
+                    s["violating_seeds"].append(row["seed"])
+    for s in out.values():
+        for k in ("stalled_seeds", "incomplete_seeds", "violating_seeds"):
+            s[k].sort()
     return out
 
 

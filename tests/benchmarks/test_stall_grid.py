@@ -46,6 +46,8 @@ def test_summary_counts_rows_per_scene_and_in_total():
             "deadlocks_entered": 1,
             "deadlocks_resolved": 0,
             "deadlocks_unresolved": 1,
+            "ticks_checked": 10_000,
+            "violations": {"grip": 3, "free_speed": 1},
         },
     ]
     s = stall_grid.summarise(rows)
@@ -55,12 +57,17 @@ def test_summary_counts_rows_per_scene_and_in_total():
     assert s["b"]["deadlocks_unresolved"] == 1 and s["b"]["incomplete_seeds"] == [0]
     assert s["total"]["episodes"] == 3 and s["total"]["deadlocks_entered"] == 2
     assert s["total"]["stalls"] == 2 and s["total"]["completed"] == 1
+    assert s["b"]["violating_seeds"] == [0] and s["a"]["violating_seeds"] == []
+    assert s["total"]["violations"]["grip"] == 3 and s["total"]["violations"]["free_speed"] == 1
+    assert sum(s["total"]["violations"].values()) == 4 and s["total"]["ticks_checked"] == 10_000
 
 
 def test_an_episode_row_and_the_summary_of_progress_lines(tmp_path, capsys):
     row = stall_grid.episode(("N=2 M=8 n_max=2", 0))
     assert row["scene"] == "N=2 M=8 n_max=2" and row["seed"] == 0
     assert row["completed"] and row["stalls"] == 0 and 0 < row["ticks"] < 10_000
+    # every tick was checked, from the bodies, and nothing broke an invariant
+    assert row["ticks_checked"] == row["ticks"] and row["violations"] == {}
     log = tmp_path / "rows.jsonl"
     log.write_text(json.dumps(row) + "\n", encoding="utf-8")
     assert stall_grid.main(["--summarise", str(log)]) == 0

@@ -1,71 +1,20 @@
 """Whole episodes: the scripted protocols solve the task, deadlocks behave as the scripts say,
-and the world's invariants hold on every tick."""
+and the world's invariants (:mod:`ost_env.invariants`) hold on every tick."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 from scenes import twin_deadlock, two_incomplete_groups
 
 from ost_env import ost_v0
-from ost_env.world.physics import AT_ORIGIN, CARRIED, DELIVERED
+from ost_env.invariants import run_checked
 
 
-def run(env, seed, check=None):
+def run(env, seed):
     env.reset(seed=seed)
-    infos = {}
     while env.agents:
-        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
-        if check is not None:
-            check(env)
-    return infos["robot_0"]["episode"]
-
-
-SETTLE = 1e-3
-"""Metres a delivered object without holders may still move in one tick (see Invariants)."""
-
-
-class Invariants:
-    """Checks, after every step, the physical rules of the task."""
-
-    def __init__(self, env):
-        self.origin = None
-        self.before = None
-        self.ticks = 0
-
-    def __call__(self, env):
-        world = env.world
-        if self.origin is None:
-            self.origin = np.array([o.location for o in env.scene()])
-        positions = world.object_positions.copy()
-        before = self.before if self.before is not None else self.origin
-        n = world.object_n
-        holders = [world.holders(j) for j in range(world.n_objects)]
-        for j in range(world.n_objects):
-            status = world.object_status[j]
-            moved = float(np.hypot(*(positions[j] - before[j])))
-            # A delivered object is a dynamic body that has just lost its holders' joints: it may
-            # settle by a solver residue (1e-5 m seen), never by more than SETTLE.
-            settle = SETTLE if status == DELIVERED else 0.0
-            if moved > settle:
-                assert len(holders[j]) >= n[j], f"object {j} moved with {len(holders[j])} holders"
-            assert status in (AT_ORIGIN, CARRIED, DELIVERED)
-            if status == AT_ORIGIN:
-                assert np.array_equal(positions[j], self.origin[j]), f"object {j} left its origin"
-            if status == CARRIED:
-                assert len(holders[j]) >= n[j]
-            if status == DELIVERED:
-                gap = np.hypot(*(positions[j] - world.object_destinations[j]))
-                assert gap <= world.params.delivery_tolerance + 1e-9
-        held = [world.holding(r) for r in range(world.n_robots)]
-        assert sum(len(h) for h in holders) == sum(h is not None for h in held), "two groups"
-        for r, obj in enumerate(held):
-            if obj is not None:
-                assert r in holders[obj]
-        assert np.isfinite(world.robot_positions).all() and np.isfinite(positions).all()
-        assert world.all_inside(), "something left the area"
-        self.before = positions
-        self.ticks += 1
+        env.step({a: 0 for a in env.agents})
+    return env.episode_record()
 
 
 @pytest.mark.parametrize(
@@ -80,9 +29,9 @@ class Invariants:
 def test_invariants_hold_on_every_tick(config, seeds):
     env = ost_v0.parallel_env(**config)
     for seed in seeds:
-        check = Invariants(env)
-        record = run(env, seed, check)
-        assert check.ticks == record["ticks"] > 0
+        record, check = run_checked(env, seed)
+        assert check.violations() == []
+        assert check.tick == record["ticks"] > 0
 
 
 def summarise(records):

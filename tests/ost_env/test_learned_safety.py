@@ -9,9 +9,9 @@ import itertools
 import numpy as np
 import pytest
 from learned import play, random_policy
-from test_episodes import Invariants
 
 from ost_env import ost_v0
+from ost_env.invariants import watch
 from ost_env.world.physics import DELIVERED
 
 COMBINATIONS = [
@@ -19,22 +19,23 @@ COMBINATIONS = [
 ]
 
 
-class Checked(Invariants):
-    """The episode invariants, plus: a delivered object stays delivered."""
+class Watched:
+    """A policy that, at the first step of each episode, puts the world under an invariant
+    check (:mod:`ost_env.invariants`: every world tick, the multi-tick steps of decision mode
+    included); ``on_tick`` adds that a delivered object stays delivered."""
 
-    def __init__(self, env):
-        super().__init__(env)
+    def __init__(self, policy):
+        self.policy = policy
+        self.world = None
+        self.check = None
         self.delivered: set[int] = set()
-        self.last_tick = 0
 
     def __call__(self, env):
-        # "Moved only with n_i holders" compares consecutive ticks; a decision-mode step that ran
-        # several ticks is checked for everything else only.
-        done = env.tick - 1 if env.pending() else env.tick
-        if done - self.last_tick != 1 and self.origin is not None:
-            self.before = env.world.object_positions.copy()
-        self.last_tick = done
-        super().__call__(env)
+        if env.world is not self.world:
+            self.world, self.check = env.world, watch(env.world)
+        return self.policy(env)
+
+    def on_tick(self, env):
         status = env.world.object_status
         assert all(status[j] == DELIVERED for j in self.delivered), "an object left delivery"
         self.delivered |= {j for j in range(env.world.n_objects) if status[j] == DELIVERED}
@@ -43,13 +44,13 @@ class Checked(Invariants):
 def check(learned, config, seeds, mode="tick"):
     env = ost_v0.parallel_env(**config, learned_modules=learned, step_mode=mode)
     for seed in seeds:
-        invariants = Checked(env)
-        run = play(env, seed, random_policy(np.random.default_rng(seed)), on_tick=invariants)
+        watched = Watched(random_policy(np.random.default_rng(seed)))
+        run = play(env, seed, watched, on_tick=watched.on_tick)
         record = run["record"]
         assert run["decisions"] > 0
         assert record["completed"] or record["ticks"] == env.max_cycles
-        if mode == "tick":
-            assert invariants.ticks == record["ticks"]  # every tick was checked
+        assert watched.check is not None and watched.check.violations() == []
+        assert watched.check.tick == record["ticks"]  # every tick was checked
 
 
 @pytest.mark.parametrize("learned", COMBINATIONS, ids="+".join)

@@ -1,12 +1,13 @@
-"""Whole scripted episodes, checked physically on every tick (see :mod:`physical`): holders at
-their places, no overlaps, no body faster than its top speed, everything inside the area."""
+"""Whole scripted episodes, checked physically on every tick (see :mod:`ost_env.invariants`):
+holders at their places, no overlaps, no body faster than its top speed, everything inside the
+area."""
 
 from __future__ import annotations
 
 import pytest
-from physical import run_checked
 
 from ost_env import ost_v0
+from ost_env.invariants import run_checked
 
 # Episodes where, before carrying was rigid, (all actions 0, script hcp):
 REPROS = [

@@ -1,7 +1,8 @@
 """Rigid carrying, measured on every tick: holders keep their places, carried groups collide
 with (and steer round) what they meet, nothing overlaps, nothing outruns its top speed.
 
-Each scene is built by hand in a World and watched by :class:`physical.PhysicalCheck`, which
+Each scene is built by hand in a World and watched by
+:class:`ost_env.invariants.InvariantCheck`, which
 measures from positions alone; tolerances are the World's stated ones (PhysicsParams)."""
 
 from __future__ import annotations
@@ -11,8 +12,8 @@ from collections.abc import Sequence
 
 import numpy as np
 import pytest
-from physical import PhysicalCheck, watch
 
+from ost_env.invariants import InvariantCheck, watch
 from ost_env.world import (
     AT_ORIGIN,
     CARRIED,
@@ -40,7 +41,7 @@ def _scene(
     angles_deg: list[float],
     others: Sequence[ObjectSpec] = (),
     free: Sequence[tuple[float, float]] = (),
-) -> tuple[World, PhysicalCheck]:
+) -> tuple[World, InvariantCheck]:
     """Object 0 at ``loc`` bound for ``dst``, with one holder per angle (robots 0..k-1, all
     grasping), resting ``others`` (objects 1..) and free robots at ``free`` (robots k..)."""
     ring = _ring(n)
@@ -52,7 +53,7 @@ def _scene(
     return w, watch(w)
 
 
-def _carry(w: World, check: PhysicalCheck, ticks: int, v: np.ndarray | None = None) -> int:
+def _carry(w: World, check: InvariantCheck, ticks: int, v: np.ndarray | None = None) -> int:
     """Step until object 0 is delivered (or ``ticks`` pass); the tick it was delivered, or -1."""
     cmd = np.zeros((w.n_robots, 2)) if v is None else v
     for t in range(1, ticks + 1):
@@ -62,7 +63,7 @@ def _carry(w: World, check: PhysicalCheck, ticks: int, v: np.ndarray | None = No
     return -1
 
 
-def _clean(check: PhysicalCheck) -> None:
+def _clean(check: InvariantCheck) -> None:
     assert check.violations() == []
 
 
