@@ -12,6 +12,7 @@ from ost_env.capabilities.navigation import approach_point, navigate
 from ost_env.modules.approach import Approach
 from ost_env.modules.behaviour import COMMITTED, Behaviour
 from ost_env.modules.search import REACHED, SearchModule
+from ost_env.modules.yielding import make_way
 from ost_env.world.physics import DELIVERED, World
 from protocols.agent import Agent
 from protocols.model import State
@@ -74,7 +75,7 @@ class MotionModule:
                 active[robot] = False
         return navigate(
             world.robot_positions,
-            goals,
+            make_way(world, goals, active, goal_objects),
             active,
             world.params,
             object_positions=world.object_positions,
