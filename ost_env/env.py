@@ -42,7 +42,7 @@ from ost_env.modules.search import grid_shape
 from ost_env.observation import object_fields, robot_layout
 from ost_env.observer import Observer
 from ost_env.oracle import DeadlockOracle
-from ost_env.stalls import StallDetector, stall_threshold
+from ost_env.stalls import StallDetector, object_progress, stall_threshold
 from ost_env.validation import check_actions
 from ost_env.world.generator import generate_objects, robot_starts
 from ost_env.world.layout import partition
@@ -187,7 +187,10 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         )
         self.oracle = DeadlockOracle(self.world.n_objects, self.channel)
         self.stall_detector = StallDetector(
-            cfg.n_robots, self.world.object_positions, threshold=stall_threshold(cfg)
+            cfg.n_robots,
+            self.world.object_positions,
+            threshold=stall_threshold(cfg),
+            object_eps=object_progress(cfg),
         )
         self._conditions = condition_table(
             self.search,

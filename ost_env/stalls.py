@@ -2,8 +2,11 @@
 
 Progress at a tick is one of:
 
-- an object moved: its centre is more than :data:`OBJECT_EPS` from where it was at its last
-  recorded move (an anchor, so that sub-millimetre jitter never adds up to "moving");
+- an object got somewhere: its centre is more than ``object_eps`` from where it was
+  :data:`OBJECT_WINDOW` ticks before, a fifth of what it covers in that time at the carrying
+  speed (:func:`object_progress`: 0.5 m at the defaults). A net displacement, so that a group
+  pressed against an obstacle and shaking back and forth (12 cm every few ticks, seen) is not
+  "moving", while a group slowed to a fifth of its speed still is;
 - a robot got closer to its goal: its distance to its current navigation goal is more than
   :data:`PROGRESS_EPS` below the best (smallest) distance it has had to that same goal. The best
   distance is reset, without counting as progress, whenever the goal changes (a new waypoint,
@@ -47,8 +50,21 @@ PROGRESS_EPS = 0.01
 """Metres a robot must gain on its best distance to its goal to count as progress: a tenth of a
 free robot's travel in one default tick, above the solver's contact jitter (under 5 mm)."""
 
-OBJECT_EPS = 0.01
-"""Metres an object must move from its last recorded position to count as moving."""
+OBJECT_WINDOW = 50
+"""Ticks over which an object's net displacement is measured (5 s at the default tick)."""
+
+OBJECT_FRACTION = 0.2
+"""The share of its full-speed travel over the window an object must cover to get somewhere."""
+
+OBJECT_EPS = 0.1
+"""The detector's default ``object_eps`` in metres (the env passes :func:`object_progress`)."""
+
+
+def object_progress(config: OSTConfig) -> float:
+    """``object_eps`` for ``config``: :data:`OBJECT_FRACTION` of the distance a carried object
+    covers in :data:`OBJECT_WINDOW` ticks (0.2 x 0.5 m/s x 0.1 s x 50 = 0.5 m at the defaults)."""
+    return OBJECT_FRACTION * config.carry_speed * config.dt * OBJECT_WINDOW
+
 
 _SCALAR_ROBOTS = 32
 
@@ -75,6 +91,7 @@ class StallDetector:
         threshold: int = MIN_STALL_TICKS,
         robot_eps: float = PROGRESS_EPS,
         object_eps: float = OBJECT_EPS,
+        object_window: int = OBJECT_WINDOW,
     ) -> None:
         if isinstance(n_robots, bool) or not isinstance(n_robots, int) or n_robots < 1:
             raise ValueError(f"n_robots must be an int >= 1, got {n_robots!r}")
@@ -83,6 +100,12 @@ class StallDetector:
         for name, eps in (("robot_eps", robot_eps), ("object_eps", object_eps)):
             if not (isinstance(eps, int | float) and np.isfinite(eps) and eps > 0):
                 raise ValueError(f"{name} must be a finite number > 0 (metres), got {eps!r}")
+        if (
+            isinstance(object_window, bool)
+            or not isinstance(object_window, int)
+            or object_window < 1
+        ):
+            raise ValueError(f"object_window must be an int >= 1 tick, got {object_window!r}")
         positions = np.asarray(object_positions, dtype=np.float64)
         if positions.ndim != 2 or positions.shape[1] != 2:
             raise ValueError(f"object_positions must have shape (M, 2), got {positions.shape}")
@@ -93,8 +116,10 @@ class StallDetector:
         self._goal = np.zeros((n_robots, 2), dtype=np.float64)
         self._had_goal = np.zeros(n_robots, dtype=bool)
         self._best = np.full(n_robots, np.inf, dtype=np.float64)
-        self._anchor = positions.copy()
-        self._objects_seen = positions.tobytes()
+        # the last object_window ticks' object positions, a ring (slot t % window)
+        self._history = np.repeat(positions[None], object_window, axis=0)
+        self._slot = 0
+        self._still = 0  # ticks the object positions have not changed a bit
         # Up to _SCALAR_ROBOTS robots the goals and best distances live in Python lists.
         self._scalar = n_robots <= _SCALAR_ROBOTS
         self._goal_list: list[list[float] | None] = [None] * n_robots
@@ -122,15 +147,21 @@ class StallDetector:
             progress = self._robots_scalar(robot_positions, goals, active)
         else:
             progress = self._robots_array(robot_positions, goals, active)
-        # Resting objects never change a bit: one bytes comparison settles most ticks.
-        raw = object_positions.tobytes()
-        if raw != self._objects_seen:
-            self._objects_seen = raw
-            shift = object_positions - self._anchor
-            moved = shift[:, 0] * shift[:, 0] + shift[:, 1] * shift[:, 1] > self.object_eps2
-            if moved.any():
-                self._anchor[moved] = object_positions[moved]
+        history = self._history
+        window = history.shape[0]
+        before = history[self._slot]  # the positions object_window ticks ago
+        # Resting objects never change a bit: once nothing has changed for a whole window,
+        # no object can have got anywhere, and the comparison is skipped.
+        if np.array_equal(object_positions, history[self._slot - 1]):
+            self._still += 1
+        else:
+            self._still = 0
+        if self._still < window:
+            shift = object_positions - before
+            if (shift[:, 0] * shift[:, 0] + shift[:, 1] * shift[:, 1] > self.object_eps2).any():
                 progress = True
+        history[self._slot] = object_positions
+        self._slot = (self._slot + 1) % window
         self._account(progress)
         return progress
 

@@ -7,14 +7,16 @@ stands its ground there, the group's contact pushes it aside into whatever is be
 robot caught between a group and a wall stops the group for good (the steering treats free
 robots as no obstacle, since they normally get out of the way).
 
-So, before navigation, every free robot heading for a plain position goal (no goal object) whose
-goal lies in the path of a carried group gets a goal beside that path instead: the path is the
-band of half-width ``extent + robot_radius + YIELD_CLEARANCE`` along the group's heading (taken
-from its holders' velocity), from the group's rear (``extent`` behind its centre) to
-:data:`YIELD_AHEAD` ahead of its front. The new goal is the nearest point on the band's edge, on
-the goal's side of the centre line, or on the other side where that lies outside the area. Once
-the group has passed, the goal is the robot's own again. Deterministic: a function of positions,
-velocities and indices only.
+So, before navigation, every free robot (holding nothing) whose goal lies in the path of a carried
+group gets a goal beside that path instead. That includes a robot bound for a place at an object (a
+requester at its own object, a helper approaching one): standing its ground there, it holds the
+group in a rocking standstill (N = 6, n_max = 6, seed 7: a group of five rocked 14 cm back and
+forth against a waiting requester for 9,000 ticks). The path is the band of half-width ``extent +
+robot_radius + YIELD_CLEARANCE`` along the group's heading (taken from its holders' velocity), from
+the group's rear (``extent`` behind its centre) to :data:`YIELD_AHEAD` ahead of its front. The new
+goal is the nearest point on the band's edge, on the goal's side of the centre line, or on the
+other side where that lies outside the area. Once the group has passed, the goal is the robot's own
+again. Deterministic: a function of positions, velocities and indices only.
 """
 
 from __future__ import annotations
@@ -45,8 +47,9 @@ def make_way(
     goal_objects: NDArray[np.intp],
 ) -> NDArray[np.float64]:
     """The goals to navigate by: ``goals`` itself when no carried group is under way, else a copy
-    in which the goals of free active robots (holding nothing, no goal object) that lie in a
-    carried group's path are moved to the edge of that path (see the module docstring)."""
+    in which the goals of free active robots (holding nothing) that lie in a carried group's
+    path are moved to the edge of that path (see the module docstring). ``goal_objects`` is
+    accepted for the caller's symmetry with navigation and not used."""
     status = world.object_status
     if not (status == CARRIED).any():
         return goals
@@ -71,7 +74,7 @@ def make_way(
         return goals
     goals = goals.copy()
     for i, j in enumerate(held):
-        if j >= 0 or not active[i] or goal_objects[i] >= 0:
+        if j >= 0 or not active[i]:
             continue
         gx, gy = float(goals[i, 0]), float(goals[i, 1])
         for cx, cy, ux, uy, extent in groups:

@@ -22,13 +22,7 @@ def run(env, seed):
     [
         ({}, range(3)),
         ({"n_robots": 2, "n_max": 2, "n_objects": 5}, range(2)),
-        pytest.param(
-            {"n_robots": 6, "n_objects": 10, "n_max": 3, "depots": True},
-            range(2),
-            # Seed 1, tick 872: holder 5 of carried object 0 strays 12.68 mm from its place
-            # (grip tolerance 12.5 mm); tests/ost_env/physical.py on main measured the same.
-            marks=pytest.mark.xfail(strict=True, reason="grip drift, seed 1 tick 872"),
-        ),
+        ({"n_robots": 6, "n_objects": 10, "n_max": 3, "depots": True}, range(2)),
         ({"n_robots": 3, "n_objects": 6, "n_max": 3, "script": "hcp-literal"}, range(1)),
     ],
 )

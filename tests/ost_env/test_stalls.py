@@ -15,8 +15,10 @@ from ost_env.config import OSTConfig
 from ost_env.stalls import (
     MIN_STALL_TICKS,
     OBJECT_EPS,
+    OBJECT_WINDOW,
     PROGRESS_EPS,
     StallDetector,
+    object_progress,
     stall_threshold,
 )
 
@@ -56,7 +58,8 @@ def n(request: pytest.FixtureRequest) -> int:
 
 
 def test_constants_are_documented_values():
-    assert MIN_STALL_TICKS == 200 and PROGRESS_EPS == 0.01 and OBJECT_EPS == 0.01
+    assert MIN_STALL_TICKS == 200 and PROGRESS_EPS == 0.01
+    assert OBJECT_EPS == 0.1 and OBJECT_WINDOW == 50
 
 
 @pytest.mark.parametrize(
@@ -157,28 +160,44 @@ def test_no_goal_forgets_the_best(n):
 def test_a_carried_object_is_progress_and_jitter_is_not(n):
     scene = Scene(n, m=3)
     base = scene.objects.copy()
-    for k in range(1, 20):  # object 1 moves 0.05 m a tick
+    for k in range(1, 20):  # object 1 moves 0.04 m a tick: net 0.1 m is passed at tick 3
         moved = base.copy()
-        moved[1, 0] += 0.05 * k
-        assert scene.tick(None, objects=moved)
+        moved[1, 0] += 0.04 * k
+        assert scene.tick(None, objects=moved) is (k >= 3)
     still = moved.copy()
     for k in range(300):  # object 2 jitters 4 mm either way around its place
         jitter = still.copy()
         jitter[2, 1] += 0.004 * (-1) ** k
-        assert not scene.tick(None, objects=jitter)
-    assert scene.detector.count == 1 and scene.detector.ticks == 300
+        # object 1's carry stays in the 50-tick window while it is more than 0.1 m net:
+        # up to tick 66, where it is compared with its place at tick 16 (0.76 - 0.64 m)
+        assert scene.tick(None, objects=jitter) is (20 + k <= 66), k
+    assert scene.detector.count == 1 and scene.detector.ticks == 300 - 47
 
 
-def test_slow_object_drift_counts_once_past_epsilon(n):
-    """0.003 m a tick from the anchor: past OBJECT_EPS after 4 ticks, then the anchor moves."""
+def test_slow_object_drift_counts_once_its_window_passes_epsilon(n):
+    """0.003 m a tick: net 0.15 m per 50-tick window, past OBJECT_EPS (0.1 m) from tick 34 on
+    (0.102 m from the start), then on every tick."""
     scene = Scene(n, m=1)
     start = scene.objects.copy()
     progress = []
-    for k in range(1, 17):
+    for k in range(1, 121):
         drift = start.copy()
         drift[0, 0] += 0.003 * k
         progress.append(scene.tick(None, objects=drift))
-    assert [k for k, p in enumerate(progress, start=1) if p] == [4, 8, 12, 16]
+    assert [k for k, p in enumerate(progress, start=1) if p] == list(range(34, 121))
+
+
+def test_a_group_shaking_in_place_or_creeping_is_no_progress(n):
+    """A carried group pressed against an obstacle: 2 cm back and forth every tick with a creep
+    of 0.03 mm a tick (N = 6, n_max = 6, seed 7 moved 9 cm in 3,000 ticks this way)."""
+    scene = Scene(n, m=1, threshold=1000)
+    start = scene.objects.copy()
+    for k in range(1, 1201):
+        shake = start.copy()
+        shake[0, 0] += 0.02 * (k % 2) + 0.00003 * k
+        shake[0, 1] -= 0.015 * (k % 3 == 0)
+        assert not scene.tick(None, objects=shake), k
+    assert scene.detector.count == 1 and scene.detector.ticks == 1200
 
 
 def test_runs_are_counted_whole_once_they_reach_the_threshold(n):
@@ -255,3 +274,20 @@ def test_bad_object_positions_are_rejected():
         StallDetector(2, np.zeros(3))
     with pytest.raises(ValueError, match="n_robots must be an int >= 1"):
         StallDetector(0, np.zeros((1, 2)))
+
+
+def test_object_progress_is_a_fifth_of_full_speed_travel_over_the_window():
+    assert object_progress(OSTConfig()) == pytest.approx(0.2 * 0.5 * 0.1 * 50)
+    assert object_progress(OSTConfig(carry_speed=0.1, dt=0.2)) == pytest.approx(0.2)
+
+
+def test_a_group_rocking_against_an_obstacle_is_no_progress():
+    """N = 6, n_max = 6, seed 7: object 2 rocked between x = 7.52 and 7.66 every ~10 ticks for
+    thousands of ticks (0.14 m, under the default object_eps of 0.5 m)."""
+    objects = np.array([[7.52, 14.90]])
+    detector = StallDetector(1, objects, threshold=864, object_eps=object_progress(OSTConfig()))
+    idle = np.zeros(1, dtype=bool)
+    for k in range(3000):
+        rock = objects + np.array([[0.14, 0.05]]) * (0.5 + 0.5 * math.sin(k * 2 * math.pi / 10))
+        assert not detector.update(np.zeros((1, 2)), np.zeros((1, 2)), idle, rock)
+    assert detector.count == 1 and detector.ticks == 3000

@@ -51,7 +51,7 @@ def test_a_goal_ahead_in_the_path_moves_to_the_edge_on_its_side() -> None:
     assert out[3, 1] == pytest.approx(cy - half, abs=1e-3)
 
 
-def test_goals_behind_beside_or_far_ahead_of_the_path_and_other_robots_are_left_alone() -> None:
+def test_goals_behind_beside_or_far_ahead_of_the_path_are_left_alone() -> None:
     w = _moving_group()
     cx, cy = (float(v) for v in w.object_positions[0])
     half = _band(w)
@@ -66,10 +66,11 @@ def test_goals_behind_beside_or_far_ahead_of_the_path_and_other_robots_are_left_
         out = make_way(w, goals, active, np.full(4, -1, dtype=np.intp))
         assert np.array_equal(out[2], goals[2]), goal
         assert np.array_equal(out[3], goals[3])
-    # A robot heading for an object (its approach place) keeps its goal.
+    # A robot bound for a place at an object makes way too (a requester standing its ground
+    # at its object held a group rocking against it for 9,000 ticks: N = 6, n_max = 6, seed 7)
     goals = np.array([[0.0, 0.0], [0.0, 0.0], [cx + 1.0, cy], [cx + 1.0, cy]])
     out = make_way(w, goals, np.ones(4, dtype=bool), np.array([-1, -1, 0, -1], dtype=np.intp))
-    assert np.array_equal(out[2], goals[2]) and not np.array_equal(out[3], goals[3])
+    assert np.array_equal(out[2], out[3]) and abs(out[2, 1] - cy) >= half - 1e-9
 
 
 def test_the_other_side_is_taken_where_the_own_side_is_outside_the_area() -> None:
@@ -102,6 +103,20 @@ def test_n6_nmax6_seed34_idle_robot_at_home_no_longer_wedges_a_group() -> None:
     group pressed on it for the rest of the episode (stall of 8,272 ticks, 5 of 8 delivered)."""
     env = ost_v0.parallel_env(n_robots=6, n_max=6)
     env.reset(seed=34)
+    while env.agents:
+        env.step({a: 0 for a in env.agents})
+    record = env.episode_record()
+    assert record["completed"] and record["stalls"] == 0
+
+
+@pytest.mark.slow
+def test_n6_nmax6_seed7_a_requester_makes_way_and_the_rocking_is_a_stall_no_more() -> None:
+    """Before: a group of five carrying object 2 rocked 14 cm back and forth against robot 4,
+    standing its ground at its own object, from tick ~700 to the end (1 of 8 delivered at
+    10,000 ticks); the stall detector counted the rocking as progress (no stall). Now the
+    requester makes way and the episode completes (3,483 ticks)."""
+    env = ost_v0.parallel_env(n_robots=6, n_max=6)
+    env.reset(seed=7)
     while env.agents:
         env.step({a: 0 for a in env.agents})
     record = env.episode_record()

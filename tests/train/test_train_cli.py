@@ -118,7 +118,7 @@ def test_an_altered_or_torn_checkpoint_is_refused(tmp_path: Path) -> None:
     data = bytearray(target.read_bytes())
     data[len(data) // 2] ^= 0xFF
     target.write_bytes(bytes(data))
-    with pytest.raises(ValueError, match="sha256 .* differs"):
+    with pytest.raises(ValueError, match=r"sha256 .* differs"):
         resume(ckpt, MaskablePPO)
     final = tmp_path / "model.zip"
     final.write_bytes(final.read_bytes()[:100])
@@ -160,7 +160,7 @@ def test_resume_and_reuse_of_a_run_folder_are_checked(tmp_path: Path) -> None:
     train(args(tmp_path, total_timesteps=32))
     with pytest.raises(ValueError, match="holds a run already"):
         train(args(tmp_path, total_timesteps=32))
-    with pytest.raises(ValueError, match="other arguments .*seed"):
+    with pytest.raises(ValueError, match=r"other arguments .*seed"):
         train(args(tmp_path, total_timesteps=32, seed=5, resume=True))
 
 
