@@ -156,8 +156,18 @@ class Carrying:
 
     def weigh(self, obj: int) -> None:
         """Give ``obj`` the mass of its status: call whenever the status changes."""
-        carried = self._status[obj] == CARRIED
-        self._obj_bodies[obj].mass = self._carried_mass if carried else REST_MASS
+        body = self._obj_bodies[obj]
+        if self._status[obj] == CARRIED:
+            body.mass = self._carried_mass
+            return
+        body.mass = REST_MASS
+        # It was carried until now. Chipmunk keeps the position correction its solver computed
+        # in the last substep (v_bias, which pymunk does not expose) and adds it in the next
+        # step's first position update, whatever velocity the command sets: a delivered object
+        # with neither joints nor collisions drifted ~1e-5 m in the tick after its delivery. A
+        # position update of zero length moves nothing (p + (v + v_bias) * 0 is p exactly) and
+        # clears that correction. (Its velocity is zeroed by its command row.)
+        pymunk.Body.update_position(body, 0.0)
 
     def invalidate(self) -> None:
         """Forget the carry plan: call on every grasp and release."""

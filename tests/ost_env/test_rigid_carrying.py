@@ -241,3 +241,37 @@ def test_a_group_walks_out_of_a_dead_end() -> None:
     for k, (loc, _) in enumerate(u):
         np.testing.assert_array_equal(w.object_positions[k + 1], loc)
     _clean(check)
+
+
+def _body_position(w: World, obj: int) -> tuple[float, float]:
+    """Where pymunk has the object now: the body itself, not the World's copy."""
+    body = next(s.body for s, j in w.shape_object.items() if j == obj)
+    return (body.position.x, body.position.y)
+
+
+@pytest.mark.parametrize("stop", ["delivered", "released part-way"])
+def test_an_object_that_stops_being_carried_stays_exactly_where_it_stopped(stop: str) -> None:
+    """A free robot chases a front holder of a group of three on every tick, so the solver's last
+    substep leaves a position correction on the object (Chipmunk's v_bias, ~1e-5 m here). Once
+    the group stops (delivered, or one holder lets go) that correction must not carry the object
+    on in the next tick: measured on the pymunk body, which the World's copy must agree with."""
+    w, _ = _scene((5.0, 5.0), (10.0, 5.0), 3, [90.0, 210.0, 330.0], free=[(3.4, 5.0)])
+    v = np.zeros((4, 2))
+    for t in range(1, 200):
+        d = w.robot_positions[2] - w.robot_positions[3]
+        v[3] = P.speed * d / np.hypot(*d)
+        w.step(v)
+        if w.object_status[0] == DELIVERED or (stop != "delivered" and t == 40):
+            break
+    here = _body_position(w, 0)
+    if stop == "delivered":
+        assert w.object_status[0] == DELIVERED
+        for i in range(3):
+            w.release(i)
+    else:
+        w.release(0)
+        assert w.object_status[0] == AT_ORIGIN
+    for _ in range(3):
+        w.step(v)
+        assert _body_position(w, 0) == here
+        assert tuple(w.object_positions[0].tolist()) == here
