@@ -6,7 +6,7 @@ import copy
 import dataclasses
 import time
 from collections import Counter
-from collections.abc import Callable, Generator, Mapping
+from collections.abc import Generator, Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -132,9 +132,6 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self.time_phases = False
         """Set True to accumulate each phase's seconds in ``phase_seconds`` (benchmarks)."""
         self.phase_seconds: dict[str, float] = dict.fromkeys(PHASES, 0.0)
-        self.on_tick: Callable[[OSTParallelEnv], None] | None = None
-        """Called with the env at the end of every tick (after physics and sensing), in both
-        step modes, also for ticks no step ends on; kept across ``reset()``, not copied."""
 
     # -- PettingZoo API --------------------------------------------------------------------
     def observation_space(self, agent: str) -> spaces.Space[Any]:
@@ -389,8 +386,6 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
             self.state_ticks[agent.state.name] += 1
         self._sense_all()
         self._lap("observation", t)
-        if self.on_tick is not None:
-            self.on_tick(self)
 
     def _lap(self, phase: str, start: float) -> float:
         if not self.time_phases:

@@ -8,8 +8,10 @@ World's buffers):
 - ``outside``: every disc lies inside the area, up to one substep's travel at top speed;
 - ``resting_moved``: an object that rested during the tick (held by fewer than n_i robots) did
   not move at all, not even by a rounding;
-- ``delivered_moved``: a delivered object moved at most :data:`SETTLE` in the tick, and
-  ``delivered_away``: it lies within ``delivery_tolerance`` of its destination;
+- ``delivered_moved``: a delivered object did not move at all (the World drops the solver's
+  pending position correction when an object stops being carried), ``delivered_away``: it lies
+  within ``delivery_tolerance`` of its destination, and ``undelivered``: an object delivered on
+  an earlier tick is still DELIVERED;
 - ``holders``: holder sets are disjoint and agree with what each robot holds, and an object is
   CARRIED exactly when at least n_i robots hold it;
 - ``grip``: each holder stays within ``grip_tolerance`` of its place on the object (its offset
@@ -39,11 +41,7 @@ from numpy.typing import NDArray
 
 from ost_env.world.physics import AT_ORIGIN, CARRIED, DELIVERED, World
 
-__all__ = ["KINDS", "SETTLE", "InvariantCheck", "Worst", "run_checked", "watch"]
-
-SETTLE = 1e-3
-"""Metres a delivered object may still move in one tick: it is a dynamic body that has just lost
-its holders' joints, and the solver may leave a residue (1e-5 m seen), never more than this."""
+__all__ = ["KINDS", "InvariantCheck", "Worst", "run_checked", "watch"]
 
 KINDS = (
     "nan",
@@ -51,6 +49,7 @@ KINDS = (
     "resting_moved",
     "delivered_moved",
     "delivered_away",
+    "undelivered",
     "holders",
     "grip",
     "robot_robot",
@@ -103,7 +102,6 @@ class InvariantCheck:
             "carry_speed": 1.0 + p.carry_speed_tolerance,
             "pinned": p.grip_tolerance,
             "outside": p.step_length / p.substeps,
-            "delivered_moved": SETTLE,
         }
         self.kinds = {k: Worst(tolerance=tol.get(k, 0.0)) for k in KINDS}
         robots = sorted(w.shape_robot.items(), key=lambda item: item[1])
@@ -117,6 +115,7 @@ class InvariantCheck:
         self._before = self._read()
         self._held = np.array(w.robot_holding, dtype=np.int64)
         self._status = np.array(w.object_status)
+        self._delivered = self._status == DELIVERED  # as the last tick left them
 
     def __getattr__(self, name: str) -> Worst:
         # check.grip, check.robot_robot, ...: the kinds by name.
@@ -166,6 +165,10 @@ class InvariantCheck:
         _see_max(k["delivered_moved"], step_o, status_before == DELIVERED, t, "object")
         away = np.hypot(*(obj - np.array(w.object_destinations)).T) - p.delivery_tolerance
         _see_max(k["delivered_away"], away, status == DELIVERED, t, "object")
+        # Against the last tick's end, so that a grasp or release between ticks is covered too.
+        left = self._delivered & (status != DELIVERED)
+        k["undelivered"].see(float(left.sum()), (t, "objects", np.flatnonzero(left).tolist()))
+        self._delivered = status == DELIVERED
         k["holders"].see(float(_holder_errors(w, status)), (t,))
         self._grip(rob, obj, rr, orad, t)
         self._overlaps(rob, obj, rr, orad, status, held, t)

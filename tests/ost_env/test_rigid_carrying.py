@@ -255,7 +255,7 @@ def test_an_object_that_stops_being_carried_stays_exactly_where_it_stopped(stop:
     substep leaves a position correction on the object (Chipmunk's v_bias, ~1e-5 m here). Once
     the group stops (delivered, or one holder lets go) that correction must not carry the object
     on in the next tick: measured on the pymunk body, which the World's copy must agree with."""
-    w, _ = _scene((5.0, 5.0), (10.0, 5.0), 3, [90.0, 210.0, 330.0], free=[(3.4, 5.0)])
+    w, check = _scene((5.0, 5.0), (10.0, 5.0), 3, [90.0, 210.0, 330.0], free=[(3.4, 5.0)])
     v = np.zeros((4, 2))
     for t in range(1, 200):
         d = w.robot_positions[2] - w.robot_positions[3]
@@ -275,3 +275,4 @@ def test_an_object_that_stops_being_carried_stays_exactly_where_it_stopped(stop:
         w.step(v)
         assert _body_position(w, 0) == here
         assert tuple(w.object_positions[0].tolist()) == here
+    _clean(check)
