@@ -47,7 +47,9 @@ def checkpoint_info(path: str | Path) -> CheckpointInfo:
             f"wrote beside it (with 'algorithm' and 'args.module'): {exc}"
         ) from None
     if algorithm not in ALGORITHMS:
-        raise ValueError(f"checkpoint {str(p)!r}: algorithm {algorithm!r} is not one of {ALGORITHMS}")
+        raise ValueError(
+            f"checkpoint {str(p)!r}: algorithm {algorithm!r} is not one of {ALGORITHMS}"
+        )
     return CheckpointInfo(algorithm, module, k)
 
 

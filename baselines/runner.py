@@ -47,7 +47,9 @@ class Scene:
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name or "/" in self.name:
-            raise ValueError(f"scene name must be a non-empty string without '/', got {self.name!r}")
+            raise ValueError(
+                f"scene name must be a non-empty string without '/', got {self.name!r}"
+            )
         taken = sorted(set(self.config) & set(CONTROLLER_KEYS))
         if taken:
             raise ValueError(

@@ -1,0 +1,3 @@
+from baselines.bench.cli import main
+
+raise SystemExit(main())
