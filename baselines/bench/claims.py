@@ -76,7 +76,11 @@ def linear_in_objects(records: Records) -> Claim:
     sweep = sweep_of(records, "n_objects")
     if len(sweep) < 3:
         return Claim("Completion time grows linearly with M", "not tested", "", "")
-    times = _times(sweep)
+    times = {v: e for v, e in _times(sweep).items() if finite(e.value)}
+    if len(times) < 3:
+        return Claim(
+            "Completion time grows linearly with M", "inconclusive", "too few completed", ""
+        )
     m = np.array(list(times), dtype=np.float64)
     t = np.array([e.value for e in times.values()])
     slope, intercept = np.polyfit(m, t, 1)
@@ -134,7 +138,7 @@ def superlinear(records: Records) -> Claim:
     s = speedups(records)
     if len(s) < 2:
         return Claim("The speed-up with N is super-linear", "not tested", "", "")
-    base, top = min(s), max(s)
+    base, top = min(s), max(v for v, e in s.items() if finite(e.value))
     line = top / base
     e = s[top]
     if e.low > line:

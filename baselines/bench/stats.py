@@ -99,7 +99,8 @@ class Rate:
         z, n, p = 1.959964, self.n, self.value
         centre = (p + z * z / (2 * n)) / (1 + z * z / n)
         half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-        return max(0.0, centre - half), min(1.0, centre + half)
+        high = 1.0 if self.events == n else min(1.0, centre + half)  # exact at p = 1
+        return max(0.0, centre - half), high
 
     def text(self) -> str:
         if self.n == 0:
@@ -107,4 +108,4 @@ class Rate:
         low, high = self.bounds()
         if self.events == 0:
             return f"0/{self.n} (< {high:.2%}, rule of three)"
-        return f"{self.events}/{self.n} = {self.value:.1%} [{low:.1%}, {high:.1%}]"
+        return f"{self.events}/{self.n} ({self.value:.1%} [{low:.1%}, {high:.1%}])"

@@ -1,18 +1,20 @@
 """Named suites: blocks of scenes, each with the controllers and seeds it is played with.
 
-``standard`` (the default of ``ost-bench run``) is sized to run on a 2-core machine in about an
-hour and still answer the questions the report asks:
+``standard`` (the default of ``ost-bench run``: 1,420 episodes, 1,020 of them hcp) is sized to
+run in one to two hours on a 2-core machine shared with other work, and still answer the
+questions the report asks:
 
 - ``pair``: N = 2, 4 objects, n_max = 2 in 8 m x 8 m, the smallest deadlock (two robots that
-  each find an object needing two); hcp on 600 seeds, hcp-no-deadlock-handling on the first 200;
+  each find an object needing two); hcp on 700 seeds, hcp-no-deadlock-handling on the first 200;
 - ``dense-3`` (N = 3, 12 objects, n_max = 3, 10 m x 10 m) and ``dense-4`` (N = 4, 16 objects,
   n_max = 4, 12 m x 12 m): dense scenes where every robot can be committed at once, measured to
   deadlock in about a third of the episodes without handling; hcp, hcp-no-deadlock-handling and
-  hcp-literal;
+  hcp-literal, 30 seeds;
 - ``robots``: N = 2, 3, 4, 6 with 8 objects, n_max = 2 in 12 m x 12 m (completion and waiting
-  time vs N, speed-up); hcp and greedy;
-- ``objects``: M = 2, 4, 8, 12 with N = 3, n_max = 2 in 12 m x 12 m (completion time vs M); hcp;
-- ``controllers``: the default scene in 16 m x 16 m, every controller kind (random included).
+  time vs N, speed-up); hcp, 30 seeds;
+- ``objects``: M = 2, 4, 8, 12 with N = 3, n_max = 2 in 12 m x 12 m (completion time vs M); hcp, 30 seeds;
+- ``controllers``: the default scene in 16 m x 16 m, every controller kind (random and greedy
+  included), 20 seeds.
 
 ``smoke`` is the same shape with a handful of short episodes, for trying the tool out.
 """
@@ -82,7 +84,7 @@ def standard(scale: float = 1.0) -> list[Block]:
         Block(
             (_scene("pair", "pair", n_robots=2, n_objects=4, n_max=2, max_cycles=1500, **area(8)),),
             tuple(scripts[:1]),
-            seeds(600),
+            seeds(700),
         ),
         Block(
             (_scene("pair", "pair", n_robots=2, n_objects=4, n_max=2, max_cycles=1500, **area(8)),),
@@ -111,7 +113,7 @@ def standard(scale: float = 1.0) -> list[Block]:
                 ),
             ),
             tuple(dense_controllers),
-            seeds(40),
+            seeds(30),
         ),
         Block(
             tuple(
@@ -126,8 +128,8 @@ def standard(scale: float = 1.0) -> list[Block]:
                 )
                 for n in (2, 3, 4, 6)
             ),
-            tuple(parse_controllers("hcp,greedy")),
-            seeds(40),
+            tuple(parse_controllers("hcp")),
+            seeds(30),
         ),
         Block(
             tuple(
@@ -143,7 +145,7 @@ def standard(scale: float = 1.0) -> list[Block]:
                 for m in (2, 4, 8, 12)
             ),
             tuple(parse_controllers("hcp")),
-            seeds(40),
+            seeds(30),
         ),
         Block(
             (_scene("default-16", "controllers", max_cycles=4000, **area(16)),),
