@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.bench.stats import Estimate, Rate, ratio
+from baselines.bench.stats import SEED, Estimate, Rate, iqm, ratio
 from baselines.bench.tables import Records, completion_time, metric, played
 
 REFERENCE = "hcp"
@@ -72,32 +72,45 @@ def _times(sweep: dict[int, Records]) -> dict[int, Estimate]:
     return {v: completion_time([rs]) for v, rs in sweep.items()}
 
 
-def linear_in_objects(records: Records) -> Claim:
+def linear_in_objects(records: Records, reps: int = 1000) -> Claim:
     sweep = sweep_of(records, "n_objects")
+    title = "Completion time grows linearly with the number of objects M"
     if len(sweep) < 3:
-        return Claim("Completion time grows linearly with M", "not tested", "", "")
-    times = {v: e for v, e in _times(sweep).items() if finite(e.value)}
-    if len(times) < 3:
-        return Claim(
-            "Completion time grows linearly with M", "inconclusive", "too few completed", ""
-        )
-    m = np.array(list(times), dtype=np.float64)
-    t = np.array([e.value for e in times.values()])
+        return Claim(title, "not tested", "", "")
+    samples = {
+        v: np.asarray(metric(rs, "seconds", completed_only=True), dtype=np.float64)
+        for v, rs in sweep.items()
+    }
+    samples = {v: x for v, x in samples.items() if len(x)}
+    if len(samples) < 3:
+        return Claim(title, "inconclusive", "fewer than 3 values of M with a completed episode", "")
+    m = np.array(list(samples), dtype=np.float64)
+    t = np.array([iqm(x) for x in samples.values()])
     slope, intercept = np.polyfit(m, t, 1)
     fitted = slope * m + intercept
-    r2 = 1.0 - float(((t - fitted) ** 2).sum()) / float(((t - t.mean()) ** 2).sum())
-    curve = np.polyfit(m, t, 2)[0]
-    verdict = "reproduced" if r2 >= 0.95 else "not reproduced"
+    spread = float(((t - t.mean()) ** 2).sum())
+    r2 = 1.0 - float(((t - fitted) ** 2).sum()) / spread if spread > 0 else 1.0
+    # the curvature, with a stratified bootstrap (each M resampled on its own)
+    rng = np.random.default_rng(SEED)
+    curves = np.empty(reps)
+    for i in range(reps):
+        boot = [iqm(x[rng.integers(0, len(x), len(x))]) for x in samples.values()]
+        curves[i] = np.polyfit(m, boot, 2)[0]
+    low, high = np.percentile(curves, [2.5, 97.5])
+    verdict = "reproduced" if low <= 0.0 <= high else "not reproduced"
+    shape = "" if verdict == "reproduced" else (" (convex)" if low > 0 else " (concave)")
     numbers = (
-        ", ".join(f"M={v}: {e.text()} s" for v, e in times.items())
-        + f"; linear fit {slope:.1f} s per object + {intercept:.1f} s, R^2 = {r2:.3f}; "
-        f"quadratic term {curve:+.2f} s/object^2"
+        ", ".join(f"M={v}: {iqm(x):.1f} s" for v, x in samples.items())
+        + f"; straight line {slope:.1f} s per object + {intercept:.1f} s, R^2 = {r2:.3f}; "
+        f"quadratic term {np.polyfit(m, t, 2)[0]:+.3f} s/object^2 "
+        f"[{low:+.3f}, {high:+.3f}]{shape}"
     )
     return Claim(
-        "Completion time grows linearly with the number of objects M",
+        title,
         verdict,
         numbers,
-        "R^2 of a straight line through the IQM completion times >= 0.95",
+        "the stratified-bootstrap 95 % CI of the quadratic term of a parabola through the IQM "
+        "completion times contains 0",
     )
 
 

@@ -12,7 +12,8 @@ questions the report asks:
   hcp-literal, 30 seeds;
 - ``robots``: N = 2, 3, 4, 6 with 8 objects, n_max = 2 in 12 m x 12 m (completion and waiting
   time vs N, speed-up); hcp, 30 seeds;
-- ``objects``: M = 2, 4, 8, 12 with N = 3, n_max = 2 in 12 m x 12 m (completion time vs M); hcp, 30 seeds;
+- ``objects``: M = 2, 4, 8, 12 with N = 3, n_max = 2 in 12 m x 12 m (completion time vs M);
+  hcp, 30 seeds;
 - ``controllers``: the default scene in 16 m x 16 m, every controller kind (random and greedy
   included), 20 seeds.
 

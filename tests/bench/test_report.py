@@ -14,7 +14,7 @@ from baselines.bench.report import write_report
 from baselines.bench.store import Store
 from baselines.controllers import ScriptController
 from baselines.records import checksum
-from baselines.runner import Scene, evaluate
+from baselines.runner import evaluate
 
 FIGURES = (
     "time_vs_robots",
@@ -110,15 +110,15 @@ def test_claims_on_constructed_records(template, tmp_path):
     assert "0/56 (< 5.36%, rule of three)" in verdicts["HCP is deadlock-free"].numbers
 
     # one episode left in a deadlock breaks deadlock-freedom; quadratic times break linearity
-    records[0] = fake(template, "m2", records[0]["scene_config"], 0, 50.0, 5.0, unresolved=1)
     for r in records:
         if r["scene"].startswith("m"):
             m = r["scene_config"]["n_objects"]
             r.update(fake(template, r["scene"], r["scene_config"], r["seed"], 30 + m**3, 5.0))
+    records[0] = fake(template, "m2", records[0]["scene_config"], 0, 50.0, 5.0, unresolved=1)
     verdicts = {c.claim: c for c in check_all(records)}
     assert verdicts["HCP is deadlock-free"].verdict == "not reproduced"
     linear = verdicts["Completion time grows linearly with the number of objects M"]
-    assert linear.verdict == "not reproduced"
+    assert linear.verdict == "not reproduced" and "(convex)" in linear.numbers
 
     store = Store(tmp_path)
     for r in records:
