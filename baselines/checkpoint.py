@@ -1,11 +1,12 @@
-"""Playing a checkpoint written by ``train.ppo_module``: the evaluation runner's loader hook.
+"""Playing a policy trained by ``python -m train``: the evaluation runner's loader hook.
 
-A checkpoint is ``model.zip`` with ``model.zip.sha256`` beside it and the run's ``result.json``
-(which names the algorithm and the learned module). :func:`load_policy` verifies the sha256
-(through ``train.ppo_module.load_checkpoint``: a torn or altered file is a ValueError), checks
-that the model's observation space is the env's, and answers each step's pending decisions with
-the model's deterministic, masked choice, one batch for every robot (the model was trained with
-parameter sharing). torch and SB3 are imported only here, only when a checkpoint is played.
+A checkpoint is a run's ``model.zip`` with ``model.zip.sha256`` beside it and the run's
+``run.json`` (the algorithm, the learned module and robots, the env config it was trained on).
+:func:`load_policy` verifies the sha256 (:func:`train.checkpoints.load_model`: a torn or altered
+file is a ValueError), checks on the first step that the model's observation space is the env's,
+and answers each step's pending decisions with the model's deterministic (masked) choice, one
+batch for the learning robots. torch and SB3 are imported only here, only when a checkpoint is
+played.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Any
 
 from baselines.controllers import Policy
 
-ALGORITHMS = ("MaskablePPO", "PPO")
+ALGORITHMS = ("MaskablePPO", "PPO", "SAC")
 
 
 @dataclass(frozen=True)
@@ -26,31 +27,39 @@ class CheckpointInfo:
     algorithm: str
     module: str
     decision_options: int
+    learned: tuple[tuple[str, tuple[int, ...]], ...]
+    """The run's learned modules: ((module, robots), ...)."""
+    script: str
 
 
 def checkpoint_info(path: str | Path) -> CheckpointInfo:
-    """What ``result.json`` beside the checkpoint says; ValueError naming the missing piece."""
+    """What ``run.json`` beside the checkpoint says; ValueError naming the missing piece."""
     p = Path(path)
     if not p.is_file():
         raise ValueError(f"checkpoint {str(p)!r}: no such file")
     if not Path(f"{p}.sha256").is_file():
         raise ValueError(f"checkpoint {str(p)!r}: no {p.name}.sha256 beside it")
-    result = p.parent / "result.json"
+    run = p.parent / "run.json"
     try:
-        data = json.loads(result.read_text(encoding="utf-8"))
+        data = json.loads(run.read_text(encoding="utf-8"))
         algorithm = str(data["algorithm"])
         module = str(data["args"]["module"])
-        k = int(data["args"].get("decision_options", 4))
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+        env = data["env_config"]
+        k = int(env["decision_options"])
+        learned = tuple(
+            (str(m), tuple(int(r) for r in rs)) for m, rs in env["learned_modules"].items()
+        )
+        script = str(env["script"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         raise ValueError(
-            f"checkpoint {str(p)!r}: {result} must be the result.json that train.ppo_module "
-            f"wrote beside it (with 'algorithm' and 'args.module'): {exc}"
+            f"checkpoint {str(p)!r}: {run} must be the run.json that python -m train wrote "
+            f"beside it (with 'algorithm', 'args.module' and 'env_config'): {exc}"
         ) from None
     if algorithm not in ALGORITHMS:
         raise ValueError(
             f"checkpoint {str(p)!r}: algorithm {algorithm!r} is not one of {ALGORITHMS}"
         )
-    return CheckpointInfo(algorithm, module, k)
+    return CheckpointInfo(algorithm, module, k, learned, script)
 
 
 def load_policy(path: str | Path) -> Policy:
@@ -58,19 +67,28 @@ def load_policy(path: str | Path) -> Policy:
     import numpy as np
     import torch
     from sb3_contrib import MaskablePPO
-    from stable_baselines3 import PPO
+    from stable_baselines3 import PPO, SAC
 
-    from train.ppo_module import act, load_checkpoint
+    from train.checkpoints import load_model
+    from train.policy import act
 
     torch.set_num_threads(1)  # small policies on a shared machine: one thread is fastest
     info = checkpoint_info(path)
-    algorithm = MaskablePPO if info.algorithm == "MaskablePPO" else PPO
-    model = load_checkpoint(path, algorithm)
+    from stable_baselines3.common.base_class import BaseAlgorithm
+
+    algorithms: dict[str, type[BaseAlgorithm]] = {
+        "MaskablePPO": MaskablePPO,
+        "PPO": PPO,
+        "SAC": SAC,
+    }
+    algorithm = algorithms[info.algorithm]
+    model = load_model(path, algorithm)
+    robots = sorted({r for _, rs in info.learned for r in rs})
     checked: list[bool] = []
 
     def policy(env: Any, observations: Mapping[str, Any]) -> dict[str, Any]:
         if not checked:
-            space = env.observation_space(env.possible_agents[0])
+            space = env.observation_space(env.possible_agents[robots[0]])
             if space != model.observation_space:
                 raise ValueError(
                     f"checkpoint {path}: its observation space {model.observation_space} is not "
@@ -78,10 +96,12 @@ def load_policy(path: str | Path) -> Policy:
                     f"learned modules)"
                 )
             checked.append(True)
-        chosen = act(env, dict(observations), model)
+        learners = [env.possible_agents[r] for r in robots]
+        chosen = act(env, dict(observations), model, learners)
         pending = env.pending()
-        # robots with nothing pending get the no-op whatever the model says
-        return {a: chosen[a] if a in pending else _noop(chosen[a], np) for a in env.agents}
+        out = {a: env.scripted_action(a) for a in env.agents}  # robots that do not learn
+        out.update({a: chosen[a] if a in pending else _noop(chosen[a], np) for a in learners})
+        return out
 
     return policy
 

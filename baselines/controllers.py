@@ -14,7 +14,7 @@ says which env settings it needs (the script, the learned modules) and makes, pe
   decision channel, straight to the nearest unclaimed object of its own subarea before it sweeps
   the rest. Cooperation stays the script's. It is an upper reference for how much of the
   completion time is spent finding objects, not an optimal planner.
-- :class:`CheckpointController` (a ``.zip`` path): a policy trained by ``train.ppo_module``,
+- :class:`CheckpointController` (a ``.zip`` path): a policy trained by ``python -m train``,
   loaded after checking the sha256 beside it (see :mod:`baselines.checkpoint`).
 
 :func:`parse_controller` turns the command line's strings into these.
@@ -83,32 +83,58 @@ def _options_for(scene: Mapping[str, Any]) -> int:
 
 @dataclass(frozen=True)
 class RandomController:
+    module: str = "cooperation"
+    """The module whose decisions are random: cooperation or search (uniform among the masked
+    actions) or motion (a uniform velocity command in [-1, 1]^2)."""
     script: str = "hcp"
-    """The script that runs every module but cooperation."""
+    """The script that runs every other module."""
+    decision_options: int | None = None
+    """K for a random cooperation module (None: 4, or n_max - 1 when that is larger)."""
+    robots: tuple[int, ...] | None = None
+    """The robots whose module is random (None: every robot)."""
+
+    def __post_init__(self) -> None:
+        if self.module not in ("cooperation", "search", "motion"):
+            raise ValueError(
+                f"a random controller's module must be cooperation, search or motion, got "
+                f"{self.module!r}"
+            )
 
     @property
     def name(self) -> str:
-        return "random" if self.script == "hcp" else f"random-{Path(self.script).stem}"
+        name = "random" if self.module == "cooperation" else f"random-{self.module}"
+        if self.script != "hcp":
+            name += f"-{Path(self.script).stem}"
+        if self.decision_options is not None:
+            name += f"-k{self.decision_options}"
+        if self.robots is not None:
+            name += "-r" + "_".join(str(r) for r in self.robots)
+        return name
 
     def env_overrides(self, scene: Mapping[str, Any]) -> dict[str, Any]:
+        robots = None if self.robots is None else list(self.robots)
+        k = self.decision_options if self.decision_options is not None else _options_for(scene)
         return {
             "script": self.script,
-            "learned_modules": ("cooperation",),
-            "decision_options": _options_for(scene),
+            "learned_modules": (self.module,) if robots is None else {self.module: robots},
+            "decision_options": k,
         }
 
     def policy(self, seed: int) -> Policy | None:
         # its own stream, apart from the env's: the scene is the same as every other controller's
         rng = np.random.default_rng([seed, 0x5EED])
+        motion = self.module == "motion"
 
         def act(env: Any, observations: Mapping[str, Any]) -> dict[str, Any]:
             pending = env.pending()
             out: dict[str, Any] = {}
             for agent in env.agents:
-                if agent in pending:
-                    out[agent] = int(rng.choice(np.flatnonzero(env.action_mask(agent))))
+                if agent not in pending:
+                    out[agent] = np.zeros(2) if motion else 0
+                elif motion:
+                    out[agent] = rng.uniform(-1.0, 1.0, 2)
                 else:
-                    out[agent] = 0
+                    out[agent] = int(rng.choice(np.flatnonzero(env.action_mask(agent))))
             return out
 
         return act
@@ -165,8 +191,8 @@ def _greedy_search(env: Any, observations: Mapping[str, Any]) -> dict[str, Any]:
 @dataclass(frozen=True)
 class CheckpointController:
     path: str
-    """A ``model.zip`` written by ``train.ppo_module`` (``model.zip.sha256`` and
-    ``result.json`` beside it)."""
+    """A run's ``model.zip`` written by ``python -m train`` (``model.zip.sha256`` and
+    ``run.json`` beside it)."""
 
     @property
     def name(self) -> str:
@@ -177,10 +203,11 @@ class CheckpointController:
         from baselines.checkpoint import checkpoint_info
 
         info = checkpoint_info(self.path)
-        out: dict[str, Any] = {"script": "hcp", "learned_modules": (info.module,)}
-        if info.module == "cooperation":
-            out["decision_options"] = info.decision_options
-        return out
+        return {
+            "script": info.script,
+            "learned_modules": {m: list(rs) for m, rs in info.learned},
+            "decision_options": info.decision_options,
+        }
 
     def policy(self, seed: int) -> Policy | None:
         from baselines.checkpoint import load_policy
@@ -198,6 +225,8 @@ def parse_controller(text: str) -> Controller:
         return ScriptController(text)
     if text == "random":
         return RandomController()
+    if text in ("random-search", "random-motion"):
+        return RandomController(module=text.removeprefix("random-"))
     if text == "greedy":
         return GreedyController()
     if text.endswith(".ost"):
@@ -210,8 +239,9 @@ def parse_controller(text: str) -> Controller:
         checkpoint_info(text)  # a missing or incomplete checkpoint fails here, by name
         return CheckpointController(text)
     raise ValueError(
-        f"unknown controller {text!r}; valid: {', '.join(SHIPPED_SCRIPTS)}, random, greedy, "
-        f"a path to a .ost script or to a .zip checkpoint of train.ppo_module"
+        f"unknown controller {text!r}; valid: {', '.join(SHIPPED_SCRIPTS)}, random, "
+        "random-search, random-motion, greedy, a path to a .ost script or to a model.zip of "
+        "a python -m train run"
     )
 
 

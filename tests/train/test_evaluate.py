@@ -1,0 +1,69 @@
+"""``python -m train.evaluate``: the learned policy, the script and a random policy for the same
+module on the same seeds, through the shared runner; the table and figures written."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from baselines.controllers import RandomController, ScriptController
+from train.args import Args
+from train.evaluate import controllers_for, parse_seeds, scene_for
+from train.run import train
+
+TINY = ("n_robots=3", "n_objects=2", "n_max=2", "area_width=8.0", "area_height=8.0")
+FAST = {"n_envs": 1, "n_steps": 16, "batch_size": 16, "n_epochs": 1, "progress": False}
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory) -> Path:
+    torch.set_num_threads(1)
+    out = tmp_path_factory.mktemp("run")
+    config = (*TINY, "max_cycles=200")
+    train(
+        Args(module="search", robots="0,2", config=config, out=str(out), total_timesteps=32, **FAST)
+    )
+    return out
+
+
+def test_the_random_policy_is_for_the_same_module_robots_and_scene(run: Path) -> None:
+    learned, script, random = controllers_for(run / "model.zip")
+    assert isinstance(script, ScriptController) and script.script == "hcp"
+    assert random == RandomController(module="search", decision_options=4, robots=(0, 2))
+    scene = scene_for(run / "model.zip")
+    assert scene.config["n_robots"] == 3 and scene.config["max_cycles"] == 200
+    overrides = learned.env_overrides(scene.config)
+    assert overrides["learned_modules"] == {"search": [0, 2]}
+    assert random.env_overrides(scene.config)["learned_modules"] == {"search": [0, 2]}
+
+
+def test_evaluate_writes_the_table_the_records_and_the_figures(run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "eval"
+    command = [sys.executable, "-W", "error", "-m", "train.evaluate", str(run)]
+    command += ["--seeds", "0-2", "--out", str(out)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr
+    table = (out / "evaluation.md").read_text()
+    for label in ("| learned |", "| script |", "| random |"):
+        assert label in table
+    records = json.loads((out / "records.json").read_text())
+    assert len(records) == 9 and {r["seed"] for r in records} == {0, 1, 2}
+    by = {(r["controller"], r["seed"]): r for r in records}
+    # the script's episodes are the all-scripted env's: no learned module, no decisions
+    assert all(by[("hcp", s)]["metrics"]["decisions"] == 0 for s in (0, 1, 2))
+    assert all(r["metrics"]["decisions"] > 0 for r in records if r["controller"] != "hcp")
+    assert (out / "completion.png").stat().st_size > 1000
+    assert (out / "learning_curve.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    "text,message", [("5-1", "distinct"), ("a", "look like"), ("1,1", "distinct")]
+)
+def test_bad_seeds_are_errors(text: str, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        parse_seeds(text)
