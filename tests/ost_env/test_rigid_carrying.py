@@ -109,7 +109,7 @@ def test_a_holder_whose_path_crosses_a_resting_object_is_not_left_behind() -> No
     w, check = _scene((5.0, 10.0), (14.0, 10.0), 2, [90.0, 270.0], [block])
     assert _carry(w, check, 600) > 0
     _clean(check)
-    assert check.grip.seen >= 2 * check.tick, "the grip was not measured on every tick"
+    assert check.grip.seen == check.tick, "the grip was not measured on every tick"
 
 
 def test_two_groups_meeting_head_on_pass_each_other() -> None:
