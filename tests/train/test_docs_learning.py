@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import re
+import shlex
 from pathlib import Path
 
 import pytest
 import torch
+
+from train.args import parse_args
 
 ROOT = Path(__file__).resolve().parents[2]
 TEXT = (ROOT / "docs" / "learning.md").read_text(encoding="utf-8")
@@ -26,9 +29,14 @@ def test_python_example_runs(index):
     assert model.num_timesteps >= 32
 
 
-def test_the_documented_command_and_output():
-    (command,) = re.findall(r"```bash\n(.*?)\n```", TEXT, re.S)
-    assert (
-        command == ".venv/bin/python -m train.ppo_module --module cooperation --total-timesteps 512"
-    )
-    assert "trained MaskablePPO on module cooperation: 512 slot-steps (8 slots)" in TEXT
+def test_the_documented_commands_parse_and_the_output_is_the_programs():
+    (block,) = re.findall(r"```bash\n(.*?)\n```", TEXT, re.S)
+    train_line, evaluate_line = block.splitlines()
+    prefix = ".venv/bin/python -m "
+    assert train_line.startswith(prefix + "train ") and evaluate_line.startswith(prefix)
+    args = parse_args(shlex.split(train_line)[3:])
+    assert args.module == "cooperation" and args.env["n_robots"] == 3
+    assert evaluate_line == prefix + "train.evaluate runs/coop --seeds 0-9"
+    # the quoted line is the one train() prints, the table the one train.evaluate writes
+    assert re.search(r"trained MaskablePPO on cooperation \(robots all\): [\d,]+ timesteps", TEXT)
+    assert "| controller | completed | completion ticks, IQM [95 % CI] |" in TEXT
