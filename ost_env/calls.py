@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["check_options", "check_seed"]
+__all__ = ["check_options", "check_seed", "episode_seed"]
 
 
 def check_seed(seed: object) -> int | None:
@@ -24,6 +24,17 @@ def check_seed(seed: object) -> int | None:
             f"reset(seed=...) must be None or an int >= 0 (numpy ints too), got {seed!r}"
         )
     return int(seed)
+
+
+def episode_seed(seed: int | None) -> int:
+    """The seed an episode runs on: ``seed`` itself, or for None a fresh one drawn from the
+    OS's entropy (the 128 bits ``default_rng(None)`` would draw). Keeping the drawn seed lets a
+    copy of the env, or a reader of its trace or episode file, replay an unseeded episode."""
+    if seed is not None:
+        return seed
+    entropy = np.random.SeedSequence().entropy  # an int when drawn, not given
+    assert isinstance(entropy, int)  # narrows the type for mypy; never false
+    return entropy
 
 
 def check_options(options: object) -> Mapping[str, Any] | None:

@@ -14,7 +14,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
-from ost_env.calls import check_options, check_seed
+from ost_env.calls import check_options, check_seed, episode_seed
 from ost_env.capabilities.sensing import objects_within
 from ost_env.channel import Channel
 from ost_env.config import OSTConfig
@@ -126,6 +126,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self._reset_done = False
         self._closed = False
         self.seed_used: int | None = None
+        """The episode's seed (drawn by reset(seed=None)); None before the first reset."""
         self._renderer: Any = None
         self._tick_steps: Tick | None = None  # the tick in progress, paused on a batch
         self._log: list[dict[int, object]] = []
@@ -143,7 +144,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
     def reset(
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[dict[str, NDArray[np.float32]], dict[str, dict[str, Any]]]:
-        seed = check_seed(seed)
+        seed = episode_seed(check_seed(seed))  # None: fresh entropy, kept for copies
         check_options(options)  # accepted and ignored: no option is defined
         cfg = self.config
         rng = np.random.default_rng(seed)
