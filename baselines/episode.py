@@ -2,8 +2,10 @@
 
 ``python -m baselines.episode [--script hcp] [--seed 0] [--out out]`` plays one episode with every
 module scripted, prints the episode record, and writes into ``--out``: ``episode.gif`` (the
-episode), ``episode.json`` (the record), ``SCRIPT-rules.md`` (the rule table and Mermaid state
-diagram) and ``SCRIPT.dot`` (Graphviz). Every file is written atomically.
+episode), ``episode.json`` (the record, and under ``"replay"`` what replays it: seed, full
+config, script files with their sha256, package versions; ``baselines.replay.replay`` plays it
+again), ``SCRIPT-rules.md`` (the rule table and Mermaid state diagram) and ``SCRIPT.dot``
+(Graphviz). Every file is written atomically. Exit status 0 if the episode completed, else 1.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
+from baselines.replay import replay_info
 from ost_env import ost_v0
 from ost_env.atomic import write_text
 from ost_env.gif import record_episode
@@ -36,8 +39,8 @@ def write_rule_diagram(script: str, out: Path) -> list[Path]:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m baselines.episode", description=__doc__)
     parser.add_argument("--script", default="hcp", help="shipped script name or .ost path")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=Path("out"))
+    parser.add_argument("--seed", type=int, default=0, help="the episode's seed, an int >= 0")
+    parser.add_argument("--out", type=Path, default=Path("out"), help="folder for the files")
     parser.add_argument("--every", type=int, default=10, help="keep every k-th frame in the GIF")
     parser.add_argument("--no-gif", action="store_true", help="skip the GIF (faster)")
     args = parser.parse_args(argv)
@@ -51,14 +54,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         record = env.episode_record()
     else:
         gif = out / "episode.gif"
-        record = record_episode(
-            ost_v0.parallel_env(script=args.script, render_mode="rgb_array"),
-            gif,
-            seed=args.seed,
-            every=args.every,
-        )
+        env = ost_v0.parallel_env(script=args.script, render_mode="rgb_array")
+        record = record_episode(env, gif, seed=args.seed, every=args.every)
+        env.close()
         written.append(gif)
-    written.append(write_text(out / "episode.json", json.dumps(record, indent=2) + "\n"))
+    saved = record | {"replay": replay_info(env)}
+    written.append(write_text(out / "episode.json", json.dumps(saved, indent=2) + "\n"))
     print(json.dumps(record, indent=2))
     for path in written:
         print(f"wrote {path}")

@@ -8,7 +8,7 @@ is accepted and ignored (PettingZoo's API test passes ``{"options": 1}``).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -32,9 +32,7 @@ def episode_seed(seed: int | None) -> int:
     copy of the env, or a reader of its trace or episode file, replay an unseeded episode."""
     if seed is not None:
         return seed
-    entropy = np.random.SeedSequence().entropy  # an int when drawn, not given
-    assert isinstance(entropy, int)  # narrows the type for mypy; never false
-    return entropy
+    return cast(int, np.random.SeedSequence().entropy)  # drawn, so an int (typed wider)
 
 
 def check_options(options: object) -> Mapping[str, Any] | None:

@@ -65,7 +65,8 @@ class OSTConfig:
     (location, destination, n) triple or a dict with keys location, destination, n_required;
     every object inside the area, none overlapping another."""
     depots: bool = False
-    """Random objects that need the same n share one destination (the "sorting" reading)."""
+    """Random objects that need the same n share one destination (the "sorting" reading); not
+    with ``objects``, whose specs hold their own destinations."""
     allow_unsolvable: bool = False
     """Allow N < n_max (or an object needing more than N robots): an instance that cannot end."""
     script: str = "hcp"

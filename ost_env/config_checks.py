@@ -134,6 +134,11 @@ def resolve_counts(config: Any) -> None:
         if config.n_max is None:
             object.__setattr__(config, "n_max", DEFAULT_N_MAX)
         return
+    if config.depots is True:  # a non-bool is refused later, as for every flag
+        raise ValueError(
+            "depots=True contradicts objects: depots place the destinations of random objects, "
+            "and an explicit scene gives each object its own; leave depots out with objects"
+        )
     count = len(config.objects)
     largest = max((o.n_required for o in config.objects), default=0)
     for name, implied, what in (

@@ -608,7 +608,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         return {
             "completed": self.delivered == self.world.n_objects,
             "ticks": self.tick,
-            "seconds": self.tick * self.config.dt,
+            "seconds": round(self.tick * self.config.dt, 9),  # 157.2, not 157.20000000000002
             "delivered": self.delivered,
             "n_objects": self.world.n_objects,
             "messages": dict(sorted(self.channel.sent_by_kind.items())),

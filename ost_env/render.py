@@ -193,8 +193,8 @@ class Renderer:
             for kind in (*MESSAGE_COLOURS, *env.script.default.sends):
                 if kind not in self._kinds:
                     self._kinds.append(kind)
-            rows = len(env.states) + len(self._kinds) + 4 + 3
-            legend_h = _MARGIN * 2 + rows * LEGEND_ROW + 3 * 8
+            rows = len(env.states) + len(self._kinds) + 4 + 3 + 1 + 6  # see draw_legend
+            legend_h = _MARGIN * 2 + rows * LEGEND_ROW + 5 * 8
             width = _MARGIN * 2 + self.area_px[0] + LEGEND_W
             height = max(_HEADER_H + _MARGIN * 2 + self.area_px[1], _HEADER_H + legend_h)
             self.size = (width, height)

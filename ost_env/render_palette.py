@@ -153,7 +153,8 @@ def draw_legend(
     """Paint the legend with its top-left corner at (x, y).
 
     It lists ``states`` with how many robots are in each, ``kinds`` with how many messages of
-    each were sent, then the object, destination, delivered and job marks.
+    each were sent, then the object marks (destination, the grey line from an object to it,
+    delivered, a robot's job) and the search marks (cells, covered and next cells, sensing).
     """
     text(surface, "robot state", (x, y), 17, INK, bold=True)
     y += LEGEND_ROW + 2
@@ -207,9 +208,27 @@ def draw_legend(
     pg.draw.line(surface, DEST, (c[0] - 5, c[1] + 5), (c[0] + 5, c[1] - 5), 2)
     text(surface, "destination", (x + 20, y + 1), 16, INK)
     y += LEGEND_ROW
+    pg.draw.aaline(surface, mix(DEST, BG, 0.45), (x, y + 12), (x + 14, y + 2))
+    text(surface, "grey line: from object", (x + 20, y + 1), 16, INK)
+    y += LEGEND_ROW
     pg.draw.circle(surface, DELIVERED_FILL, (x + 7, y + 7), 7)
     pg.draw.circle(surface, DELIVERED_INK, (x + 7, y + 7), 7, 1)
     text(surface, "delivered", (x + 20, y + 1), 16, INK)
     y += LEGEND_ROW
     pg.draw.line(surface, mix(state_colour("HELPING"), BG, 0.25), (x, y + 7), (x + 14, y + 7), 2)
     text(surface, "robot's job", (x + 20, y + 1), 16, INK)
+    y += LEGEND_ROW + 8
+    text(surface, "search", (x, y), 17, INK, bold=True)
+    y += LEGEND_ROW + 2
+    tint = subarea_tints(1)[0]
+    pg.draw.rect(surface, mix(tint, INK, 0.12), pg.Rect(x, y + 1, 14, 13), 1)
+    text(surface, "cell (thin grey grid)", (x + 20, y + 1), 16, INK)
+    y += LEGEND_ROW
+    pg.draw.rect(surface, mix(tint, INK, 0.07), pg.Rect(x, y + 1, 14, 13))
+    text(surface, "covered cell", (x + 20, y + 1), 16, INK)
+    y += LEGEND_ROW
+    pg.draw.rect(surface, mix(tint, INK, 0.45), pg.Rect(x, y + 1, 14, 13), 1)
+    text(surface, "next cell to sweep", (x + 20, y + 1), 16, INK)
+    y += LEGEND_ROW
+    pg.draw.circle(surface, mix(state_colour("SEARCHING"), BG, 0.6), (x + 7, y + 7), 7, 1)
+    text(surface, "sensing range", (x + 20, y + 1), 16, INK)

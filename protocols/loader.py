@@ -68,6 +68,22 @@ def read_text(path: Path, where: Location | None = None) -> str:
     return decode(data, _display(path))
 
 
+def script_files(script: str | Path) -> list[Path]:
+    """The file of a script (shipped name or path) and every file it includes, the script's
+    own first then in include order, each once: what a record must hash to pin the script."""
+    out: list[Path] = []
+
+    def walk(path: Path) -> None:
+        if path.resolve() in out:
+            return  # a file included twice; a cycle is load()'s error to report
+        out.append(path.resolve())
+        for name, loc in _parse(read_text(path), _display(path)).includes:
+            walk(_include_target(name, path, loc))
+
+    walk(resolve(script))
+    return out
+
+
 def _read(path: Path, chain: tuple[Path, ...], where: Location | None) -> ScriptSyntax:
     # ``chain``: the files that include this one, outermost first. Its length is bounded by
     # MAX_INCLUDE_DEPTH, so this recursion is too.
