@@ -69,13 +69,20 @@ def steps_per_second(config: dict[str, Any], steps: int, seed: int = 0) -> float
 
 
 def cost_split(config: dict[str, Any], steps: int) -> dict[str, float]:
-    """Microseconds per step in each phase (the env's public ``time_phases`` hook), and the
-    rest of ``step``."""
+    """Microseconds per step in each phase (the env's public ``time_phases`` hook), the rest of
+    ``step`` (validation, observations and infos), and the whole timed step (their sum), over
+    the same steps as :func:`steps_per_second` (half as many untimed first)."""
     env = ost_v0.parallel_env(**config)
-    env.reset(seed=0)
-    env.time_phases = True
+    seed = 0
+    env.reset(seed=seed)
     noop = {a: 0 for a in env.possible_agents}
-    seed, start = 0, time.perf_counter()
+    for _ in range(steps // 2):
+        if not env.agents:
+            seed += 1
+            env.reset(seed=seed)
+        env.step(noop)
+    env.time_phases = True
+    start = time.perf_counter()
     for _ in range(steps):
         if not env.agents:
             seed += 1
@@ -84,7 +91,21 @@ def cost_split(config: dict[str, Any], steps: int) -> dict[str, float]:
     total = time.perf_counter() - start
     out = {k: v / steps * 1e6 for k, v in env.phase_seconds.items()}
     out["rest"] = total / steps * 1e6 - sum(out.values())
+    out["step"] = total / steps * 1e6
     return out
+
+
+def checked_split(
+    config: dict[str, Any], steps: int, repeats: int
+) -> tuple[dict[str, float], float]:
+    """The cost split of the fastest of ``repeats`` timed runs, and the untimed step (us) of
+    the fastest of as many untimed runs interleaved with them: the phases add up to the timed
+    step by construction; the ratio timed / untimed says what the timing itself costs."""
+    splits, untimed = [], []
+    for _ in range(repeats):
+        splits.append(cost_split(config, steps))
+        untimed.append(1e6 / steps_per_second(config, steps))
+    return min(splits, key=lambda split: split["step"]), min(untimed)
 
 
 def learning_rates(config: dict[str, Any], episodes: int) -> tuple[float, float, float]:
@@ -266,9 +287,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         jobs[f"env {n}"] = lambda n=n, s=steps: steps_per_second(scenario(n), s)
         jobs[f"bare {n}"] = lambda n=n, s=steps: bare_pymunk_steps_per_second(scenario(n), s)
         jobs[f"null {n}"] = lambda n=n, s=steps: null_step_per_second(n, 40, s * 10)
+    peers: dict[str, float | None] = {}
     if args.peers:
         for name in PEERS:
-            jobs[f"peer {name}"] = lambda name=name: peer_steps_per_second(name, args.steps)
+            peers[name] = peer_steps_per_second(name, args.steps)  # None: not installed
+            if peers[name] is not None:
+                jobs[f"peer {name}"] = lambda name=name: (
+                    peer_steps_per_second(name, args.steps) or 0.0
+                )
     best = best_of(args.repeats, jobs)
     print(
         "\n| N | env steps/s | robot-steps/s | us/robot-step | floor steps/s (pymunk + null) "
@@ -288,8 +314,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.peers:
         print("\n| peer (8 agents unless named) | env steps/s |\n|---|---|")
         for name in PEERS:
-            value = best[f"peer {name}"]
-            print(f"| {name} | {'not installed' if value <= 0 else f'{value:,.0f}'} |")
+            value = best.get(f"peer {name}") if peers[name] is not None else None
+            print(f"| {name} | {'not installed' if value is None else f'{value:,.0f}'} |")
     print(
         "\n| learned cooperation, decision mode | decision steps/s | ticks/s | "
         "decisions per episode | all-scripted ticks/s (same run) |\n|---|---|---|---|---|"
@@ -302,10 +328,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"| N = {n} | {decisions:,.0f} | {ticks:,.0f} | {per_episode:.0f} | {scripted:,.0f} |"
         )
     split_n = 8 if 8 in args.robots else args.robots[0]
-    split = cost_split(scenario(split_n), args.steps)
+    split, untimed = checked_split(scenario(split_n), args.steps, args.repeats)
+    step = split.pop("step")
     print(
         f"\nCost split at N = {split_n}, us per step: "
         + ", ".join(f"{k} {v:.0f}" for k, v in split.items())
+        + f"; sum {step:.0f} us, the same steps untimed {untimed:.0f} us "
+        f"(phases / untimed step = {step / untimed:.2f})"
     )
     print(f"reset of the default scenario costs {reset_cost_in_steps({}):.1f} steps")
     count = 8 if args.quick else 64

@@ -16,7 +16,13 @@ def test_quick_benchmark_prints_every_figure(capsys):
     for n, env, robot in rows:
         env_rate = int(env.replace(",", ""))
         assert env_rate > 0 and abs(int(robot.replace(",", "")) - env_rate * int(n)) <= int(n)
-    assert re.search(r"Cost split at N = 8, us per step: modules \d+, navigation \d+", out)
+    split = re.search(
+        r"Cost split at N = 8, us per step: modules \d+, navigation \d+, physics \d+, "
+        r"observation \d+, rest -?\d+; sum (\d+) us, the same steps untimed (\d+) us "
+        r"\(phases / untimed step = ([\d.]+)\)",
+        out,
+    )
+    assert split, out
     assert re.search(r"reset of the default scenario costs [\d.]+ steps", out)
     assert re.search(r"memory: [\d.]+ MB Python heap and [\d.]+ MB resident", out)
     assert re.search(r"sweep: [\d.]+ default episodes/s", out)
@@ -42,6 +48,18 @@ def test_phase_timing_does_not_change_the_env_and_adds_up():
     assert (plain.world.robot_positions == timed.world.robot_positions).all()
     assert all(v > 0 for v in timed.phase_seconds.values())
     assert sum(timed.phase_seconds.values()) < total
+
+
+def test_cost_split_adds_up_to_the_measured_step():
+    """The phases and the rest are the timed step; against the same steps untimed the ratio is
+    near 1 (the benchmark prints it; a generous bound here, as timings move with load)."""
+    split, untimed = speed.checked_split({}, 200, 2)
+    step = split.pop("step")
+    assert split["rest"] >= 0  # the phases never exceed the step they are part of
+    assert abs(sum(split.values()) - step) < 1e-6 * step
+    ratio = step / untimed
+    print(f"phases {step:.0f} us per step, untimed step {untimed:.0f} us, ratio {ratio:.2f}")
+    assert 0.5 < ratio < 2.0
 
 
 def test_learning_rates_count_decisions_and_ticks():
