@@ -267,9 +267,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--robots", type=int, nargs="+", default=[4, 8, 16, 32, 64, 128, 256])
-    parser.add_argument("--steps", type=int, default=1000)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument(
+        "--robots",
+        type=int,
+        nargs="+",
+        default=[4, 8, 16, 32, 64, 128, 256],
+        help="team sizes N of the table (M = 2N objects)",
+    )
+    parser.add_argument("--steps", type=int, default=1000, help="timed steps per run at N <= 8")
+    parser.add_argument("--repeats", type=int, default=3, help="interleaved runs; best kept")
     parser.add_argument("--peers", action="store_true", help="also run installed peers")
     parser.add_argument("--episodes", type=int, default=8, help="episodes for the sweep figure")
     parser.add_argument("--quick", action="store_true", help="a tiny run that checks the harness")

@@ -9,6 +9,10 @@ import re
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # readme_reference, beside this file
+
+from readme_reference import cli_help, config_table, extras_table
+
 from ost_env.atomic import write_text
 from ost_env.observation import robot_layout
 from protocols.graph import graph_of
@@ -27,6 +31,9 @@ def blocks() -> dict[str, str]:
         "hcp-mermaid": f"```mermaid\n{mermaid(graph)}```\n",
         "observation-table": robot_layout(tuple(s.name for s in hcp.states)).markdown(),
         "example-script": "```\n" + EXAMPLE.read_text(encoding="utf-8") + "```\n",
+        "config-table": config_table(),
+        "extras-table": extras_table(),
+        "cli-help": cli_help(),
     }
 
 

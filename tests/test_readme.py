@@ -45,3 +45,41 @@ def test_example_script_checks_and_runs():
         env.step({a: 0 for a in env.agents})
     assert env.episode_record()["script"] == "polite"
     assert env.episode_record()["completed"]
+
+
+def _section(title: str) -> str:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    return text.split(f"\n{title}\n", 1)[1].split("\n## ", 1)[0]
+
+
+def test_config_table_has_every_field_with_its_meaning():
+    from dataclasses import fields
+
+    from ost_env import OSTConfig
+
+    table = _section("## Configuration")
+    for f in fields(OSTConfig):
+        if f.name != "extra":
+            row = next(line for line in table.splitlines() if line.startswith(f"| `{f.name}` |"))
+            assert row.count(" | ") >= 4 and not row.endswith("|  |"), row
+    assert "| `speed` | `float` | `1.0` | m/s |" in table
+
+
+def test_scene_example_runs_and_prints_what_it_says(capsys):
+    block = re.search(r"```python\n(.*?)```", _section("### Explicit scenes"), re.S)[1]
+    exec(compile(block, "README scene example", "exec"), {})
+    rects, positions = capsys.readouterr().out.splitlines()
+    assert rects.startswith("[[0.0, 0.0, 10.0, 10.0], [10.0, 0.0, 20.0, 10.0]")
+    assert positions.startswith("[[0.5, 1.25], [10.5, 1.25], [0.5, 11.25]")
+
+
+def test_every_extra_and_cli_is_in_the_readme():
+    import tomllib
+
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    table = _section("### Extras")
+    for name in extras["optional-dependencies"]:
+        assert f"| `{name}` |" in table
+    cli = _section("## Command-line options")
+    for command in ("baselines.episode", "protocols check", "protocols show", "benchmarks.speed"):
+        assert f"usage: python -m {command} " in cli
