@@ -1,6 +1,7 @@
 """The README's reference blocks, generated from the code: the config table (from
 ``OSTConfig``'s field docstrings), the extras (from pyproject.toml) and every CLI's options
-(from its argparse ``--help``). ``docs/sync_readme.py`` writes them; tests/test_readme.py checks.
+(from its argparse ``--help``; the train commands need the ``train`` extra).
+``docs/sync_readme.py`` writes them; tests/test_readme.py checks.
 """
 
 from __future__ import annotations
@@ -120,6 +121,8 @@ def cli_help() -> str:
     from benchmarks.speed import main as speed
     from benchmarks.stall_grid import main as stall_grid
     from protocols.cli import main as protocols
+    from train.__main__ import main as train
+    from train.ppo_module import parse_args as ppo_module  # imports torch: the train extra
 
     parts = []
     for title, main, argv in (
@@ -129,6 +132,8 @@ def cli_help() -> str:
         ("python -m protocols show", protocols, ["show"]),
         ("python -m benchmarks.speed", speed, []),
         ("python -m benchmarks.stall_grid", stall_grid, []),
+        ("python -m train", train, []),
+        ("python -m train.ppo_module", ppo_module, []),
     ):
         text = _help(title, main, argv)
         if "usage:" not in text:

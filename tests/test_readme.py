@@ -81,5 +81,6 @@ def test_every_extra_and_cli_is_in_the_readme():
     for name in extras["optional-dependencies"]:
         assert f"| `{name}` |" in table
     cli = _section("## Command-line options")
-    for command in ("baselines.episode", "protocols check", "protocols show", "benchmarks.speed"):
+    commands = ("baselines.episode", "protocols check", "protocols show", "benchmarks.speed")
+    for command in (*commands, "benchmarks.stall_grid", "train", "train.ppo_module"):
         assert f"usage: python -m {command} " in cli
