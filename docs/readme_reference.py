@@ -118,11 +118,11 @@ def _help(title: str, main: Callable[[list[str]], object], argv: list[str]) -> s
 
 
 def cli_help() -> str:
+    from baselines.bench.cli import main as bench
     from baselines.episode import main as episode
     from benchmarks.speed import main as speed
     from benchmarks.stall_grid import main as stall_grid
     from protocols.cli import main as protocols
-    from baselines.bench.cli import main as bench
     from train.__main__ import main as train  # imports torch: the train extra
     from train.evaluate import main as evaluate
 
