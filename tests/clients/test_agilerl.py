@@ -6,14 +6,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scenes import require
+from client_scenes import require
 
 require("agilerl")
 torch = require("torch")
 
 from agilerl.algorithms.ippo import IPPO  # noqa: E402
 from agilerl.vector.pz_async_vec_env import AsyncPettingZooVecEnv  # noqa: E402
-from scenes import MAX_CYCLES, motion_env  # noqa: E402
+from client_scenes import MAX_CYCLES, motion_env  # noqa: E402
 
 pytestmark = pytest.mark.clients
 

@@ -5,7 +5,7 @@ robot mapped to one shared policy. RLlib pins gymnasium==1.2.2, so this runs in 
 from __future__ import annotations
 
 import pytest
-from scenes import require
+from client_scenes import require
 
 require("ray.rllib")
 
@@ -14,7 +14,7 @@ from ray.rllib.algorithms.ppo import PPOConfig  # noqa: E402
 from ray.rllib.connectors.env_to_module import FlattenObservations  # noqa: E402
 from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv  # noqa: E402
 from ray.tune.registry import register_env  # noqa: E402
-from scenes import MAX_CYCLES, motion_env  # noqa: E402
+from client_scenes import MAX_CYCLES, motion_env  # noqa: E402
 
 pytestmark = pytest.mark.clients
 

@@ -4,13 +4,15 @@ monitor, on an env that was reset (so copied by SuperSuit after a reset)."""
 
 from __future__ import annotations
 
+import warnings
+
 import pytest
-from scenes import require
+from client_scenes import require
 
 require("stable_baselines3")
 ss = require("supersuit")
 
-from scenes import MAX_CYCLES, is_robot_return, motion_env  # noqa: E402
+from client_scenes import MAX_CYCLES, is_robot_return, motion_env, motion_episode_steps  # noqa: E402
 from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.vec_env import VecMonitor  # noqa: E402
 
@@ -39,13 +41,17 @@ def test_ppo_through_supersuit_without_a_monitor(reset_first: bool) -> None:
 
 
 def test_ppo_through_supersuit_with_vecmonitor_counts_the_env_s_episodes() -> None:
-    venv = VecMonitor(supersuit_vec_env(1, reset_first=True))
+    with warnings.catch_warnings():
+        # SuperSuit 3.11's ConcatVecEnv has no get_attr, so SB3 cannot read render_mode through
+        # it and warns (SuperSuit's defect: the env has render_mode)
+        warnings.filterwarnings("ignore", message="The `render_mode` attribute is not defined")
+        venv = VecMonitor(supersuit_vec_env(1, reset_first=True))
     model = PPO("MultiInputPolicy", venv, n_steps=50, batch_size=50, n_epochs=1, verbose=0)
     model.learn(total_timesteps=2 * 50 * venv.num_envs)  # 100 ticks: 2 episodes per slot
     episodes = list(model.ep_info_buffer)
     assert len(episodes) == 2 * venv.num_envs
     for ep in episodes:
-        assert ep["l"] == MAX_CYCLES  # truncated at the time limit, never cut short
+        assert ep["l"] == motion_episode_steps()  # truncated at the time limit, not cut short
         assert is_robot_return(ep["r"], MAX_CYCLES), ep
 
 
@@ -57,5 +63,5 @@ def test_ppo_through_the_project_s_adapter() -> None:
     model.learn(total_timesteps=2 * 50 * venv.num_envs)
     episodes = list(model.ep_info_buffer)
     assert len(episodes) == 2 * venv.num_envs
-    assert all(ep["l"] == MAX_CYCLES for ep in episodes)
+    assert all(ep["l"] == motion_episode_steps() for ep in episodes)
     venv.close()

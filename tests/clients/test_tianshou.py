@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scenes import require
+from client_scenes import require
 
 require("tianshou")
 torch = require("torch")
 
-from scenes import COOPERATION, MAX_CYCLES  # noqa: E402
+from client_scenes import COOPERATION, MAX_CYCLES, is_robot_return  # noqa: E402
 from tianshou.algorithm import DQN, MultiAgentOffPolicyAlgorithm  # noqa: E402
 from tianshou.algorithm.modelfree.dqn import DiscreteQLearningPolicy  # noqa: E402
 from tianshou.algorithm.optim import AdamOptimizerFactory  # noqa: E402
@@ -54,9 +54,13 @@ def test_collector_and_one_training_epoch() -> None:
     train_collector.reset()
     # the AEC form: one robot acts per env step, so an episode is n_robots * MAX_CYCLES steps
     steps_per_episode = COOPERATION["n_robots"] * MAX_CYCLES
-    stats = train_collector.collect(n_step=2 * steps_per_episode)
-    assert stats.n_collected_steps == 2 * steps_per_episode
-    assert stats.n_collected_episodes == 2  # each env ran one whole episode
+    stats = train_collector.collect(n_episode=2)
+    assert stats.n_collected_episodes == 2
+    # the time limit ends every episode: each robot has a turn per tick, and one more per
+    # learned decision (the step that answers it), so never fewer than n_robots * MAX_CYCLES
+    assert all(length >= steps_per_episode for length in stats.lens), stats.lens
+    team_returns = np.asarray(stats.returns).reshape(2, -1).sum(axis=1)
+    assert all(is_robot_return(r, steps_per_episode) for r in team_returns), stats.returns
     # every stored step holds only numbers: the info Tianshou keeps in its buffer
     assert not np.isnan(buffer.rew[: len(buffer)]).any()
     result = algorithm.run_training(
@@ -74,4 +78,9 @@ def test_collector_and_one_training_epoch() -> None:
             verbose=False,
         )
     )
-    assert result.update_step_num_env_steps... if False else True
+    assert result.train_step >= steps_per_episode  # the epoch collected its steps
+    assert result.update_step > 0  # and the learners took gradient steps on them
+    assert result.test_episode == 1
+    # the team's return over one episode: every robot pays the tick cost of each of its ticks
+    # and earns whole delivery rewards
+    assert is_robot_return(result.best_reward, COOPERATION["n_robots"] * MAX_CYCLES)

@@ -5,16 +5,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scenes import require
+from client_scenes import require
 
 torch = require("torch")
 require("torchrl")
 
-from scenes import MAX_CYCLES, cooperation_env, motion_env  # noqa: E402
+from client_scenes import cooperation_env, motion_env, motion_episode_steps  # noqa: E402
 from torchrl.envs.libs.pettingzoo import PettingZooWrapper  # noqa: E402
 from torchrl.envs.utils import check_env_specs  # noqa: E402
 
-pytestmark = pytest.mark.clients
+pytestmark = [
+    pytest.mark.clients,
+    # TorchRL warns on every PettingZoo but the one it was tested with (1.24.3): its own notice
+    pytest.mark.filterwarnings("ignore:PettingZoo in TorchRL is tested using version"),
+]
 
 SCENES = {"motion": motion_env, "cooperation": cooperation_env}
 
@@ -48,7 +52,7 @@ def test_a_rollout_carries_the_env_s_rewards_and_infos() -> None:
         td["robot", "action"] = torch.zeros(2, 2, dtype=env.full_action_spec["robot", "action"].dtype)
         return td
 
-    ticks = MAX_CYCLES
+    ticks = motion_episode_steps()  # one whole episode
     rollout = env.rollout(ticks, policy=zero_velocity, break_when_any_done=False)
     assert rollout.batch_size == torch.Size([ticks])
     rewards, states = direct_run(seed=7, ticks=ticks)

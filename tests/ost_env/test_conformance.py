@@ -101,6 +101,13 @@ def test_checkers_full_length(name: str) -> None:
 
 
 # -- the registry --------------------------------------------------------------------------------
+# PettingZoo has a registry from 1.27 on; the declared range starts lower (AgileRL pins < 1.27)
+needs_registry = pytest.mark.skipif(
+    not hasattr(pettingzoo, "make"), reason="this PettingZoo has no registry (< 1.27)"
+)
+
+
+@needs_registry
 def test_registry_make_parallel() -> None:
     env = pettingzoo.make("parallel", ost_env.ENV_ID, n_robots=2, n_max=2, n_objects=2)
     assert isinstance(env, ost_env.OSTParallelEnv)
@@ -114,6 +121,7 @@ def test_registry_make_parallel() -> None:
     env.close()
 
 
+@needs_registry
 def test_registry_make_passes_max_cycles_and_aec() -> None:
     env = pettingzoo.make("parallel", ost_env.ENV_ID, max_cycles=5, n_robots=2, n_max=1)
     env.reset(seed=0)

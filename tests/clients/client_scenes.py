@@ -9,6 +9,7 @@ import os
 from types import ModuleType
 from typing import Any
 
+import numpy as np
 import pytest
 
 from ost_env import ost_v0
@@ -33,8 +34,9 @@ SMALL: dict[str, Any] = {
     "area_height": 8.0,
     "max_cycles": MAX_CYCLES,
 }
-# motion is learned: a Box(-1, 1, (2,)) action on every tick, no mask
-MOTION: dict[str, Any] = {**SMALL, "learned_modules": ("motion",)}
+# motion is learned: a Box(-1, 1, (2,)) action on every tick, no mask; in decision mode a step
+# is one tick (in tick mode a tick takes two steps: one to reach the motion point, one to answer)
+MOTION: dict[str, Any] = {**SMALL, "learned_modules": ("motion",), "step_mode": "decision"}
 # cooperation is learned: a Discrete action with its mask in the observation
 COOPERATION: dict[str, Any] = {**SMALL, "learned_modules": ("cooperation",)}
 
@@ -45,6 +47,20 @@ def motion_env(**overrides: Any) -> OSTParallelEnv:
 
 def cooperation_env(**overrides: Any) -> OSTParallelEnv:
     return ost_v0.parallel_env(**{**COOPERATION, **overrides})
+
+
+def motion_episode_steps() -> int:
+    """The oracle for episode lengths: steps of one motion episode run directly. Nothing is
+    delivered in MAX_CYCLES ticks of SMALL, so every episode is truncated at the time limit and
+    has this length whatever the velocities."""
+    env = motion_env()
+    env.reset(seed=0)
+    steps = 0
+    while env.agents:
+        env.step({a: np.zeros(2) for a in env.agents})
+        steps += 1
+    assert env.tick == MAX_CYCLES
+    return steps
 
 
 def is_robot_return(value: float, ticks: int) -> bool:
