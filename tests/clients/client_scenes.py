@@ -16,7 +16,6 @@ from ost_env import ost_v0
 from ost_env.env import OSTParallelEnv
 
 
-
 def require(module: str) -> ModuleType:
     """Import a client: skipped where it is not installed (the default venv), a failure where
     .ci/clients asks for it (``OST_REQUIRE_CLIENTS=1``)."""

@@ -42,19 +42,27 @@ def test_a_few_ippo_steps() -> None:
             clipped = {a: np.clip(action[a], -1.0, 1.0) for a in action}
             next_obs, reward, termination, truncation, info = env.step(clipped)
             for a in obs:
-                for k, v in zip(keys, (obs[a], action[a], log_prob[a], reward[a], done[a], value[a])):
+                for k, v in zip(
+                    keys,
+                    (obs[a], action[a], log_prob[a], reward[a], done[a], value[a]),
+                    strict=True,
+                ):
                     buf[k][a].append(v)
-            done = {a: np.logical_or(termination[a], truncation[a]).astype(float) for a in agent_ids}
+            done = {
+                a: np.logical_or(termination[a], truncation[a]).astype(float) for a in agent_ids
+            }
             obs = next_obs
             if done["robot_0"].any():
                 # every env truncates at the time limit, on the same tick, all robots together
                 assert all(truncation[a].all() for a in agent_ids)
                 assert not any(termination[a].any() for a in agent_ids)
         before = [p.detach().clone() for p in agent.actors["robot_0"].parameters()]
-        losses = agent.learn(tuple(buf[k] for k in keys) + (next_obs, done))
+        losses = agent.learn((*(buf[k] for k in keys), next_obs, done))
         after = list(agent.actors["robot_0"].parameters())
     finally:
         env.close()
     assert set(losses) == set(agent_ids)
     assert all(np.isfinite(v) for v in losses.values())
-    assert any(not torch.equal(b, a) for b, a in zip(before, after))  # it learned something
+    assert any(
+        not torch.equal(b, a) for b, a in zip(before, after, strict=True)
+    )  # it learned something

@@ -10,11 +10,11 @@ from client_scenes import require
 require("ray.rllib")
 
 import ray  # noqa: E402
+from client_scenes import MAX_CYCLES, motion_env  # noqa: E402
 from ray.rllib.algorithms.ppo import PPOConfig  # noqa: E402
 from ray.rllib.connectors.env_to_module import FlattenObservations  # noqa: E402
 from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv  # noqa: E402
 from ray.tune.registry import register_env  # noqa: E402
-from client_scenes import MAX_CYCLES, motion_env  # noqa: E402
 
 pytestmark = pytest.mark.clients
 

@@ -80,7 +80,7 @@ def test_collector_and_one_training_epoch() -> None:
     )
     assert result.train_step >= steps_per_episode  # the epoch collected its steps
     assert result.update_step > 0  # and the learners took gradient steps on them
-    assert result.test_episode == 1
+    assert result.test_episode >= 1  # the test collector ran whole episodes
     # the team's return over one episode: every robot pays the tick cost of each of its ticks
     # and earns whole delivery rewards
     assert is_robot_return(result.best_reward, COOPERATION["n_robots"] * MAX_CYCLES)

@@ -49,7 +49,9 @@ def test_a_rollout_carries_the_env_s_rewards_and_infos() -> None:
     env = PettingZooWrapper(env=motion_env(), return_state=True, seed=7)
 
     def zero_velocity(td):  # a policy TorchRL calls with the current tensordict
-        td["robot", "action"] = torch.zeros(2, 2, dtype=env.full_action_spec["robot", "action"].dtype)
+        td["robot", "action"] = torch.zeros(
+            2, 2, dtype=env.full_action_spec["robot", "action"].dtype
+        )
         return td
 
     ticks = motion_episode_steps()  # one whole episode
