@@ -10,7 +10,7 @@ from client_scenes import require
 require("ray.rllib")
 
 import ray  # noqa: E402
-from client_scenes import MAX_CYCLES, motion_env  # noqa: E402
+from client_scenes import MAX_CYCLES, motion_env, motion_episode_steps  # noqa: E402
 from ray.rllib.algorithms.ppo import PPOConfig  # noqa: E402
 from ray.rllib.connectors.env_to_module import FlattenObservations  # noqa: E402
 from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv  # noqa: E402
@@ -46,8 +46,8 @@ def test_one_ppo_iteration_over_every_robot() -> None:
     finally:
         ray.shutdown()
     runners = result["env_runners"]
-    # 160 agent steps of 2 robots are at least 2 whole episodes of 40 ticks
+    # a batch of 160 steps holds at least 2 whole episodes (41 steps each)
     assert runners["num_episodes"] >= 2, runners
-    assert runners["episode_len_mean"] == MAX_CYCLES
+    assert runners["episode_len_mean"] == motion_episode_steps()  # env steps of one episode
     learner = result["learners"]["shared"]
     assert learner["num_module_steps_trained"] > 0, learner
