@@ -46,7 +46,7 @@ def test_one_ppo_iteration_over_every_robot() -> None:
     finally:
         ray.shutdown()
     runners = result["env_runners"]
-    # a batch of 160 steps holds at least 2 whole episodes (41 steps each)
+    # a batch of 4 * MAX_CYCLES steps spans at least 2 episodes
     assert runners["num_episodes"] >= 2, runners
     assert runners["episode_len_mean"] == motion_episode_steps()  # env steps of one episode
     learner = result["learners"]["shared"]
