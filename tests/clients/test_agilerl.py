@@ -4,15 +4,19 @@ PettingZoo < 1.27 and pymunk < 7.4, so this runs in its own venv (.ci/clients)."
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from client_scenes import require
 
-require("agilerl")
 torch = require("torch")
-
-from agilerl.algorithms.ippo import IPPO  # noqa: E402
-from agilerl.vector.pz_async_vec_env import AsyncPettingZooVecEnv  # noqa: E402
+# AgileRL warns at import time of its own deprecations (MakeEvolvable): its notice, not ours
+with warnings.catch_warnings():
+    warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"agilerl\.")
+    require("agilerl")
+    from agilerl.algorithms.ippo import IPPO
+    from agilerl.vector.pz_async_vec_env import AsyncPettingZooVecEnv
 from client_scenes import MAX_CYCLES, motion_env  # noqa: E402
 
 pytestmark = pytest.mark.clients
