@@ -11,9 +11,10 @@ import pytest
 from client_scenes import require
 
 torch = require("torch")
-# AgileRL warns at import time of its own deprecations (MakeEvolvable): its notice, not ours
+# importing AgileRL warns of deprecations in AgileRL (MakeEvolvable) and in what it imports
+# (opentelemetry, through wandb): their notices, not ours, and only while it is imported
 with warnings.catch_warnings():
-    warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"agilerl\.")
+    warnings.simplefilter("ignore", DeprecationWarning)
     require("agilerl")
     from agilerl.algorithms.ippo import IPPO
     from agilerl.vector.pz_async_vec_env import AsyncPettingZooVecEnv
