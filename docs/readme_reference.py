@@ -28,6 +28,10 @@ EXTRAS = {
     "bench": "the benchmark's peers and plot (`python -m benchmarks.speed --peers --plot`): "
     "lbforaging, rware, mpe2, matplotlib",
     "cluster": "`ost-bench run --backend ray`: Ray core",
+    "clients": "the client tier (`.ci/clients main`, tests/clients): SuperSuit, TorchRL, "
+    "Tianshou at the versions tested",
+    "clients-legacy": "the client tier's second venv (`.ci/clients legacy`): AgileRL, RLlib, "
+    "whose pins exclude TorchRL's",
 }
 """What each extra is for: every extra of pyproject.toml must be described here."""
 
