@@ -30,14 +30,13 @@ from ost_env.events import (
     condition_table,
 )
 from ost_env.modules import (
-    BEHAVIOURS,
     Behaviour,
     CooperationModule,
     MotionModule,
     SearchModule,
     Services,
 )
-from ost_env.modules.behaviour import COMMITTED
+from ost_env.modules.behaviour import COMMITTED, behaviours_of
 from ost_env.modules.search import grid_shape
 from ost_env.observation import object_fields, robot_layout
 from ost_env.observer import Observer
@@ -122,7 +121,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         obj_size = sum(f.size for f in object_fields())
         size = cfg.n_robots * self.layout.size + n_obj * obj_size
         self.state_space = spaces.Box(0.0 if size == 0 else -1.0, 1.0, (size,), np.float32)
-        self._behaviour = {s: BEHAVIOURS[s.name] for s in self.states}
+        self._behaviour = behaviours_of(self.script)  # declared by the script, per state
         self._reset_done = False
         self._closed = False
         self.seed_used: int | None = None

@@ -3,13 +3,14 @@ script asks for no others. R- events come from the message channel and need no c
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
-from ost_env.modules import BEHAVIOURS, CooperationModule, MotionModule, SearchModule
+from ost_env.modules import BY_NAME, CooperationModule, MotionModule, SearchModule
 from ost_env.modules.behaviour import Behaviour
 from protocols.agent import Agent
-from protocols.model import Event, EventKind, State
-from protocols.protocol_set import Script
+from protocols.errors import ScriptError
+from protocols.model import Event, EventKind, Location, State
+from protocols.protocol_set import ProtocolSet, Script
 
 ConditionFn = Callable[[int, Agent], bool]
 """``holds(robot, agent)``: whether a condition is satisfied for that robot now."""
@@ -39,7 +40,7 @@ def condition_table(
     motion: MotionModule,
     cooperation: CooperationModule,
     robots: list[Agent],
-    behaviour: dict[State, Behaviour],
+    behaviour: Mapping[State, Behaviour],
     clock: Callable[[], int],
 ) -> dict[Event, ConditionFn]:
     """The predicate behind each condition event, reading the functional modules."""
@@ -64,21 +65,40 @@ def condition_table(
 
 
 def check_script(script: Script) -> None:
-    """Raise ValueError if the script uses a state with no behaviour here, or declares a
-    sensed or condition event this environment cannot raise."""
+    """Raise ScriptError (file:line:col) listing every state that declares no behaviour this
+    environment carries out, and every sensed or condition event it cannot raise."""
     supported = {*CONDITIONS, LARGE, SMALL}
+    problems: dict[str, tuple[Location | None, str]] = {}
     for ps in script.protocol_sets.values():
-        unknown_states = [s.name for s in ps.states if s.name not in BEHAVIOURS]
-        if unknown_states:
-            raise ValueError(
-                f"script {script.name!r} uses states {unknown_states} that this "
-                f"environment has no behaviour for; known: "
-                f"{', '.join(BEHAVIOURS)}"
-            )
-        for event in ps.events:
-            if event.kind is not EventKind.RECEIVED and event not in supported:
-                raise ValueError(
-                    f"script {script.name!r} declares event {event}, which this "
-                    f"environment cannot raise; it raises "
-                    f"{', '.join(sorted(str(e) for e in supported))}"
+        for state in ps.states:
+            name = ps.behaviours.get(state)
+            if name is None or name not in BY_NAME:
+                at = ps.state_locations.get(state.name, ps.location)
+                problems.setdefault(
+                    f"s{state}",
+                    (
+                        at,
+                        f"state {state} declares no behaviour; add 'behaviour NAME for {state}' "
+                        f"with NAME one of {', '.join(BY_NAME)}",
+                    ),
                 )
+        for event in sorted(ps.events, key=str):
+            if event.kind is not EventKind.RECEIVED and event not in supported:
+                problems.setdefault(
+                    f"e{event}",
+                    (
+                        _raised_at(ps, event),
+                        f"{ps.name}: event {event} cannot be raised by this environment; it "
+                        f"raises {', '.join(sorted(str(e) for e in supported))}",
+                    ),
+                )
+    if problems:
+        raise ScriptError(list(problems.values()))
+
+
+def _raised_at(ps: ProtocolSet, event: Event) -> Location:
+    """The module set line that declares it raises ``event``."""
+    for ms in ps.module_sets:
+        if event in ms.raises:
+            return ms.location
+    return ps.location

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ost_env.modules.behaviour import BEHAVIOURS, COMMITTED
+from ost_env.modules.behaviour import COMMITTED, Behaviour, behaviours_of
 from ost_env.render_palette import (
     BG,
     BORDER,
@@ -322,7 +322,7 @@ class Renderer:
         pg, world = self._pg, env.world
         for i, agent in enumerate(env.robots):
             job = agent.memory.job
-            behaviour = BEHAVIOURS.get(agent.state.name)
+            behaviour = behaviours_of(env.script).get(agent.state)
             if job is None or behaviour not in COMMITTED:
                 continue
             if not 0 <= job.object_id < world.n_objects:
@@ -378,7 +378,7 @@ class Renderer:
         sensing = self._len(self.config.sensing_radius)
         centres = [self._px(p) for p in pos]
         for agent, c in zip(env.robots, centres, strict=True):
-            if BEHAVIOURS.get(agent.state.name) is not None and agent.state.name == "SEARCHING":
+            if behaviours_of(env.script).get(agent.state) is Behaviour.SWEEP:
                 pg.draw.circle(surface, mix(state_colour("SEARCHING"), BG, 0.6), c, sensing, 1)
         for agent, c in zip(env.robots, centres, strict=True):
             pg.draw.circle(surface, state_colour(agent.state.name), c, self.robot_px)

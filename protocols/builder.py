@@ -22,8 +22,18 @@ from protocols.checks import (
     check_graph,
     check_labels,
 )
+from protocols.declarations import check_emits, declared_behaviours, declared_emits
 from protocols.errors import ScriptError
-from protocols.model import Action, ActionKind, Address, Event, EventKind, Location, Rule, State
+from protocols.model import (
+    Action,
+    ActionKind,
+    Address,
+    Event,
+    EventKind,
+    Location,
+    Rule,
+    State,
+)
 from protocols.protocol_set import ModuleSet, ProtocolSet, Script
 from protocols.syntax import ModuleSetSyntax, ScriptSyntax, StateExpr
 
@@ -38,6 +48,9 @@ class Implementations:
     # decision -> the states it may enter instead of its rule's next state (its ``may_enter``);
     # a decision missing here is not checked at build time, only by the engine at run time.
     decision_states: Mapping[str, frozenset[str]] = field(default_factory=dict, hash=False)
+    # ("decision", "M-d") | ("command", "name") | ("effect", "R-m") -> the message kinds the
+    # implementation may send; one that sends nothing need not be listed
+    emits: Mapping[tuple[str, str], frozenset[str]] = field(default_factory=dict, hash=False)
 
 
 class _Problems:
@@ -80,6 +93,8 @@ class _Builder:
         sends = self._sends()
         decisions = self._decisions()
         keep = self._fates()
+        behaviours = declared_behaviours(self.s, self.states, self.p.add)
+        emits = declared_emits(self.s, self.impl, self.p.add)
         module_sets = {m.name: self._module_set(m) for m in self._unique_module_sets()}
         for ms in module_sets.values():
             check_labels((ms,), self.p.add)
@@ -101,6 +116,9 @@ class _Builder:
                 keep=keep,
                 location=loc,
                 table=self._table(chosen),
+                behaviours=behaviours,
+                emits=emits,
+                state_locations={n: loc for n, loc in self.s.states},
             )
         if not self.s.protocols:
             self.p.add(Location(self.s.file, 1, 1), "the script declares no protocol set")
@@ -292,6 +310,7 @@ class _Builder:
         for rule in ps.rules:
             self._check_rule(ps, rule, raised)
         check_labels(ps.module_sets, self.p.add)
+        check_emits(ps, raised, self.impl, self.p.add)
         check_decision_rules(ps, self.impl.decision_states, self.decision_lines, self.p.add)
         for event in ps.keep:
             if event not in raised:

@@ -30,6 +30,7 @@ class Command:
 
     run: CommandFn
     defers: bool = False
+    sends: frozenset[str] = frozenset()  # the message kinds it may send
 
 
 @dataclass(frozen=True)
@@ -39,11 +40,20 @@ class Catalog:
     guards: Mapping[str, GuardFn]
     effects: Mapping[Event, EffectFn] = field(default_factory=dict)
     learn: LearnFn | None = None
+    effect_sends: Mapping[Event, frozenset[str]] = field(default_factory=dict)
 
     def implementations(self) -> Implementations:
         # A decision's class states, as ``may_enter``, which states it can enter of its own.
         states = {n: getattr(f, "may_enter", None) for n, f in self.decisions.items()}
+        emits: dict[tuple[str, str], frozenset[str]] = {}
+        for name, factory in self.decisions.items():
+            emits[("decision", f"M-{name}")] = frozenset(getattr(factory, "sends", ()))
+        for name, command in self.commands.items():
+            emits[("command", name)] = command.sends
+        for event, kinds in self.effect_sends.items():
+            emits[("effect", event.label)] = kinds
         return Implementations(
+            emits={k: v for k, v in emits.items() if v},
             commands=frozenset(self.commands),
             decisions=frozenset(self.decisions),
             guards=frozenset(self.guards),
@@ -149,7 +159,7 @@ def default_catalog() -> Catalog:
             "grasp": Command(_grasp),
             "release": Command(_release),
             "enqueue help": Command(_enqueue, defers=True),
-            "withdraw": Command(_withdraw),
+            "withdraw": Command(_withdraw, sends=frozenset({"withdraw"})),
         },
         decisions=dict(DECISIONS),
         guards={"subarea-unfinished": lambda agent, host: host.subarea_unfinished(agent.robot)},
@@ -161,4 +171,5 @@ def default_catalog() -> Catalog:
             Event(EventKind.RECEIVED, "withdraw"): _withdrawn,
         },
         learn=_learn,
+        effect_sends={Event(EventKind.RECEIVED, "accept"): frozenset({"reject"})},
     )

@@ -39,6 +39,9 @@ class Graph:
     rows: tuple[Row, ...]
     edges: tuple[Edge, ...]
     kept: tuple[tuple[str, tuple[str, ...]], ...]  # message event -> states where it is kept
+    # what a decision, command or effect sends: ("decision M-d", ("reply",)), ...
+    emits: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    behaviours: tuple[tuple[str, str], ...] = ()  # (state, behaviour) in state order
 
 
 def graph_of(protocol: ProtocolSet, module: str | None = None) -> Graph:
@@ -97,4 +100,15 @@ def graph_of(protocol: ProtocolSet, module: str | None = None) -> Graph:
         rows=rows,
         edges=edges,
         kept=kept if module is None else (),
+        emits=tuple(
+            (f"{'on' if what == 'effect' else what} {name}", tuple(sorted(kinds)))
+            for (what, name), kinds in sorted(protocol.emits.items())
+        )
+        if module is None
+        else (),
+        behaviours=tuple(
+            (s.name, protocol.behaviours[s]) for s in protocol.states if s in protocol.behaviours
+        )
+        if module is None
+        else (),
     )

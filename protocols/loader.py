@@ -115,6 +115,8 @@ def _merge(into: ScriptSyntax, part: ScriptSyntax) -> None:
     into.sets.extend(part.sets)
     into.sends.extend(part.sends)
     into.decisions.extend(part.decisions)
+    into.emits.extend(part.emits)
+    into.behaviours.extend(part.behaviours)
     into.fates.extend(part.fates)
     into.modulesets.extend(part.modulesets)
     into.protocols.extend(part.protocols)

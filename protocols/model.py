@@ -35,6 +35,21 @@ class Address(enum.Enum):
     SENDER = "sender"  # the sender of the message that triggered the rule
 
 
+BEHAVIOURS: dict[str, str] = {
+    "sweep": "search the robot's own subarea (the search module's sweep); it senses objects",
+    "to-job": "go to its place around its job's object and stay there (committed to the job)",
+    "carry": "go to its place, grasp, and move with the object (committed to the job)",
+    "to-resume": "go back to the point of its own subarea where its sweep stopped",
+    "to-home": "go to the home point of its own subarea and stay there",
+    "stand": "stand still (awaiting an answer)",
+}
+"""What a state may make a robot do in the world (``behaviour NAME for STATES``): a world that
+runs scripts (the OST environment, the verifier's abstract world) implements each of these."""
+
+COMMITTED_BEHAVIOURS = frozenset({"to-job", "carry"})
+"""Behaviours in which a robot is committed to its job's object (it counts in its group)."""
+
+
 class Fate(enum.Enum):
     """What happens to a message event that has no rule in the robot's current state."""
 

@@ -44,7 +44,7 @@ def _parser() -> Lark:
 # (a NAME), so a missing "}" first shows up as a keyword where a label's ":" should follow.
 DECLARATION_KEYWORDS = frozenset(
     {"include", "script", "states", "initial", "terminal", "set", "send", "decision", "keep"}
-    | {"drop", "moduleset", "protocol", "robots"}
+    | {"drop", "moduleset", "protocol", "robots", "behaviour", "command", "on"}
 )
 
 
@@ -142,6 +142,9 @@ class _Reader:
             "moduleset_decl": self._moduleset_decl,
             "protocol_decl": self._protocol_decl,
             "robots_decl": self._robots_decl,
+            "behaviour_decl": self._behaviour_decl,
+            "command_decl": self._command_decl,
+            "effect_decl": self._effect_decl,
         }
         for item in tree.children:
             if isinstance(item, Tree):
@@ -180,8 +183,30 @@ class _Reader:
 
     def _decision_decl(self, node: Tree[Token]) -> None:
         name = _token(node.children[0])
-        targets = tuple(n for n, _ in self.names(_tree(node.children[1])))
-        self.out.decisions.append((str(name), targets, self.loc(name)))
+        parts = {str(_tree(c).data): _tree(c) for c in node.children[1:]}
+        if "may_enter" in parts:
+            targets = tuple(n for n, _ in self.names(_tree(parts["may_enter"].children[0])))
+            self.out.decisions.append((str(name), targets, self.loc(name)))
+        if "sends" in parts:
+            self._emits("decision", name, parts["sends"])
+
+    def _emits(self, what: str, name: Token, sends: Tree[Token]) -> None:
+        kinds = tuple(n for n, _ in self.names(_tree(sends.children[0])))
+        self.out.emits.append((what, str(name), kinds, self.loc(name)))
+
+    def _behaviour_decl(self, node: Tree[Token]) -> None:
+        name = _token(node.children[0])
+        states = tuple(self.names(_tree(node.children[1])))
+        self.out.behaviours.append((str(name), states, self.loc(name)))
+
+    def _command_decl(self, node: Tree[Token]) -> None:
+        words = [t for t in node.children if isinstance(t, Token)]
+        kinds = tuple(n for n, _ in self.names(_tree(_tree(node.children[-1]).children[0])))
+        name = " ".join(str(w) for w in words)
+        self.out.emits.append(("command", name, kinds, self.loc(words[0])))
+
+    def _effect_decl(self, node: Tree[Token]) -> None:
+        self._emits("effect", _token(node.children[0]), _tree(node.children[1]))
 
     def _fate_decl(self, node: Tree[Token]) -> None:
         kind, event = _token(node.children[0]), _token(node.children[1])

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from protocols.model import Address, Event, EventKind, Fate, Location, Rule, State
+from protocols.model import ActionKind, Address, Event, EventKind, Fate, Location, Rule, State
 from protocols.syntax import RuleSyntax
 
 
@@ -40,6 +40,30 @@ class ProtocolSet:
     keep: Mapping[Event, frozenset[State]]  # message events deferred in these states
     location: Location
     table: Mapping[State, Mapping[Event, tuple[Rule, ...]]] = field(repr=False)
+    # state -> its declared world behaviour (a name of model.BEHAVIOURS); states without a
+    # ``behaviour`` line are missing (a world that runs the script reports them)
+    behaviours: Mapping[State, str] = field(default_factory=dict)
+    # ("decision", "M-d") | ("command", "name") | ("effect", "R-m") -> message kinds it may send
+    emits: Mapping[tuple[str, str], frozenset[str]] = field(default_factory=dict)
+    state_locations: Mapping[str, Location] = field(default_factory=dict, repr=False)
+
+    @property
+    def message_kinds(self) -> frozenset[str]:
+        """The message vocabulary: every kind a rule, decision, command or effect may send."""
+        return frozenset(self.sends) | frozenset(k for ks in self.emits.values() for k in ks)
+
+    def sends_of(self, rule: Rule) -> frozenset[str]:
+        """The message kinds firing ``rule`` may send: its S-m, or what its decision or command
+        declares, plus what the effect of its event declares."""
+        act = rule.action
+        out: frozenset[str] = frozenset()
+        if act.kind is ActionKind.SEND:
+            out = frozenset({act.name})
+        elif act.kind is ActionKind.DECIDE:
+            out = self.emits.get(("decision", act.label), frozenset())
+        elif act.kind is ActionKind.COMMAND:
+            out = self.emits.get(("command", act.name), frozenset())
+        return out | self.emits.get(("effect", rule.event.label), frozenset())
 
     @property
     def rules(self) -> tuple[Rule, ...]:

@@ -22,6 +22,12 @@ def table(graph: Graph) -> str:
             f"- `{event}` is kept in {', '.join(where)} until a state with a rule for it is entered"
             for event, where in graph.kept
         ]
+    if graph.emits:
+        lines += ["", "Messages sent by decisions, commands and effects (besides S-m actions):", ""]
+        lines += [f"- `{who}` sends {', '.join(kinds)}" for who, kinds in graph.emits]
+    if graph.behaviours:
+        lines += ["", "What each state makes a robot do in the world:", ""]
+        lines += [f"- `{state}`: {name}" for state, name in graph.behaviours]
     return "\n".join(lines) + "\n"
 
 

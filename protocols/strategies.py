@@ -107,6 +107,7 @@ class OfferHelp:
 
     shape = ChoiceShape.INDEX_OR_NONE
     may_enter: frozenset[str] = frozenset()  # it takes its rule's next state or stays (STAY)
+    sends: frozenset[str] = frozenset({"reply"})  # declared in the script: 'decision ... sends'
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         me = ctx.agent.robot
@@ -155,6 +156,7 @@ class SelectPartner:
 
     shape = ChoiceShape.SUBSET
     may_enter: frozenset[str] = frozenset()  # it always takes its rule's next state
+    sends: frozenset[str] = frozenset({"accept", "reject"})
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         memory = ctx.agent.memory
@@ -214,6 +216,7 @@ class Resolution:
 
     shape = ChoiceShape.INDEX
     may_enter: frozenset[str] = frozenset({"WAITING"})  # the highest blocked robot waits again
+    sends: frozenset[str] = frozenset({"reply"})
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         agent = ctx.agent

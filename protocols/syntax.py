@@ -66,6 +66,13 @@ class ScriptSyntax:
     sets: list[tuple[str, tuple[str, ...], Location]] = field(default_factory=list)
     sends: list[tuple[str, str, Location]] = field(default_factory=list)
     decisions: list[tuple[str, tuple[str, ...], Location]] = field(default_factory=list)
+    # what a decision (M-d), a command or an event's effect (R-m) may send, as written:
+    # (what: "decision" | "command" | "effect", its name, the message kinds, where)
+    emits: list[tuple[str, str, tuple[str, ...], Location]] = field(default_factory=list)
+    # a world behaviour and the states that have it
+    behaviours: list[tuple[str, tuple[tuple[str, Location], ...], Location]] = field(
+        default_factory=list
+    )
     fates: list[FateSyntax] = field(default_factory=list)
     modulesets: list[ModuleSetSyntax] = field(default_factory=list)
     protocols: list[tuple[str, tuple[tuple[str, Location], ...], Location]] = field(

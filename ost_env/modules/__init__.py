@@ -5,17 +5,18 @@ behaviour of the robot's current state through the basic capabilities. The R- ev
 the message channel, through the cooperation module.
 """
 
-from ost_env.modules.behaviour import BEHAVIOURS, Behaviour
+from ost_env.modules.behaviour import BY_NAME, Behaviour, behaviours_of
 from ost_env.modules.cooperation import CooperationModule
 from ost_env.modules.motion import MotionModule
 from ost_env.modules.search import SearchModule
 from ost_env.modules.services import Services
 
 __all__ = [
-    "BEHAVIOURS",
+    "BY_NAME",
     "Behaviour",
     "CooperationModule",
     "MotionModule",
     "SearchModule",
     "Services",
+    "behaviours_of",
 ]

@@ -1,8 +1,14 @@
-"""What a robot does physically in each FSA state of the OST scripts."""
+"""What a robot does physically in an FSA state: the script declares it for each state
+(``behaviour NAME for STATES``, from the documented set ``protocols.model.BEHAVIOURS``), and this
+environment carries each behaviour out."""
 
 from __future__ import annotations
 
 import enum
+from collections.abc import Mapping
+
+from protocols.model import State
+from protocols.protocol_set import Script
 
 
 class Behaviour(enum.IntEnum):
@@ -14,21 +20,25 @@ class Behaviour(enum.IntEnum):
     STAND = 5  # stand still (awaiting an answer)
 
 
-BEHAVIOURS: dict[str, Behaviour] = {
-    "SEARCHING": Behaviour.SWEEP,
-    "WAITING": Behaviour.TO_JOB,
-    "BLOCKED": Behaviour.TO_JOB,
-    "HELPING": Behaviour.TO_JOB,
-    "CARRYING": Behaviour.CARRY,
-    "RETURNING": Behaviour.TO_RESUME,
-    "I-RETURNING": Behaviour.TO_HOME,
-    "SUB-FIN": Behaviour.TO_HOME,
-    "IDLE": Behaviour.TO_HOME,
-    "S-REPLY": Behaviour.STAND,
-    "R-REPLY": Behaviour.STAND,
-    "I-REPLY": Behaviour.STAND,
+BY_NAME: dict[str, Behaviour] = {
+    "sweep": Behaviour.SWEEP,
+    "to-job": Behaviour.TO_JOB,
+    "carry": Behaviour.CARRY,
+    "to-resume": Behaviour.TO_RESUME,
+    "to-home": Behaviour.TO_HOME,
+    "stand": Behaviour.STAND,
 }
-"""The states a script run by this environment may use, and their behaviour."""
+"""The script's behaviour names (``protocols.model.BEHAVIOURS``) and what this env does."""
 
 COMMITTED = frozenset({Behaviour.TO_JOB, Behaviour.CARRY})
 """Behaviours in which a robot is committed to its job's object."""
+
+
+def behaviours_of(script: Script) -> Mapping[State, Behaviour]:
+    """Each state of every protocol set of ``script`` and its declared behaviour (the script
+    has been checked by ``ost_env.events.check_script``: every state has one)."""
+    out: dict[State, Behaviour] = {}
+    for ps in script.protocol_sets.values():
+        for state, name in ps.behaviours.items():
+            out[state] = BY_NAME[name]
+    return out

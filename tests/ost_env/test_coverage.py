@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from ost_env import ost_v0
-from ost_env.modules import BEHAVIOURS, Behaviour
+from ost_env.modules import Behaviour, behaviours_of
 
 LATTICE = 0.1
 """Spacing of the oracle's lattice (m); its points include the rect's edges and corners."""
@@ -73,7 +73,7 @@ class CoverageOracle:
     def after(self, env: Any) -> None:
         r2 = self.radius * self.radius
         for robot, agent in enumerate(env.robots):
-            if BEHAVIOURS[agent.state.name] is Behaviour.SWEEP:
+            if behaviours_of(env.script)[agent.state] is Behaviour.SWEEP:
                 x, y = self._start[robot].tolist()
                 xs, ys, seen = self.lattice[robot]
                 i0, i1 = np.searchsorted(xs, [x - self.radius, x + self.radius], side="left")

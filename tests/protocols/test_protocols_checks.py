@@ -181,7 +181,7 @@ ANCHOR = "decision M-resolution may enter WAITING"
             "decision M-guess has no implementation; known: M-offer-help, M-resolution, "
             "M-select-partner",
         ),
-        ([ANCHOR, ANCHOR], 1, "M-resolution has two 'may enter' declarations; first at {}:14:10"),
+        ([ANCHOR, ANCHOR], 1, "M-resolution has two 'may enter' declarations; first at {}:15:10"),
     ],
     ids=["none-needed", "one-too-many", "unknown-decision", "twice"],
 )
@@ -209,6 +209,8 @@ moduleset c for cooperation raises R-help, R-accept, R-reject {
   H4:  ({I-RETURNING, SUB-FIN}, R-help, M-offer-help, I-REPLY)
 }
 protocol p = ost-search, ost-motion, c
+decision M-offer-help sends reply
+on R-accept sends reject
 """
 
 
@@ -273,6 +275,9 @@ DECLARATIONS = {
     "moduleset": "moduleset n for x raises R-x {",
     "protocol": "protocol q = m",
     "robots": "robots all use q",
+    "behaviour": "behaviour sweep for A",
+    "command": "command withdraw sends withdraw",
+    "on": "on R-accept sends reject",
 }
 
 

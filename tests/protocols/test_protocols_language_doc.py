@@ -48,6 +48,8 @@ def test_each_example_parses_as_its_declaration(form: str, example: str) -> None
         "script": "name", "include": "includes", "states": "states", "initial": "initial",
         "terminal": "terminal", "set": "sets", "send": "sends", "decision": "decisions",
         "keep": "fates", "drop": "fates", "moduleset": "modulesets", "protocol": "protocols",
-        "robots": "robots",
+        "robots": "robots", "command": "emits", "on": "emits", "behaviour": "behaviours",
     }[keyword]  # fmt: skip
+    if keyword == "decision" and "sends" in example:
+        field = "emits"
     assert getattr(syntax, field), (keyword, syntax)

@@ -57,7 +57,10 @@ send S-help to others
 send S-isblocked to others
 send S-notblocked to sender
 send S-blocked to all
-decision M-resolution may enter WAITING
+decision M-resolution may enter WAITING sends reply
+decision M-offer-help sends reply
+decision M-select-partner sends accept, reject
+on R-accept sends reject
 
 moduleset paper-rules for cooperation
     raises D-large-object, R-help, R-reply, R-accept, R-reject, R-isblocked, R-notblocked,

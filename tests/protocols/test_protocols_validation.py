@@ -182,7 +182,7 @@ def test_decision_target_makes_a_state_reachable(tmp_path: Path):
     # M-resolution may enter WAITING (its implementation's may_enter): declared, that state is
     # reachable through the decision alone
     text = BASE.replace("states A, B", "states A, B, WAITING")
-    text += "decision M-resolution may enter WAITING\n"
+    text += "decision M-resolution may enter WAITING sends reply\n"
     text = text.replace(
         "  r2: (B, R-ping, -, A)\n",
         "  r2: (B, R-ping, -, A)\n  (B, D-go, M-resolution, -)\n  (WAITING, D-go, -, A)\n",
