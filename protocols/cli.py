@@ -1,4 +1,5 @@
-"""``python -m protocols show|check SCRIPT``: render or check a script (shipped name or path)."""
+"""``python -m protocols show|check|verify SCRIPT``: render, check or verify a script (shipped
+name or path)."""
 
 from __future__ import annotations
 
@@ -22,7 +23,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     show.add_argument("--format", choices=sorted(RENDERERS), default="table")
     check = sub.add_parser("check", help="parse and validate; exit 1 with the errors on stderr")
     check.add_argument("script", help=f"a shipped script ({', '.join(shipped_names())}) or a path")
+    verify = sub.add_parser(
+        "verify", help="explore every state of small scenes and check the protocol's properties"
+    )
+    verify.add_argument("script", help=f"a shipped script ({', '.join(shipped_names())}) or a path")
+    verify.add_argument("--robots", type=int, default=2, help="N (1..4, default 2)")
+    verify.add_argument("--objects", type=int, default=2, help="M (1..4, default 2)")
+    verify.add_argument("--n-max", type=int, default=2, help="largest n_i (1..N, default 2)")
+    verify.add_argument(
+        "--approach-failures",
+        action="store_true",
+        help="let a helper's approach fail (C-approach-failed) at any moment",
+    )
+    verify.add_argument("--trace-dir", help="write each counterexample here as JSON Lines")
     args = parser.parse_args(argv)
+    if args.command == "verify":
+        from protocols.verify.run import main as verify_main
+
+        return verify_main(args)
     try:
         script = load(args.script)
     except ScriptError as exc:

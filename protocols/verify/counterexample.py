@@ -1,0 +1,123 @@
+"""A finding's witness as a trace: the shortest path from an initial state (and, for a cycle,
+once round it), replayed through the model so that every robot keeps one name throughout.
+
+``table`` prints it (step, robot, state, event, action, next state, messages sent); ``records``
+gives it in the env's trace format (``ost_env.trace``: a header, then ``rule`` and ``message``
+records, the step standing for the tick).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from protocols.verify.explore import Graph
+from protocols.verify.model import System, Transition
+from protocols.verify.properties import Finding
+from protocols.verify.world import Scene
+
+
+@dataclass
+class Step:
+    tick: int
+    transition: Transition  # robot names as in the trace
+    names: tuple[int, ...]  # canonical robot -> trace robot, before the step
+
+
+def path_to(g: Graph, state: int) -> list[tuple[int, int]]:
+    """The (state, transition index) pairs of the shortest path to ``state``."""
+    out = []
+    while (p := g.parent[state]) is not None:
+        out.append(p)
+        state = p[0]
+    return list(reversed(out))
+
+
+def trace(system: System, g: Graph, finding: Finding) -> tuple[Scene, list[Step], int]:
+    """The steps to the witness (then round its cycle); returns the scene (trace names), the
+    steps, and the index of the first step of the cycle (len(steps) when there is none)."""
+    hops = path_to(g, finding.state)
+    start = hops[0][0] if hops else finding.state
+    cycle_hops = []
+    for a, b in zip(finding.cycle, finding.cycle[1:], strict=False):
+        t_index = next(
+            k
+            for k, t in enumerate(system.successors(g.keys[a]))
+            if system.canonical(t.key) == g.keys[b]
+        )
+        cycle_hops.append((a, t_index))
+    names = tuple(range(system.n))  # canonical name -> trace name
+    steps: list[Step] = []
+    key0 = g.keys[start]
+    scene = Scene(system.n, tuple(names[h] for h in key0[0]), key0[1])
+    for tick, (i, t_index) in enumerate([*hops, *cycle_hops], start=1):
+        t = list(system.successors(g.keys[i]))[t_index]
+        steps.append(Step(tick, t, names))
+        _, p = system.canonical_with(t.key)
+        inverse = [0] * system.n
+        for r, q in enumerate(p):
+            inverse[q] = r
+        names = tuple(names[inverse[c]] for c in range(system.n))
+    return scene, steps, len(hops)
+
+
+def _rename(names: tuple[int, ...], r: int) -> int:
+    return names[r] if r >= 0 else r
+
+
+def table(scene: Scene, steps: list[Step], cycle_from: int) -> str:
+    lines = [
+        f"scene: {scene}",
+        "",
+        "| tick | robot | state | event | action | next state | messages sent |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for k, s in enumerate(steps):
+        if k == cycle_from and cycle_from < len(steps):
+            lines.append("| | | | *the cycle starts here and repeats forever* | | | |")
+        t, n = s.transition, s.names
+        sent = ", ".join(f"{m[0]} {n[m[1]]}->{n[m[2]]}" for m in t.sent)
+        if not t.firings:
+            who = "-" if t.robot < 0 else str(_rename(n, t.robot))
+            text = t.label if t.cls[0] == "deliver" else f"world: {t.label}"
+            lines.append(f"| {s.tick} | {who} | | {text} | | | {sent} |")
+            continue
+        for f in t.firings:
+            lines.append(
+                f"| {s.tick} | {n[f.robot]} | {f.state} | {f.event} ({t.label}) | {f.action} "
+                f"| {f.next_state} | {sent} |"
+            )
+            sent = ""
+    return "\n".join(lines) + "\n"
+
+
+def records(script: str, scene: Scene, steps: list[Step]) -> list[dict[str, Any]]:
+    """The trace in the env's JSON Lines record format."""
+    header = {
+        "type": "header",
+        "config": {
+            "n_robots": scene.n_robots,
+            "objects": list(zip(scene.homes, scene.needs, strict=True)),
+        },
+        "seed": None,
+        "script": script,
+        "ticks": len(steps),
+        "source": "protocols verify",
+    }
+    out: list[dict[str, Any]] = [header]
+    seq = mid = 0
+    for s in steps:
+        n = s.names
+        for f in s.transition.firings:
+            rule = {"type": "rule", "tick": s.tick, "robot": n[f.robot], "module": f.module}
+            rule |= {"state": f.state, "event": f.event, "action": f.action}
+            out.append(rule | {"next_state": f.next_state, "rule": f.rule, "seq": seq})
+            seq += 1
+        for m in s.transition.sent:
+            job = None if m[3] is None else {"object_id": m[3][0], "owner": n[m[3][1]]}
+            out.append(
+                {"type": "message", "tick": s.tick, "id": mid, "kind": m[0], "sender": n[m[1]],
+                 "receiver": n[m[2]], "job": job, "position": None, "slot": m[4], "seq": mid}
+            )  # fmt: skip
+            mid += 1
+    return out

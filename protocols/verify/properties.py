@@ -1,0 +1,245 @@
+"""The properties checked on an explored graph, each giving a witness state when it fails.
+
+- **deadlock**: a state without successors other than "every object delivered";
+- **completion**: from every state, some path reaches "every object delivered";
+- **progress**: no cycle that a fair run can follow forever before completion. Fairness
+  (strong): a transition class (``deliver s r``, ``cond r``, ``arrive r``, ``sweep r``,
+  ``transport o``) enabled again and again is taken again and again: messages arrive, journeys
+  end, sweeps go on, and a robot whose timeout keeps falling due times out. Delivered objects
+  never come back, so every cycle before completion is progress-free;
+- **safety** (every state): no more robots committed to an object than it needs; no owner with
+  more partners than n_i - 1; no robot a partner of two owners at once;
+- **unanswered**: no reply left unanswered forever: in no state from which the run cannot move
+  on (a deadlock, or a bottom component of the graph) does a robot that replied still stand
+  awaiting the answer with no message in flight to it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from protocols.model import COMMITTED_BEHAVIOURS
+from protocols.verify.explore import Graph
+from protocols.verify.model import R_JOB, R_OFFERED, R_PARTNERS, R_STATE, Key
+
+
+@dataclass(frozen=True)
+class Finding:
+    prop: str  # deadlock, completion, progress, safety, unanswered, declared-sends
+    message: str
+    state: int  # the witness state (or the entry of the cycle)
+    cycle: tuple[int, ...] = ()  # for progress: states of a cycle from ``state`` back to it
+
+
+def done(key: Key) -> bool:
+    return all(key[3])
+
+
+def check(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
+    out: list[Finding] = []
+    out += _safety(g, behaviour)
+    for i, edges in enumerate(g.edges):
+        if not edges and not done(g.keys[i]):
+            out.append(Finding("deadlock", "no transition, and not every object delivered", i))
+            break
+    reach = _reaches_done(g)
+    stuck = [i for i in range(len(g.keys)) if not reach[i]]
+    if stuck:
+        out.append(
+            Finding(
+                "completion", f"{len(stuck)} states from which completion is unreachable", stuck[0]
+            )
+        )
+    out += _fair_cycles(g)
+    out += _unanswered(g, behaviour)
+    for i, t_index, kinds in g.undeclared[:1]:
+        out.append(Finding("declared-sends", f"transition {t_index} sends undeclared {kinds}", i))
+    return out
+
+
+def _reaches_done(g: Graph) -> list[bool]:
+    back: list[list[int]] = [[] for _ in g.keys]
+    for i, edges in enumerate(g.edges):
+        for _, j in edges:
+            back[j].append(i)
+    reach = [done(k) for k in g.keys]
+    stack = [i for i, r in enumerate(reach) if r]
+    while stack:
+        j = stack.pop()
+        for i in back[j]:
+            if not reach[i]:
+                reach[i] = True
+                stack.append(i)
+    return reach
+
+
+def sccs(g: Graph, nodes: set[int]) -> list[list[int]]:
+    """Tarjan's strongly connected components of the subgraph on ``nodes`` (iterative)."""
+    index: dict[int, int] = {}
+    low: dict[int, int] = {}
+    on: set[int] = set()
+    stack: list[int] = []
+    out: list[list[int]] = []
+    counter = 0
+    for root in sorted(nodes):
+        if root in index:
+            continue
+        work = [(root, 0)]
+        while work:
+            v, pos = work.pop()
+            if pos == 0:
+                index[v] = low[v] = counter
+                counter += 1
+                stack.append(v)
+                on.add(v)
+            succ = [j for _, j in g.edges[v] if j in nodes]
+            for k in range(pos, len(succ)):
+                w = succ[k]
+                if w not in index:
+                    work.append((v, k + 1))
+                    work.append((w, 0))
+                    break
+                if w in on:
+                    low[v] = min(low[v], index[w])
+            else:
+                if low[v] == index[v]:
+                    comp = []
+                    while True:
+                        w = stack.pop()
+                        on.discard(w)
+                        comp.append(w)
+                        if w == v:
+                            break
+                    out.append(comp)
+                if work:
+                    parent = work[-1][0]
+                    low[parent] = min(low[parent], low[v])
+    return out
+
+
+def _fair_cycles(g: Graph) -> list[Finding]:
+    comp = _fair_component(g, {i for i, k in enumerate(g.keys) if not done(k)})
+    if comp is None:
+        return []
+    members = set(comp)
+    entry = min(comp, key=lambda i: _depth(g, i))
+    return [
+        Finding(
+            "progress",
+            f"a fair cycle without progress: {len(comp)} states, none delivers",
+            entry,
+            _cycle(g, entry, members),
+        )
+    ]
+
+
+def _fair_component(g: Graph, nodes: set[int]) -> list[int] | None:
+    """A strongly connected set of states a strongly fair run can stay in forever, or None.
+
+    A component fails fairness if some class enabled in one of its states is never taken on
+    an edge inside it; the states where such a class is enabled are then left out and what is
+    left is searched again (Emerson-Lei)."""
+    work = [nodes]
+    while work:
+        part = work.pop()
+        for comp in sccs(g, part):
+            members = set(comp)
+            if len(comp) == 1 and not any(j == comp[0] for _, j in g.edges[comp[0]]):
+                continue
+            enabled = {c for i in comp for c, _ in g.edges[i]}
+            taken = {c for i in comp for c, j in g.edges[i] if j in members}
+            bad = enabled - taken
+            if not bad:
+                return comp
+            rest = {i for i in comp if not any(c in bad for c, _ in g.edges[i])}
+            if rest:
+                work.append(rest)
+    return None
+
+
+def _depth(g: Graph, i: int) -> int:
+    d = 0
+    while (p := g.parent[i]) is not None:
+        i, d = p[0], d + 1
+    return d
+
+
+def _cycle(g: Graph, entry: int, members: set[int]) -> tuple[int, ...]:
+    """A shortest cycle from ``entry`` back to it inside the component; it visits no more
+    than it must (the table shows it once)."""
+    prev: dict[int, int] = {}
+    frontier = [entry]
+    while frontier:
+        nxt = []
+        for v in frontier:
+            for _, w in g.edges[v]:
+                if w not in members or w in prev:
+                    continue
+                prev[w] = v
+                if w == entry:
+                    path = [entry]
+                    x = v
+                    while x != entry:
+                        path.append(x)
+                        x = prev[x]
+                    return (entry, *reversed(path[1:]), entry)
+                nxt.append(w)
+        frontier = nxt
+    return (entry,)
+
+
+def _safety(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
+    for i, key in enumerate(g.keys):
+        needs = key[1]
+        robots = key[2]
+        committed: dict[int, int] = {}
+        partner_of: dict[int, int] = {}
+        for r, rk in enumerate(robots):
+            job = rk[R_JOB]
+            if job is not None and behaviour[rk[R_STATE]] in COMMITTED_BEHAVIOURS:
+                committed[job[0]] = committed.get(job[0], 0) + 1
+            if job is not None and job[1] == r and len(rk[R_PARTNERS]) > needs[job[0]] - 1:
+                return [
+                    Finding("safety", f"robot {r} accepted more partners than o{job[0]} needs", i)
+                ]
+            for p in rk[R_PARTNERS]:
+                if p in partner_of:
+                    return [
+                        Finding("safety", f"robot {p} is a partner of {partner_of[p]} and {r}", i)
+                    ]
+                partner_of[p] = r
+        for obj, count in committed.items():
+            if count > needs[obj]:
+                return [
+                    Finding(
+                        "safety", f"{count} robots committed to o{obj}, which needs {needs[obj]}", i
+                    )
+                ]
+    return []
+
+
+def _unanswered(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
+    nodes = set(range(len(g.keys)))
+    found: list[Finding] = []
+    for comp in sccs(g, nodes):
+        members = set(comp)
+        if any(j not in members for i in comp for _, j in g.edges[i]):
+            continue  # not a bottom component: the run can still move on
+        for i in comp:
+            key = g.keys[i]
+            waiting = set()
+            for r, rk in enumerate(key[2]):
+                if behaviour[rk[R_STATE]] == "stand" and rk[R_OFFERED] is not None:
+                    waiting.add(r)
+            inflight = {r for _, r, q in key[4] if q}
+            left = sorted(waiting - inflight)
+            if left:
+                found.append(
+                    Finding(
+                        "unanswered",
+                        f"robot {left[0]} replied and waits for an answer that never comes",
+                        i,
+                    )
+                )
+    # states are numbered in breadth-first order: the least is the nearest witness
+    return [min(found, key=lambda f: f.state)] if found else []

@@ -1,0 +1,156 @@
+"""The abstract world the verifier runs a script's robots in, and its states as values.
+
+A system state is a tuple (hashable, so explored states are a set): per robot its FSA state,
+deferred messages, memory, priority rank and world facts (sweep finished, arrived where its
+behaviour takes it), per object whether it is delivered, and the in-flight messages as one FIFO
+queue per (sender, receiver) pair. There is no geometry: every robot stands at one point, and a
+journey (to a job, home, the resume point, the destination) is one "arrive" step that may come
+at any later moment. Objects lie in the subarea of one robot (the scene); a sweeping robot can
+sense any object of its own subarea that lies unclaimed, and finishes its sweep only when none
+is left.
+
+The rule tables are not copied here: the real :class:`~protocols.engine.Engine`, with the
+default catalog's commands, decisions, guards and effects, fires every rule against
+:class:`AbstractHost`. This module only stores and restores what the engine works on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from protocols.agent import Agent
+from protocols.messages import TO_ALL, TO_OTHERS, Job, Message
+from protocols.protocol_set import ProtocolSet
+
+ORIGIN = (0.0, 0.0)  # every position: the abstract world has no distances
+
+JobKey = tuple[int, int]  # object, owner
+MsgKey = tuple[str, int, int, JobKey | None, int]  # kind, sender, receiver robot, job, slot
+RobotKey = tuple[Any, ...]  # (homes, needs, robots, delivered, channels)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Where each object lies (the robot whose subarea holds it) and how many robots it needs."""
+
+    n_robots: int
+    homes: tuple[int, ...]
+    needs: tuple[int, ...]
+
+    def __str__(self) -> str:
+        pairs = zip(self.homes, self.needs, strict=True)
+        parts = [f"o{i}: n={n} in subarea {h}" for i, (h, n) in enumerate(pairs)]
+        return f"N={self.n_robots}; " + ", ".join(parts)
+
+
+class AbstractHost:
+    """The :class:`~protocols.host.Host` of the abstract world: it records sends and grasps.
+
+    ``outbox`` collects the messages sent while one transition runs (the explorer moves them
+    onto the channel); ``swept`` tells the guard ``subarea-unfinished``.
+    """
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self.tick = 0
+        self.swept = [False] * scene.n_robots
+        self.outbox: list[tuple[int, int, str, Job | None, int]] = []
+
+    def position(self, robot: int) -> tuple[float, float]:
+        return ORIGIN
+
+    def send(
+        self, sender: int, receiver: int, kind: str, job: Job | None = None, slot: int = 0
+    ) -> None:
+        self.outbox.append((sender, receiver, kind, job, slot))
+
+    def grasp(self, robot: int, job: Job) -> None:
+        """Grasping is a world fact derived from states (carry behaviour, arrived)."""
+
+    def release(self, robot: int) -> None:
+        """Letting go likewise."""
+
+    def subarea_unfinished(self, robot: int) -> bool:
+        return not self.swept[robot]
+
+
+class Codec:
+    """Turns the engine's agents into a state key and back. Jobs and messages are rebuilt from
+    small tuples; message ids are fresh on every restore (the engine uses them only within
+    one dispatch)."""
+
+    def __init__(self, scene: Scene, protocol: ProtocolSet) -> None:
+        self.scene = scene  # replaced by the explorer on every restore
+        self.protocol = protocol
+        self._jobs: dict[JobKey, Job] = {}
+        self._keep = {
+            s: frozenset(e for e, where in protocol.keep.items() if s in where)
+            for s in protocol.states
+        }
+        self._states = {s.name: s for s in protocol.states}
+        self.next_id = 0
+
+    def job(self, key: JobKey | None) -> Job | None:
+        if key is None:
+            return None
+        found = self._jobs.get(key)
+        if found is None or found.n_required != self.scene.needs[key[0]]:
+            obj, owner = key
+            found = self._jobs[key] = Job(obj, ORIGIN, self.scene.needs[obj], owner, 0)
+        return found
+
+    def message(self, key: MsgKey) -> Message:
+        kind, sender, receiver, job, slot = key
+        self.next_id += 1
+        return Message(self.next_id, kind, sender, receiver, 0, self.job(job), ORIGIN, slot)
+
+    # robot key: (state, deferred, job, slot, partners, offered, blocked, replied, rank, swept,
+    # arrived); jobs as (object, owner) pairs
+    def robot_key(self, agent: Agent, rank: int, swept: bool, arrived: bool) -> RobotKey:
+        m = agent.memory
+        return (
+            agent.state.name,
+            tuple(msg_key(d) for d in agent.deferred),
+            job_key(m.job),
+            m.slot,
+            tuple(m.partners),
+            job_key(m.offered),
+            tuple(sorted((r, job_key(j)) for r, j in m.blocked_peers.items())),
+            tuple(sorted(m.replied_while_blocked)),
+            rank,
+            swept,
+            arrived,
+        )
+
+    def restore(self, agent: Agent, key: RobotKey) -> None:
+        state = self._states[str(key[0])]
+        agent.state = state
+        agent.row = self.protocol.table.get(state, {})
+        agent.keep_here = self._keep[state]
+        agent.entered_tick = 0
+        agent.pending = None
+        agent.deferred = [self.message(k) for k in key[1]]
+        m = agent.memory
+        m.job = self.job(key[2])
+        m.slot = key[3]
+        m.partners = list(key[4])
+        m.offered = self.job(key[5])
+        m.blocked_peers = {r: self.job(j) for r, j in key[6]}
+        m.replied_while_blocked = set(key[7])
+
+
+def job_key(job: Job | None) -> JobKey | None:
+    return None if job is None else (job.object_id, job.owner)
+
+
+def msg_key(m: Message) -> MsgKey:
+    return (m.kind, m.sender, m.receiver, job_key(m.job), m.slot)
+
+
+def receivers(sender: int, receiver: int, n: int) -> list[int]:
+    if receiver == TO_ALL:
+        return list(range(n))
+    if receiver == TO_OTHERS:
+        return [r for r in range(n) if r != sender]
+    return [receiver]
