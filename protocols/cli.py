@@ -36,6 +36,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="let a helper's approach fail (C-approach-failed) at any moment",
     )
     verify.add_argument("--trace-dir", help="write each counterexample here as JSON Lines")
+    verify.add_argument(
+        "--max-states", type=int, default=2_000_000, help="stop (verdict INCOMPLETE) beyond this"
+    )
     args = parser.parse_args(argv)
     if args.command == "verify":
         from protocols.verify.run import main as verify_main

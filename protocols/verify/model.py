@@ -68,7 +68,13 @@ class Transition:
 class System:
     """The script's default protocol set run by ``n_robots`` robots in the abstract world."""
 
-    def __init__(self, script: Script, n_robots: int, approach_failures: bool = False) -> None:
+    def __init__(
+        self,
+        script: Script,
+        n_robots: int,
+        approach_failures: bool = False,
+        symmetry: str = "rank",
+    ) -> None:
         if len({name for _, name in script.assignment}) > 1:
             raise ScriptError.at(
                 None,
@@ -90,8 +96,14 @@ class System:
         self.delivered: list[bool] = []
         self.channels: dict[tuple[int, int], list[MsgKey]] = {}
         self.cond_events = {n: Event(EventKind.CONDITION, n) for n in CONDITIONS}
-        self.perms = list(itertools.permutations(range(n_robots)))
+        # "rank" (the default) and "min" reduce by renaming; "none" keeps every renaming apart
+        if symmetry not in ("rank", "min", "none"):
+            raise ValueError(f"symmetry must be rank, min or none, got {symmetry!r}")
+        self.symmetry = symmetry
+        identity = self._identity = tuple(range(n_robots))
+        self.perms = list(itertools.permutations(identity)) if symmetry == "min" else [identity]
         self._loaded: Key | None = None
+        self._held: list[RobotKey] = [()] * n_robots  # the robot keys the agents hold now
         self._rules = {r.label: r for r in self.protocol.rules}
 
     def _check(self, ps: ProtocolSet) -> None:
@@ -112,27 +124,33 @@ class System:
 
     # -- states ------------------------------------------------------------------------------
     def initial(self, scene: Scene, ranks: tuple[int, ...]) -> Key:
-        robots = []
-        for r, agent in enumerate(self.agents):
-            fresh = Agent(r, self.protocol)
-            robots.append(self.codec.robot_key(fresh, ranks[r], False, False))
-            del agent
+        """Every robot in the initial state, nothing found, nothing in flight."""
+        robots = [
+            self.codec.robot_key(Agent(r, self.protocol), ranks[r], False, False)
+            for r in range(self.n)
+        ]
         return (scene.homes, scene.needs, tuple(robots), (False,) * len(scene.homes), ())
 
     def load(self, key: Key) -> None:
+        """Make the agents and world facts those of ``key``; only robots whose part differs
+        from what the agents hold now are restored."""
         if self._loaded is key:
-            return  # nothing has run since it was loaded
-        self._loaded = key
+            return
         homes, needs, robots, delivered, channels = key
-        self.scene = Scene(self.n, homes, needs)
-        self.codec.scene = self.host.scene = self.scene
+        if self.scene.homes != homes or self.scene.needs != needs:
+            self.scene = Scene(self.n, homes, needs)
+            self.codec.scene = self.host.scene = self.scene
+        held = self._held
         for r, rk in enumerate(robots):
-            self.codec.restore(self.agents[r], rk)
-            self.ranks[r] = rk[R_RANK]
-            self.host.swept[r] = rk[R_SWEPT]
-            self.arrived[r] = rk[R_ARRIVED]
+            if held[r] is not rk and held[r] != rk:
+                self.codec.restore(self.agents[r], rk)
+                self.ranks[r] = rk[R_RANK]
+                self.host.swept[r] = rk[R_SWEPT]
+                self.arrived[r] = rk[R_ARRIVED]
+                held[r] = rk
         self.delivered = list(delivered)
         self.channels = {(s, r): list(q) for s, r, q in channels}
+        self._loaded = key
 
     def save(self) -> Key:
         robots = tuple(
@@ -143,12 +161,21 @@ class System:
         return (self.scene.homes, self.scene.needs, robots, tuple(self.delivered), channels)
 
     def canonical(self, key: Key) -> Key:
-        """The least of the keys of every renaming of the robots (symmetry reduction: robots are
+        """One key for all renamings of the robots (symmetry reduction: robots are
         interchangeable once their priority rank travels with them)."""
         return self.canonical_with(key)[0]
 
     def canonical_with(self, key: Key) -> tuple[Key, tuple[int, ...]]:
-        """The canonical key and the renaming p (robot r becomes p[r]) that gives it."""
+        """The canonical key and the renaming p (robot r becomes p[r]) that gives it.
+
+        The ranks are a permutation of 0..N-1, so renaming each robot to its rank picks one
+        member of every class of renamings; the least key over all renamings (the textbook
+        form, ``symmetry="min"``) gives the same classes and is kept to test that."""
+        if self.symmetry == "rank":
+            p = tuple(rk[R_RANK] for rk in key[2])
+            if p == self._identity:
+                return key, p  # ranks are kept by every step: only initial states rename
+            return permute(key, p), p
         best = min((repr(k), k, p) for p in self.perms for k in (permute(key, p),))
         return best[1], best[2]
 
@@ -209,23 +236,29 @@ class System:
     # -- transitions ---------------------------------------------------------------------------
     def successors(self, key: Key) -> Iterator[Transition]:
         self.load(key)
+        ops = self._enabled()  # read from the loaded state before anything runs
+        for cls, robot, label, op in ops:
+            t = self._run(key, cls, robot, label, op)
+            if t.firings or op[0] != "cond":
+                yield t
+
+    def _enabled(self) -> list[tuple[tuple[object, ...], int, str, tuple[Any, ...]]]:
+        ops: list[tuple[tuple[object, ...], int, str, tuple[Any, ...]]] = []
         for (s, r), q in sorted(self.channels.items()):
             if q:
-                yield self._run(key, ("deliver", s, r), r, f"{q[0][0]} from {s}", ("msg", s, r))
+                ops.append((("deliver", s, r), r, f"R-{q[0][0]} from {s}", ("msg", s, r)))
         for r in range(self.n):
-            self.load(key)
-            yield from self._conditions(key, r)
+            for name in self._conditions(r):
+                ops.append((("cond", r), r, f"C-{name}", ("cond", r, name)))
         for r in range(self.n):
-            self.load(key)
             if self.dest(r) is not None and not self.arrived[r]:
-                yield self._run(key, ("arrive", r), r, "arrives", ("arrive", r))
+                ops.append((("arrive", r), r, "arrives", ("arrive", r)))
             if self.behaviour[self.agents[r].state.name] == "sweep" and not self.host.swept[r]:
                 found = self.unclaimed(r)
                 for o in found:
-                    yield self._run(key, ("sweep", r), r, f"senses o{o}", ("sense", r, o))
+                    ops.append((("sweep", r), r, f"senses o{o}", ("sense", r, o)))
                 if not found:
-                    yield self._run(key, ("sweep", r), r, "finishes its sweep", ("swept", r))
-        self.load(key)
+                    ops.append((("sweep", r), r, "finishes its sweep", ("swept", r)))
         for o, n in enumerate(self.scene.needs):
             if self.delivered[o]:
                 continue
@@ -238,30 +271,36 @@ class System:
                 and self.arrived[r]
             ]
             if len(carriers) >= n:
-                yield self._run(key, ("transport", o), -1, f"o{o} delivered", ("deliver-o", o))
+                ops.append((("transport", o), -1, f"o{o} delivered", ("deliver-o", o)))
+        return ops
 
-    def _conditions(self, key: Key, r: int) -> Iterator[Transition]:
-        row = self.agents[r].row
+    def _conditions(self, r: int) -> list[str]:
+        """The conditions robot r may raise now: in the env's order, each that holds (or may)
+        and has a rule whose guard passes; one that surely holds ends the list."""
+        agent = self.agents[r]
+        guards = self.engine.catalog.guards
+        out = []
         for name in CONDITIONS:
-            event = self.cond_events[name]
-            if event not in row:
+            rules = agent.row.get(self.cond_events[name])
+            if rules is None:
                 continue
-            self.load(key)
             h = self.holds(r, name)
             if h is False:
                 continue
-            t = self._run(key, ("cond", r), r, f"C-{name}", ("cond", r, name))
-            if t.firings:
-                yield t
-                if h is True:
-                    return  # it fired: later conditions are not tried this time
+            if not any(x.guard is None or guards[x.guard](agent, self.host) for x in rules):
+                continue
+            out.append(name)
+            if h is True:
+                break
+        return out
 
     def _run(
         self, key: Key, cls: tuple[object, ...], robot: int, label: str, op: tuple[Any, ...]
     ) -> Transition:
         self.load(key)
         self._loaded = None  # what follows changes the loaded state
-        before = [self.dest(r) for r in range(self.n)]
+        # one robot acts (or none: a transport); the engine changes no other robot's agent
+        before = self.dest(robot) if robot >= 0 else None
         engine, host = self.engine, self.host
         start = len(engine.firings)
         host.outbox.clear()
@@ -280,8 +319,7 @@ class System:
             self.arrived[op[1]] = True
         elif kind == "sense":
             r, o = op[1], op[2]
-            job = self.codec.job((o, r))
-            assert job is not None
+            job = self.codec.found(o, r)
             name = SENSED[0] if job.n_required > 1 else SENSED[1]
             engine.raise_event(self.agents[r], Event(EventKind.SENSED, name), job)
         elif kind == "swept":
@@ -291,18 +329,26 @@ class System:
         firings = engine.firings[start:]
         del engine.firings[start:]
         sent: list[MsgKey] = []
-        for sender, receiver, k, job, slot in host.outbox:
-            jk: JobKey | None = None if job is None else (job.object_id, job.owner)
+        for sender, receiver, k, about, slot in host.outbox:
+            jk: JobKey | None = None if about is None else (about.object_id, about.owner)
             for to in receivers(sender, receiver, self.n):
                 m = (k, sender, to, jk, slot)
                 self.channels.setdefault((sender, to), []).append(m)
                 sent.append(m)
-        for r in range(self.n):
-            if self.dest(r) != before[r]:
-                self.arrived[r] = False
+        if robot >= 0 and self.dest(robot) != before:
+            self.arrived[robot] = False  # a new destination: the journey starts again
         allowed = self._allowed(firings)
         undeclared = sorted({m[0] for m in sent} - allowed)
-        return Transition(cls, robot, label, self.save(), list(firings), sent, undeclared)
+        held = self._held
+        if robot >= 0:
+            held[robot] = self.codec.robot_key(
+                self.agents[robot], self.ranks[robot], self.host.swept[robot], self.arrived[robot]
+            )
+        channels = tuple(sorted((s, r, tuple(q)) for (s, r), q in self.channels.items() if q))
+        scene = self.scene
+        new = (scene.homes, scene.needs, tuple(held), tuple(self.delivered), channels)
+        self._loaded = new
+        return Transition(cls, robot, label, new, list(firings), sent, undeclared)
 
     def _allowed(self, firings: list[Firing]) -> set[str]:
         out: set[str] = set()

@@ -98,6 +98,7 @@ def main(args: argparse.Namespace) -> int:
             args.objects,
             args.n_max,
             args.approach_failures,
+            args.max_states,
         )
     except (ScriptError, ValueError) as exc:
         print(exc)

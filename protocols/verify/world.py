@@ -100,6 +100,13 @@ class Codec:
             found = self._jobs[key] = Job(obj, ORIGIN, self.scene.needs[obj], owner, 0)
         return found
 
+    def found(self, obj: int, robot: int) -> Job:
+        """The job of ``robot`` finding object ``obj``."""
+        job = self.job((obj, robot))
+        if job is None:  # unreachable: a key always gives a job
+            raise RuntimeError(f"no job for object {obj}")
+        return job
+
     def message(self, key: MsgKey) -> Message:
         kind, sender, receiver, job, slot = key
         self.next_id += 1

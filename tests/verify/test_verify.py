@@ -1,0 +1,143 @@
+"""Issue 12: ``protocols verify`` finds the known defects of the literal rules, passes hcp, and
+its witnesses are what they claim (checked on the witness state itself, not by the verifier)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from protocols import load
+from protocols.verify.counterexample import trace
+from protocols.verify.explore import explore, scenes
+from protocols.verify.model import R_JOB, R_OFFERED, R_STATE, System
+from protocols.verify.properties import check
+from protocols.verify.run import verify, write_traces
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+NO_LATE_REJECT = FIXTURES / "hcp-no-late-reject.ost"
+
+
+def test_no_deadlock_handling_deadlocks_with_two_robots_and_two_n2_objects():
+    verdict = verify(load("hcp-no-deadlock-handling"), robots=2, objects=2, n_max=2)
+    props = [f.prop for f in verdict.findings]
+    assert "deadlock" in props
+    finding = verdict.findings[props.index("deadlock")]
+    key = verdict.graph.keys[finding.state]
+    # the witness itself: both robots WAITING, each on its own object that needs 2, and no
+    # message in flight: nobody can ever help
+    robots = key[2]
+    assert [rk[R_STATE] for rk in robots] == ["WAITING", "WAITING"]
+    assert sorted(rk[R_JOB][0] for rk in robots) == [0, 1]
+    assert all(rk[R_JOB][1] == r for r, rk in enumerate(robots))
+    assert key[1] == (2, 2) and key[4] == () and not any(key[3])
+    # and the real engine has nothing to fire there
+    system = System(load("hcp-no-deadlock-handling"), 2)
+    assert [t for t in system.successors(key) if system.canonical(t.key) != key] == []
+    assert "| 1 | 0 | SEARCHING | D-large-object" in verdict.reports[props.index("deadlock")]
+
+
+def test_literal_h14_lets_two_blocked_robots_free_each_other_forever():
+    script = load("hcp-literal")
+    system = System(script, 2)
+    graph = explore(system, scenes(2, 2, 2))
+    findings = check(graph, system.behaviour)
+    assert [f.prop for f in findings] == ["progress"]
+    _, steps, cycle_from = trace(system, graph, findings[0])
+    cycle = [f for s in steps[cycle_from:] for f in s.transition.firings]
+    # defect 1: inside the cycle a BLOCKED robot answers isblocked (literal H14) and a
+    # BLOCKED robot is sent back to WAITING by that notblocked (H15); nothing is delivered
+    assert any(f.rule == "H14" and f.state == "BLOCKED" for f in cycle)
+    assert any(f.rule == "H15" for f in cycle)
+    assert not any(s.transition.cls[0] == "transport" for s in steps[cycle_from:])
+    # the cycle closes: replaying it from its first state comes back to that state
+    first = graph.keys[findings[0].cycle[0]]
+    assert findings[0].cycle[-1] == findings[0].cycle[0] and len(findings[0].cycle) > 2
+    assert system.canonical(first) == first
+
+
+def test_without_the_late_reply_rejection_a_replier_waits_forever():
+    verdict = verify(load(NO_LATE_REJECT), robots=3, objects=1, n_max=2)
+    assert [f.prop for f in verdict.findings] == ["unanswered"]
+    key = verdict.graph.keys[verdict.findings[0].state]
+    standing = [rk for rk in key[2] if rk[R_STATE] in ("S-REPLY", "R-REPLY", "I-REPLY")]
+    assert len(standing) == 1 and standing[0][R_OFFERED] is not None
+    assert all(key[3])  # the object was delivered without it: nothing will ever answer
+    assert "no rule there, dropped" in verdict.reports[0]
+
+
+@pytest.mark.parametrize(("robots", "objects", "n_max"), [(1, 2, 1), (2, 1, 2), (3, 1, 1)])
+def test_hcp_verifies_clean_on_small_scenes(robots, objects, n_max):
+    verdict = verify(load("hcp"), robots=robots, objects=objects, n_max=n_max)
+    assert verdict.findings == [] and verdict.ok, verdict.summary()
+    assert len(verdict.graph.keys) > len(verdict.graph.initial)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("robots", "objects", "n_max"), [(2, 2, 2), (3, 1, 3)])
+def test_hcp_verifies_clean_on_the_readme_sizes(robots, objects, n_max):
+    verdict = verify(load("hcp"), robots=robots, objects=objects, n_max=n_max)
+    assert verdict.ok, verdict.summary()
+
+
+def test_symmetry_reduction_merges_exactly_the_renamings():
+    # independent oracle: explore without reduction, then rename every state both ways
+    script = load("hcp-no-deadlock-handling")
+    full = System(script, 2, symmetry="none")
+    g_full = explore(full, scenes(2, 1, 2))
+    by_rank = System(script, 2)
+    by_min = System(script, 2, symmetry="min")
+    g_rank = explore(by_rank, scenes(2, 1, 2))
+    g_min = explore(by_min, scenes(2, 1, 2))
+    assert {by_rank.canonical(k) for k in g_full.keys} == set(g_rank.keys)
+    assert len({by_min.canonical(k) for k in g_full.keys}) == len(g_min.keys) == len(g_rank.keys)
+    assert len(g_full.keys) > len(g_rank.keys)  # it does reduce
+    verdicts = [[f.prop for f in check(g, full.behaviour)] for g in (g_full, g_rank)]
+    assert verdicts[0] == verdicts[1]
+
+
+def test_counterexample_is_written_in_the_env_trace_format(tmp_path):
+    verdict = verify(load("hcp-no-deadlock-handling"), robots=2, objects=2, n_max=2)
+    paths = write_traces(verdict, tmp_path)
+    assert [p.name for p in paths] == [
+        f"hcp-no-deadlock-handling-{f.prop}.jsonl" for f in verdict.findings
+    ]
+    lines = [json.loads(line) for line in paths[0].read_text().splitlines()]
+    assert lines[0]["type"] == "header" and lines[0]["script"] == "hcp-no-deadlock-handling"
+    rules = [r for r in lines if r["type"] == "rule"]
+    messages = [r for r in lines if r["type"] == "message"]
+    assert {"tick", "robot", "module", "state", "event", "action", "next_state", "rule"} <= set(
+        rules[0]
+    )
+    assert [r["rule"] for r in rules].count("H1") == 2  # both robots found their object
+    assert {m["kind"] for m in messages} == {"help"}
+    ticks = [r["tick"] for r in lines[1:]]
+    assert ticks == sorted(ticks)
+
+
+def test_verify_validates_its_sizes():
+    script = load("hcp")
+    with pytest.raises(ValueError, match=r"robots must be an int in 1\.\.4"):
+        verify(script, robots=5)
+    with pytest.raises(ValueError, match=r"n_max \(3\) must not exceed robots \(2\)"):
+        verify(script, robots=2, n_max=3)
+
+
+def test_cli_exit_codes():
+    def run(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            [sys.executable, "-m", "protocols", "verify", *args],
+            capture_output=True, text=True, check=False, cwd=Path(__file__).resolve().parents[2],
+        )  # fmt: skip
+
+    good = run("hcp", "--robots", "2", "--objects", "1", "--n-max", "2")
+    assert good.returncode == 0, good.stdout + good.stderr
+    assert good.stdout.strip().splitlines()[-1].endswith(": ok")
+    bad = run("hcp-no-deadlock-handling", "--robots", "2", "--objects", "2", "--n-max", "2")
+    assert bad.returncode == 1
+    assert "FAIL: deadlock, completion" in bad.stdout
+    wrong = run("hcp", "--robots", "9")
+    assert wrong.returncode == 2 and "robots must be an int in 1..4" in wrong.stdout
