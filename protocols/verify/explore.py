@@ -30,6 +30,9 @@ class Graph:
     parent: list[tuple[int, int] | None] = field(default_factory=list)
     initial: list[int] = field(default_factory=list)
     undeclared: list[tuple[int, int, list[str]]] = field(default_factory=list)
+    # every rule firing the model makes, as (state, event, rule, next state): what a recorded
+    # env episode is checked against (trace conformance)
+    fired: set[tuple[str, str, str, str]] = field(default_factory=set)
     seconds: float = 0.0
     truncated: bool = False
 
@@ -79,6 +82,8 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
             g.edges[i].append((t.cls, j))
             if t.undeclared:
                 g.undeclared.append((i, t_index, t.undeclared))
+            for f in t.firings:
+                g.fired.add((f.state, f.event, f.rule, f.next_state))
             if new:
                 queue.append(j)
         if len(g.keys) > limit:
