@@ -37,6 +37,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     verify.add_argument("--trace-dir", help="write each counterexample here as JSON Lines")
     verify.add_argument(
+        "--gif", help="play each counterexample's scene in the env and write a GIF here"
+    )
+    verify.add_argument(
         "--max-states", type=int, default=2_000_000, help="stop (verdict INCOMPLETE) beyond this"
     )
     args = parser.parse_args(argv)

@@ -108,5 +108,27 @@ def main(args: argparse.Namespace) -> int:
     if args.trace_dir is not None:
         for path in write_traces(verdict, Path(args.trace_dir)):
             print(f"counterexample trace: {path}")
+    if args.gif is not None:
+        for line in replay_gifs(verdict, args.script, Path(args.gif)):
+            print(line)
     print(verdict.summary())
     return 0 if verdict.ok else 1
+
+
+def replay_gifs(verdict: Verdict, script: str, folder: Path) -> list[str]:
+    """Each finding's scene played in the real env (``ost_env.replay``), as a GIF."""
+    from ost_env.replay import replay  # the env is needed for this only
+
+    out = []
+    for f, recs in zip(verdict.findings, verdict.traces, strict=True):
+        objects = recs[0]["config"]["objects"]  # type: ignore[index]
+        homes = [int(h) for h, _ in objects]
+        needs = [int(n) for _, n in objects]
+        path = folder / f"{verdict.script}-{f.prop}.gif"
+        rec = replay(script, verdict.robots, homes, needs, path)
+        outcome = "completed" if rec["completed"] else "not completed"
+        out.append(
+            f"replayed in the env: {path} ({outcome} after {rec['ticks']} ticks; states at "
+            f"the end: {', '.join(rec['final_states'])})"
+        )
+    return out

@@ -141,3 +141,17 @@ def test_cli_exit_codes():
     assert "FAIL: deadlock, completion" in bad.stdout
     wrong = run("hcp", "--robots", "9")
     assert wrong.returncode == 2 and "robots must be an int in 1..4" in wrong.stdout
+
+
+def test_the_deadlock_counterexample_replays_in_the_env(tmp_path):
+    from ost_env.replay import replay
+
+    verdict = verify(load("hcp-no-deadlock-handling"), robots=2, objects=2, n_max=2)
+    scene = verdict.traces[0][0]["config"]["objects"]
+    assert scene == [(0, 2), (1, 2)]
+    gif = tmp_path / "deadlock.gif"
+    record = replay("hcp-no-deadlock-handling", 2, [0, 1], [2, 2], gif, max_cycles=400)
+    # the env, with its own timing, ends where the trace ends: both WAITING, nothing delivered
+    assert not record["completed"] and record["delivered"] == 0
+    assert record["final_states"] == ["WAITING", "WAITING"]
+    assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")

@@ -1,0 +1,70 @@
+"""A verifier counterexample's scene played in the real env, and recorded as a GIF.
+
+``protocols verify`` reports a scene (which subarea holds each object, and its n_i) and the
+shortest trace in its abstract world. ``scene_objects`` places those objects in the env: each
+beside the start of the robot whose subarea holds it (several in one subarea side by side), so
+that robot finds it first, as in the trace; ``replay`` plays the script on that scene with the
+scripted deciders and writes the episode as a GIF. The env's timing is its own, so the episode
+realises the counterexample's scene and start, not its every interleaving; the env's record
+(completed or not, the states at the end) says whether the defect shows there too.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import Any
+
+from ost_env.config import OSTConfig
+from ost_env.env import OSTParallelEnv
+from ost_env.gif import record_episode
+from ost_env.world.generator import ObjectSpec, robot_starts
+from ost_env.world.layout import partition
+
+
+def scene_objects(n_robots: int, homes: Sequence[int], needs: Sequence[int]) -> list[ObjectSpec]:
+    """The objects of a verifier scene as env object specs (see the module docstring)."""
+    if len(homes) != len(needs):
+        raise ValueError(f"homes and needs differ in length: {len(homes)} and {len(needs)}")
+    for h in homes:
+        if isinstance(h, bool) or not isinstance(h, int) or not 0 <= h < n_robots:
+            raise ValueError(f"each home must be a robot 0..{n_robots - 1}, got {h!r}")
+    params = OSTConfig(n_robots=n_robots, n_max=max(needs, default=1)).physics
+    starts = robot_starts(params, partition(n_robots, params.area_width, params.area_height))
+    out = []
+    placed = [0] * n_robots
+    for h, n in zip(homes, needs, strict=True):
+        x, y = (float(v) for v in starts[h])
+        k = placed[h]
+        placed[h] += 1
+        # beside the start, the k-th one a little further along the sweep; destination at the top
+        spot = (x + 1.0 + 1.6 * k, y + 0.6)
+        out.append(ObjectSpec(spot, (spot[0], params.area_height - 1.0), int(n)))
+    return out
+
+
+def replay(
+    script: str,
+    n_robots: int,
+    homes: Sequence[int],
+    needs: Sequence[int],
+    gif: str | os.PathLike[str],
+    max_cycles: int = 3000,
+    every: int = 20,
+) -> dict[str, Any]:
+    """Play ``script`` on the scene and write the GIF; returns the env's episode record with
+    the robots' states at the end under ``"final_states"``."""
+    objects = scene_objects(n_robots, homes, needs)
+    env = OSTParallelEnv(
+        script=script,
+        n_robots=n_robots,
+        objects=objects,
+        max_cycles=max_cycles,
+        render_mode="rgb_array",
+    )
+    try:
+        record = record_episode(env, gif, seed=0, every=every)
+        record["final_states"] = [a.state.name for a in env.robots]
+    finally:
+        env.close()
+    return record
