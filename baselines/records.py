@@ -25,10 +25,11 @@ PACKAGES = ("ost-env", "numpy", "pymunk", "pettingzoo", "gymnasium", "lark")
 
 
 @cache
-def versions() -> dict[str, str]:
-    """Versions of the packages an episode's outcome depends on, and Python's."""
+def versions(extra: tuple[str, ...] = ()) -> dict[str, str]:
+    """Versions of the packages an episode's outcome depends on (and ``extra`` ones), and
+    Python's."""
     out = {"python": platform.python_version()}
-    for name in PACKAGES:
+    for name in (*PACKAGES, *extra):
         try:
             out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:

@@ -9,7 +9,7 @@ from ost_env.modules import BY_NAME, CooperationModule, MotionModule, SearchModu
 from ost_env.modules.behaviour import Behaviour
 from protocols.agent import Agent
 from protocols.errors import ScriptError
-from protocols.model import Event, EventKind, Location, State
+from protocols.model import CONDITION_ORDER, Event, EventKind, Location, State
 from protocols.protocol_set import ProtocolSet, Script
 
 ConditionFn = Callable[[int, Agent], bool]
@@ -18,20 +18,7 @@ ConditionFn = Callable[[int, Agent], bool]
 LARGE = Event(EventKind.SENSED, "large-object")
 SMALL = Event(EventKind.SENSED, "small-object")
 TIMERS = (Event(EventKind.CONDITION, "wait-timeout"), Event(EventKind.CONDITION, "blocked-timeout"))
-CONDITIONS = tuple(
-    Event(EventKind.CONDITION, n)
-    for n in (
-        "subarea-searched",
-        "at-home",
-        "at-resume-point",
-        "partners-arrived",
-        "group-complete",
-        "delivered",
-        "approach-failed",
-        "wait-timeout",
-        "blocked-timeout",
-    )
-)
+CONDITIONS = tuple(Event(EventKind.CONDITION, n) for n in CONDITION_ORDER)
 """Every condition event, in the order a robot's conditions are tried within a tick."""
 
 

@@ -171,3 +171,18 @@ class Rule:
     def __str__(self) -> str:
         nxt = self.next_state.name if self.next_state else "-"
         return f"({self.state}, {self.event}, {self.action}, {nxt})"
+
+
+CONDITION_ORDER = (
+    "subarea-searched",
+    "at-home",
+    "at-resume-point",
+    "partners-arrived",
+    "group-complete",
+    "delivered",
+    "approach-failed",
+    "wait-timeout",
+    "blocked-timeout",
+)
+"""The condition events a world raises, in the order it checks them within a tick (the env's
+and the verifier's abstract world's)."""

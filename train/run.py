@@ -16,7 +16,6 @@ import json
 import sys
 import time
 from collections.abc import Sequence
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +29,7 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
 import ost_env
+from baselines.records import versions
 from ost_env.atomic import write_text
 from ost_env.config import OSTConfig
 from train.args import Args
@@ -38,17 +38,7 @@ from train.checkpoints import latest_checkpoint, resume, save_model
 from train.vec_env import OSTVecEnv
 
 ALGORITHM: dict[str, type[BaseAlgorithm]] = {"maskable-ppo": MaskablePPO, "ppo": PPO, "sac": SAC}
-VERSIONS = ("ost-env", "stable-baselines3", "sb3-contrib", "torch", "gymnasium", "pettingzoo")
-
-
-def versions() -> dict[str, str]:
-    out = {}
-    for name in VERSIONS:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    return out
+TRAINING_PACKAGES = ("stable-baselines3", "sb3-contrib", "torch")
 
 
 def make_envs(args: Args) -> VecEnv:
@@ -100,7 +90,7 @@ def run_record(args: Args) -> dict[str, Any]:
         "env_config": config.to_dict(),
         "config_digest": config.digest(),
         "algorithm": ALGORITHM[args.algo].__name__,
-        "versions": versions(),
+        "versions": versions(TRAINING_PACKAGES),
     }
 
 

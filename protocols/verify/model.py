@@ -30,21 +30,11 @@ from protocols.catalog import default_catalog
 from protocols.engine import Engine, Firing
 from protocols.errors import ScriptError
 from protocols.messages import Job
-from protocols.model import COMMITTED_BEHAVIOURS, Event, EventKind, Location
+from protocols.model import COMMITTED_BEHAVIOURS, CONDITION_ORDER, Event, EventKind, Location
 from protocols.protocol_set import ProtocolSet, Script
 from protocols.verify.world import AbstractHost, Codec, JobKey, MsgKey, RobotKey, Scene, receivers
 
-CONDITIONS = (
-    "subarea-searched",
-    "at-home",
-    "at-resume-point",
-    "partners-arrived",
-    "group-complete",
-    "delivered",
-    "approach-failed",
-    "wait-timeout",
-    "blocked-timeout",
-)
+CONDITIONS = CONDITION_ORDER
 """The condition events the abstract world raises, in the env's order within a tick."""
 TIMEOUTS = frozenset({"wait-timeout", "blocked-timeout"})
 SENSED = ("large-object", "small-object")
