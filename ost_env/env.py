@@ -189,6 +189,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self.stall_detector = StallDetector(
             cfg.n_robots,
             self.world.object_positions,
+            self.world.object_destinations,
             threshold=stall_threshold(cfg),
             object_eps=object_progress(cfg),
         )

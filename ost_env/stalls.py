@@ -2,11 +2,15 @@
 
 Progress at a tick is one of:
 
-- an object got somewhere: its centre is more than ``object_eps`` from where it was
-  :data:`OBJECT_WINDOW` ticks before, a fifth of what it covers in that time at the carrying
-  speed (:func:`object_progress`: 0.5 m at the defaults). A net displacement, so that a group
-  pressed against an obstacle and shaking back and forth (12 cm every few ticks, seen) is not
-  "moving", while a group slowed to a fifth of its speed still is;
+- an object got closer to its destination: its distance to its destination is more than
+  ``object_eps`` below the best (smallest) distance it has had in the episode, where
+  ``object_eps`` is a fifth of what a carried object covers in :data:`OBJECT_WINDOW` ticks at
+  the carrying speed (:func:`object_progress`: 0.5 m at the defaults). Resting and delivered
+  objects never move, so only carried ones can progress. A group pressed against an obstacle
+  and shaking back and forth (12 cm every few ticks, seen) does not beat its best, and neither
+  does a group circling for ever round obstacles it cannot pass (N = 2, M = 4, n_max = 2 in
+  8 m x 8 m, seed 258: a net displacement of metres every few seconds, never closer than
+  3.3 m), while a group slowed to a fifth of its speed still progresses;
 - a robot got closer to its goal: its distance to its current navigation goal is more than
   :data:`PROGRESS_EPS` below the best (smallest) distance it has had to that same goal. The best
   distance is reset, without counting as progress, whenever the goal changes (a new waypoint,
@@ -51,10 +55,12 @@ PROGRESS_EPS = 0.01
 free robot's travel in one default tick, above the solver's contact jitter (under 5 mm)."""
 
 OBJECT_WINDOW = 50
-"""Ticks over which an object's net displacement is measured (5 s at the default tick)."""
+"""Ticks of carrying at full speed of which a fifth makes ``object_eps`` (5 s at the default
+tick)."""
 
 OBJECT_FRACTION = 0.2
-"""The share of its full-speed travel over the window an object must cover to get somewhere."""
+"""The share of its full-speed travel over the window an object must gain on its best distance
+to its destination to get closer."""
 
 OBJECT_EPS = 0.1
 """The detector's default ``object_eps`` in metres (the env passes :func:`object_progress`)."""
@@ -81,17 +87,18 @@ class StallDetector:
     """Tracks progress tick by tick; see the module docstring for the definition.
 
     ``update`` takes the world after a tick's physics: robot positions, each robot's navigation
-    goal and whether it has one (``active``), and object positions.
+    goal and whether it has one (``active``), and object positions; the objects' destinations
+    are fixed at construction.
     """
 
     def __init__(
         self,
         n_robots: int,
         object_positions: NDArray[np.float64],
+        object_destinations: NDArray[np.float64],
         threshold: int = MIN_STALL_TICKS,
         robot_eps: float = PROGRESS_EPS,
         object_eps: float = OBJECT_EPS,
-        object_window: int = OBJECT_WINDOW,
     ) -> None:
         if isinstance(n_robots, bool) or not isinstance(n_robots, int) or n_robots < 1:
             raise ValueError(f"n_robots must be an int >= 1, got {n_robots!r}")
@@ -100,26 +107,26 @@ class StallDetector:
         for name, eps in (("robot_eps", robot_eps), ("object_eps", object_eps)):
             if not (isinstance(eps, int | float) and np.isfinite(eps) and eps > 0):
                 raise ValueError(f"{name} must be a finite number > 0 (metres), got {eps!r}")
-        if (
-            isinstance(object_window, bool)
-            or not isinstance(object_window, int)
-            or object_window < 1
-        ):
-            raise ValueError(f"object_window must be an int >= 1 tick, got {object_window!r}")
         positions = np.asarray(object_positions, dtype=np.float64)
         if positions.ndim != 2 or positions.shape[1] != 2:
             raise ValueError(f"object_positions must have shape (M, 2), got {positions.shape}")
+        destinations = np.asarray(object_destinations, dtype=np.float64)
+        if destinations.shape != positions.shape:
+            raise ValueError(
+                f"object_destinations must have the shape of object_positions "
+                f"{positions.shape}, got {destinations.shape}"
+            )
         self.threshold = threshold
         self.robot_eps = float(robot_eps)
-        self.object_eps2 = float(object_eps) ** 2
+        self.object_eps = float(object_eps)
         self.n_robots = n_robots
         self._goal = np.zeros((n_robots, 2), dtype=np.float64)
         self._had_goal = np.zeros(n_robots, dtype=bool)
         self._best = np.full(n_robots, np.inf, dtype=np.float64)
-        # the last object_window ticks' object positions, a ring (slot t % window)
-        self._history = np.repeat(positions[None], object_window, axis=0)
-        self._slot = 0
-        self._still = 0  # ticks the object positions have not changed a bit
+        self._destinations = destinations.copy()
+        self._last = positions.copy()  # the object positions of the last tick
+        gap = positions - destinations
+        self._object_best = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])
         # Up to _SCALAR_ROBOTS robots the goals and best distances live in Python lists.
         self._scalar = n_robots <= _SCALAR_ROBOTS
         self._goal_list: list[list[float] | None] = [None] * n_robots
@@ -147,21 +154,16 @@ class StallDetector:
             progress = self._robots_scalar(robot_positions, goals, active)
         else:
             progress = self._robots_array(robot_positions, goals, active)
-        history = self._history
-        window = history.shape[0]
-        before = history[self._slot]  # the positions object_window ticks ago
-        # Resting objects never change a bit: once nothing has changed for a whole window,
-        # no object can have got anywhere, and the comparison is skipped.
-        if np.array_equal(object_positions, history[self._slot - 1]):
-            self._still += 1
-        else:
-            self._still = 0
-        if self._still < window:
-            shift = object_positions - before
-            if (shift[:, 0] * shift[:, 0] + shift[:, 1] * shift[:, 1] > self.object_eps2).any():
+        # Resting and delivered objects never change a bit: on a tick where no object moved,
+        # none can have got closer, and the distances are not computed.
+        if not np.array_equal(object_positions, self._last):
+            self._last[:] = object_positions
+            gap = object_positions - self._destinations
+            dist = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])
+            closer = dist < self._object_best - self.object_eps
+            if closer.any():
+                self._object_best[closer] = dist[closer]
                 progress = True
-        history[self._slot] = object_positions
-        self._slot = (self._slot + 1) % window
         self._account(progress)
         return progress
 

@@ -14,6 +14,9 @@ rim. Which robot takes which slot is decided here, not by the protocol's slot nu
   straight (navigation never repels a robot from its own goal object, so it would press into
   it): it follows an orbit outside the robots already standing at their places, a bounded arc
   at a time, then goes in radially.
+- **Arrival**: a robot that reaches the object (it can grasp it) stands where it is: it
+  takes the slot nearest its bearing, swapping claims with that slot's claimant if the
+  claimant has not arrived (see :meth:`Approach._arrive`).
 - **No headway**: a robot's remaining way is the arc of the orbit still to go (in its sense
   of going round) plus its radial distance from the ring. When it has not shrunk by
   :data:`HEADWAY_EPS` for :data:`PATIENCE` ticks, a robot going round the short way turns to
@@ -119,6 +122,8 @@ class Approach:
         slot = self._claims.get(obj, {}).get(robot)
         if slot is None:
             slot = self._pick(robot, obj, bearing, ring, n_slots)
+        if world.can_grasp(robot, obj):
+            slot = self._arrive(robot, obj, bearing, slot, n_slots)
         angle = self._base[obj] + 2.0 * math.pi * slot / n_slots
         tx, ty = ox + ring * math.cos(angle), oy + ring * math.sin(angle)
         orbit = ring + 2.0 * r + ORBIT_CLEARANCE
@@ -137,6 +142,29 @@ class Approach:
         wx, wy = ox + orbit * math.cos(step), oy + orbit * math.sin(step)
         p = world.params
         return min(max(wx, r), p.area_width - r), min(max(wy, r), p.area_height - r)
+
+    def _arrive(self, robot: int, obj: int, bearing: float, slot: int, n_slots: int) -> int:
+        """A robot at the object stands where it is: it takes the slot nearest its bearing,
+        swapping claims with that slot's claimant unless the claimant is at the object too.
+
+        Without this, a robot pushed against the object beside its own slot stands in another
+        robot's place for good (it can grasp, so it never lacks headway) while that robot tries
+        in vain to reach it and the group never forms."""
+        base = self._base[obj]
+        here = round(_wrap(bearing - base) * n_slots / (2.0 * math.pi)) % n_slots
+        if here == slot:
+            return slot
+        claims = self._claims[obj]
+        other = next((r for r, k in claims.items() if k == here and r != robot), None)
+        if other is not None:
+            if self.world.can_grasp(other, obj):
+                return slot
+            claims[other] = slot
+            self._sense[other] = 0
+            self._best[other] = math.inf
+            self._since[other] = 0
+        claims[robot] = here
+        return here
 
     def _headway(
         self,

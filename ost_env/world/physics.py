@@ -41,6 +41,12 @@ _COLLISION_SLOP = 0.002
 # pushes; pymunk's default (10 % per 1/60 s) then leaves 4.5 cm of overlap on a wall and 11 cm
 # between two robots pushing head-on. 60 % per substep keeps both under 5 mm.
 _OVERLAP_FIX_PER_SUBSTEP = 0.6
+# Solver iterations per substep. A free robot squeezed between a carried group (heavier than
+# a robot) and a wall needs more than pymunk's default 10 to be pushed back inside: with 10 it
+# overlapped the wall by 3.3 cm (over the 2.5 cm impact tolerance) in one episode of the stress
+# grid (N = 7, n_max = 7, seed 12, before the approach's arrival rule), with 20 by none; the
+# cost per tick is within measurement noise.
+_SOLVER_ITERATIONS = 20
 _FREE_ROBOT = pymunk.ShapeFilter()
 _STATE_FIELDS = pmb.BodyFields.POSITION | pmb.BodyFields.VELOCITY
 # Spare floats past the state records: pymunk grows (reallocs) an array it appends to once fewer
@@ -93,6 +99,7 @@ class World:
 
         self.space = pymunk.Space()
         self.space.collision_slop = _COLLISION_SLOP
+        self.space.iterations = _SOLVER_ITERATIONS
         self.space.collision_bias = (1.0 - _OVERLAP_FIX_PER_SUBSTEP) ** (1.0 / params.substep_dt)
         self._add_walls(w, h)
         self._robot_shapes: list[pymunk.Circle] = []

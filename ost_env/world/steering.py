@@ -11,8 +11,16 @@ object and one of its holders the way a straight push or a potential field does:
 - **go**: a stride of ``carry_speed * dt`` straight at the destination (the last one shortened
   to land on it), while that stride is *allowed*;
 - **follow**: once blocked, remember the distance to the destination and walk along the
-  blocking boundary, keeping it on the right: each tick try headings from 90 degrees right of
-  the last one, turning left in steps of :data:`TURN`, and take the first allowed stride;
+  blocking boundary on the side that turns least from the destination's heading (the first
+  allowed heading turning left, boundary on the right, or turning right, boundary on the
+  left; left on a tie): each tick try headings from 90 degrees towards the boundary from the
+  last one, turning away from it in steps of :data:`TURN`, and take the first allowed stride;
+- **turn back**: a group following a boundary the long way round (along a wall, into a
+  pocket) gets farther from its destination; once it is :data:`DETOUR` metres farther than
+  where it was blocked, it follows the same boundary the other way, and the allowance doubles
+  each time it turns back (a search that reaches every way round a boundary without going
+  round the whole area first; seen: N = 5, n_max = 5, seed 0, a group blocked by an object
+  and the top wall went round the whole area, 1,100 ticks without getting closer);
 - go again once the straight stride is allowed and the group is at least a stride closer to its
   destination than where it was blocked, or when nothing is near any more.
 
@@ -35,10 +43,13 @@ from dataclasses import dataclass
 
 from ost_env.world.params import PhysicsParams
 
-__all__ = ["CLEARANCE", "TURN", "Box", "Disc", "Group", "GroupSteering", "Member"]
+__all__ = ["CLEARANCE", "DETOUR", "TURN", "Box", "Disc", "Group", "GroupSteering", "Member"]
 
 CLEARANCE = 0.05
 """Gap (m) a group keeps from obstacles and walls where it can."""
+DETOUR = 2.0
+"""Metres a following group may get farther from its destination than where it was blocked
+before it turns back (doubled at each turn)."""
 TURN = math.pi / 18
 """Heading step (10 degrees) of the boundary-following search."""
 _HEADINGS = 36  # a whole turn of TURN steps
@@ -51,6 +62,8 @@ class _Track:
     following: bool = False
     hit: float = math.inf  # distance to the destination where the group was blocked
     heading: float = 0.0
+    side: int = 1  # +1: the boundary on the right (turning left), -1: on the left
+    detour: float = DETOUR  # how much farther than ``hit`` it may get before turning back
 
 
 Member = tuple[float, float, float]
@@ -142,19 +155,36 @@ class GroupSteering:
             if direct:
                 track.heading = goal_heading
                 return ux * step / dt, uy * step / dt
-            # Blocked: turn left from the goal's heading, which puts the obstacle on the right.
-            track.following, track.hit = True, dist
+            # Blocked: follow the boundary on the side that turns least from the goal's heading.
+            left = _first_allowed(gaps, goal_heading, 1, stride)
+            right = _first_allowed(gaps, goal_heading, -1, stride)
+            if left is None and right is None:
+                return 0.0, 0.0
+            side = 1 if right is None or (left is not None and left <= right) else -1
+            track.following, track.hit, track.side, track.detour = True, dist, side, DETOUR
             start = goal_heading
         else:
-            # Keep the boundary on the right: look from straight right, then turn left.
-            start = track.heading - math.pi / 2
-        for k in range(_HEADINGS):
-            a = start + k * TURN
-            vx, vy = math.cos(a) * stride, math.sin(a) * stride
-            if gaps.allowed(vx, vy):
-                track.heading = math.remainder(a, 2 * math.pi)
-                return vx / dt, vy / dt
-        return 0.0, 0.0
+            if dist > track.hit + track.detour:
+                # The long way round: follow the same boundary the other way.
+                track.side, track.detour = -track.side, 2.0 * track.detour
+                track.heading += math.pi
+            # Keep the boundary on its side: look from straight towards it, then turn away.
+            start = track.heading - track.side * math.pi / 2
+        k = _first_allowed(gaps, start, track.side, stride)
+        if k is None:
+            return 0.0, 0.0
+        a = start + track.side * k * TURN
+        track.heading = math.remainder(a, 2 * math.pi)
+        return math.cos(a) * stride / dt, math.sin(a) * stride / dt
+
+
+def _first_allowed(gaps: _Gaps, start: float, side: int, stride: float) -> int | None:
+    """The least k for which the stride at heading ``start + side * k * TURN`` is allowed."""
+    for k in range(_HEADINGS):
+        a = start + side * k * TURN
+        if gaps.allowed(math.cos(a) * stride, math.sin(a) * stride):
+            return k
+    return None
 
 
 class _Gaps:

@@ -120,6 +120,42 @@ def test_no_headway_changes_place_then_fails():
     assert not a.failed[1] and 1 not in a._claims.get(0, {})
 
 
+def test_a_robot_at_the_object_beside_its_slot_takes_the_slot_it_stands_at():
+    # Robot 1 claims the slot at 120 degrees but touches the object at 240 degrees, where robot
+    # 2's slot is; robot 2 is still far off. Robot 1 stands where it is (slot 2) and robot 2
+    # gets the slot robot 1 left, with its headway started afresh.
+    w = world([(11.5, 10.0), (15.0, 15.0), (5.0, 5.0)])
+    a = Approach(w)
+    for robot in range(3):
+        a.goal(robot, 0, 3)
+    claims = dict(a._claims[0])
+    assert claims[0] == 0 and {claims[1], claims[2]} == {1, 2}
+    stand = a._base[0] + 2 * math.pi * claims[2] / 3
+    d = float(w.object_radii[0]) + w.params.robot_radius + 0.01
+    w._rob_pos[1] = (CENTRE[0] + d * math.cos(stand), CENTRE[1] + d * math.sin(stand))
+    assert w.can_grasp(1, 0) and not w.can_grasp(2, 0)
+    old = claims[1]
+    place = a.goal(1, 0, 3)
+    assert a._claims[0] == {0: 0, 1: claims[2], 2: old}
+    assert gap(bearing(place), stand) < 1e-9  # its goal is the place it stands at
+    # A claimant that is at the object itself keeps its slot.
+    w._rob_pos[2] = (CENTRE[0] + d * math.cos(stand + 0.3), CENTRE[1] + d * math.sin(stand + 0.3))
+    a._claims[0] = {0: 0, 1: old, 2: claims[2]}
+    w._rob_pos[1] = (CENTRE[0] + d * math.cos(stand - 0.3), CENTRE[1] + d * math.sin(stand - 0.3))
+    assert w.can_grasp(1, 0) and w.can_grasp(2, 0)
+    a.goal(1, 0, 3)
+    assert a._claims[0] == {0: 0, 1: old, 2: claims[2]}
+
+
+def test_a_robot_standing_in_anothers_place_does_not_keep_the_group_from_forming():
+    """Stress grid, N = 8, n_max = 8, seed 8: robot 6 pressed against object 3 at robot 4's
+    place, so robot 4 never arrived, withdrew and came back 76 times until truncation (4 of 8
+    delivered in 10,000 ticks) before the arrival rule."""
+    env = ost_v0.parallel_env(n_robots=8, n_max=8)
+    record = run(env, 8)
+    assert record["completed"] and record["stalls"] == 0 and record["ticks"] < 3000
+
+
 def run(env, seed):
     env.reset(seed=seed)
     while env.agents:

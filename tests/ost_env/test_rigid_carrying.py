@@ -243,6 +243,42 @@ def test_a_group_walks_out_of_a_dead_end() -> None:
     _clean(check)
 
 
+def test_a_group_blocked_by_the_wall_and_an_object_goes_round_the_open_side() -> None:
+    """Stress grid, N = 5, n_max = 5, seed 0: a group along the top wall, blocked by a resting
+    object with no gap above it, followed the boundary with it on the right: back along the
+    wall and round the whole area (1,100 ticks without getting closer). It takes the side
+    that turns least from its heading, here below the object."""
+    h = P.area_height
+    ring = _ring(2)
+    y = h - P.robot_radius - ring - 0.1  # the upper holder just clear of the top wall
+    others = [ObjectSpec((9.0, h - P.object_radius(3) - 0.3), (1.0, 1.0), 3)]
+    w, check = _scene((5.0, y), (13.0, y), 2, [90.0, 270.0], others)
+    t = _carry(w, check, 1000)
+    straight = 8.0 / (P.carry_speed * P.dt)  # ticks for the straight 8 m
+    assert 0 < t < 1.6 * straight, t
+    _clean(check)
+
+
+def test_a_group_that_went_the_long_way_turns_back() -> None:
+    """A wall of resting objects across the way, from the top wall down to y = 6.2, open only
+    below. The group follows it up towards the top wall (it turns less that way); once DETOUR
+    farther than where it was blocked it turns back and goes round the wall's lower end, not
+    round the whole area (which it did before, down to the bottom wall: 1,479 ticks)."""
+    h = P.area_height
+    wall = [ObjectSpec((10.0, y), (1.0, 1.0), 3) for y in np.arange(h - 1.0, 6.0, -1.6)]
+    w, check = _scene((5.0, 13.5), (15.0, 13.5), 1, [180.0], wall)
+    ys = []
+    for _ in range(3000):
+        w.step(np.zeros((w.n_robots, 2)))
+        ys.append(float(w.object_positions[0, 1]))
+        if w.object_status[0] == DELIVERED:
+            break
+    assert w.object_status[0] == DELIVERED, "the group never got round the wall"
+    top = ys.index(max(ys))
+    assert max(ys) > 17.0 and min(ys[top:]) > 4.0  # up first, then round the lower end
+    _clean(check)
+
+
 def _body_position(w: World, obj: int) -> tuple[float, float]:
     """Where pymunk has the object now: the body itself, not the World's copy."""
     body = next(s.body for s, j in w.shape_object.items() if j == obj)

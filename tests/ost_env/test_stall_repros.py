@@ -66,3 +66,15 @@ def test_a_deadlock_the_timeouts_resolve_is_not_a_stall():
     assert record["stalls"] == 0
     still = record["longest_no_progress_ticks"]
     assert env.config.wait_timeout_ticks - 100 < still < stall_threshold(env.config)
+
+
+def test_a_group_circling_for_ever_is_a_stall():
+    """N = 2, M = 4, n_max = 2 in 8 m x 8 m, seed 258: both robots carry object 0 round and
+    round the resting objects (its group, two holders in a line across its way, is wider than
+    every gap towards its destination) until truncation. Its net displacement is metres every
+    few seconds; it never gets closer than 3.3 m, so the detector counts one stall."""
+    env = ost_v0.parallel_env(n_robots=2, n_objects=4, n_max=2, area_width=8.0, area_height=8.0)
+    record = run(env, 258)
+    assert not record["completed"] and record["delivered"] == 0
+    assert record["stalls"] == 1 and env.stall_detector.stalled
+    assert record["longest_no_progress_ticks"] > record["ticks"] - 1000

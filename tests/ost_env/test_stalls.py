@@ -34,7 +34,9 @@ class Scene:
         self.goals = np.zeros((n, 2))
         self.active = np.zeros(n, dtype=bool)
         self.objects = np.full((m, 2), 5.0)
-        self.detector = StallDetector(n, self.objects, threshold=threshold)
+        # every destination lies far east: moving east is getting closer
+        self.destinations = self.objects + np.array([100.0, 0.0])
+        self.detector = StallDetector(n, self.objects, self.destinations, threshold=threshold)
 
     def tick(
         self,
@@ -160,23 +162,32 @@ def test_no_goal_forgets_the_best(n):
 def test_a_carried_object_is_progress_and_jitter_is_not(n):
     scene = Scene(n, m=3)
     base = scene.objects.copy()
-    for k in range(1, 20):  # object 1 moves 0.04 m a tick: net 0.1 m is passed at tick 3
-        moved = base.copy()
+    for k in range(1, 20):  # object 1 moves 0.04 m a tick towards its destination: it beats
+        moved = base.copy()  # its best by more than 0.1 m at ticks 3, 6, 9, ...
         moved[1, 0] += 0.04 * k
-        assert scene.tick(None, objects=moved) is (k >= 3)
+        assert scene.tick(None, objects=moved) is (k % 3 == 0), k
     still = moved.copy()
     for k in range(300):  # object 2 jitters 4 mm either way around its place
         jitter = still.copy()
         jitter[2, 1] += 0.004 * (-1) ** k
-        # object 1's carry stays in the 50-tick window while it is more than 0.1 m net:
-        # up to tick 66, where it is compared with its place at tick 16 (0.76 - 0.64 m)
-        assert scene.tick(None, objects=jitter) is (20 + k <= 66), k
-    assert scene.detector.count == 1 and scene.detector.ticks == 300 - 47
+        assert not scene.tick(None, objects=jitter), k
+    # the run started after tick 18, the last progress: 1 + 300 ticks, counted whole
+    assert scene.detector.count == 1 and scene.detector.ticks == scene.detector.run == 301
 
 
-def test_slow_object_drift_counts_once_its_window_passes_epsilon(n):
-    """0.003 m a tick: net 0.15 m per 50-tick window, past OBJECT_EPS (0.1 m) from tick 34 on
-    (0.102 m from the start), then on every tick."""
+def test_moving_away_from_the_destination_is_no_progress(n):
+    scene = Scene(n, m=1)
+    start = scene.objects.copy()
+    for k in range(1, 301):
+        away = start.copy()
+        away[0, 0] -= 0.05 * k
+        assert not scene.tick(None, objects=away), k
+    assert scene.detector.count == 1
+
+
+def test_slow_object_drift_counts_each_time_it_gains_epsilon(n):
+    """0.003 m a tick towards the destination: past OBJECT_EPS (0.1 m) first at tick 34
+    (0.102 m), then each time it gains another 0.1 m on that best (ticks 68, 102)."""
     scene = Scene(n, m=1)
     start = scene.objects.copy()
     progress = []
@@ -184,7 +195,27 @@ def test_slow_object_drift_counts_once_its_window_passes_epsilon(n):
         drift = start.copy()
         drift[0, 0] += 0.003 * k
         progress.append(scene.tick(None, objects=drift))
-    assert [k for k, p in enumerate(progress, start=1) if p] == list(range(34, 121))
+    assert [k for k, p in enumerate(progress, start=1) if p] == [34, 68, 102]
+
+
+def test_a_group_circling_round_what_it_cannot_pass_is_a_stall():
+    """N = 2, M = 4, n_max = 2 in 8 m x 8 m, seed 258: the group carried its object round and
+    round for 9,900 ticks, metres of net displacement every few seconds, never closer to its
+    destination than 3.3 m. Here: 10 laps of a circle of radius 2 m at the carrying speed,
+    centred 7 m from the destination; only the first half lap (from 9 m to 5 m) gets closer."""
+    objects = np.array([[9.0, 0.0]])
+    destination = np.array([[0.0, 0.0]])
+    detector = StallDetector(1, objects, destination, threshold=864, object_eps=0.5)
+    idle = np.zeros(1, dtype=bool)
+    lap = int(2 * math.pi * 2.0 / 0.05)  # ticks per lap at 0.05 m a tick
+    progress = []
+    for k in range(1, 10 * lap):
+        a = 2 * math.pi * k / lap
+        at = np.array([[7.0 + 2.0 * math.cos(a), 2.0 * math.sin(a)]])
+        progress.append(detector.update(np.zeros((1, 2)), np.zeros((1, 2)), idle, at))
+    last = max(k for k, p in enumerate(progress, start=1) if p)
+    assert last <= lap // 2 + 1 and sum(progress) >= 7  # 4 m gained in steps of 0.5 m
+    assert detector.count == 1 and detector.longest == 10 * lap - 1 - last
 
 
 def test_a_group_shaking_in_place_or_creeping_is_no_progress(n):
@@ -236,7 +267,7 @@ def test_robots_other_than_the_tracked_one_count_too():
         robots = np.zeros((n, 2))
         goals = np.full((n, 2), 8.0)
         active = np.ones(n, dtype=bool)
-        detector = StallDetector(n, np.zeros((0, 2)))
+        detector = StallDetector(n, np.zeros((0, 2)), np.zeros((0, 2)))
         detector.update(robots, goals, active, np.zeros((0, 2)))
         robots[n - 1] = (1.0, 1.0)  # only the last robot gets nearer (by sqrt(2) m)
         assert detector.update(robots, goals, active, np.zeros((0, 2)))
@@ -266,14 +297,16 @@ def test_distance_is_euclidean(n):
 )
 def test_bad_parameters_are_rejected(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        StallDetector(2, np.zeros((1, 2)), **kwargs)
+        StallDetector(2, np.zeros((1, 2)), np.zeros((1, 2)), **kwargs)
 
 
 def test_bad_object_positions_are_rejected():
     with pytest.raises(ValueError, match=r"object_positions must have shape \(M, 2\)"):
-        StallDetector(2, np.zeros(3))
+        StallDetector(2, np.zeros(3), np.zeros(3))
     with pytest.raises(ValueError, match="n_robots must be an int >= 1"):
-        StallDetector(0, np.zeros((1, 2)))
+        StallDetector(0, np.zeros((1, 2)), np.zeros((1, 2)))
+    with pytest.raises(ValueError, match=r"object_destinations must have the shape .*\(2, 2\)"):
+        StallDetector(2, np.zeros((2, 2)), np.zeros((1, 2)))
 
 
 def test_object_progress_is_a_fifth_of_full_speed_travel_over_the_window():
@@ -285,7 +318,9 @@ def test_a_group_rocking_against_an_obstacle_is_no_progress():
     """N = 6, n_max = 6, seed 7: object 2 rocked between x = 7.52 and 7.66 every ~10 ticks for
     thousands of ticks (0.14 m, under the default object_eps of 0.5 m)."""
     objects = np.array([[7.52, 14.90]])
-    detector = StallDetector(1, objects, threshold=864, object_eps=object_progress(OSTConfig()))
+    detector = StallDetector(
+        1, objects, objects + 10.0, threshold=864, object_eps=object_progress(OSTConfig())
+    )
     idle = np.zeros(1, dtype=bool)
     for k in range(3000):
         rock = objects + np.array([[0.14, 0.05]]) * (0.5 + 0.5 * math.sin(k * 2 * math.pi / 10))
