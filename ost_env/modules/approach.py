@@ -7,6 +7,11 @@ rim. Which robot takes which slot is decided here, not by the protocol's slot nu
   bearing of that robot (usually the owner, which found it), turned by a fraction of one slot
   spacing so that as few slots as possible lie where a robot cannot stand (inside another
   object, or against a wall).
+- **Two holders carry in line**: for an object needing two robots the ring is oriented by the
+  object's way to its destination instead (the end of that line nearer the first robot), so
+  the carried group is no wider than the object; holders side by side made it 2.4 times as
+  wide, too wide for every gap in a dense scene (N = 2, M = 4, n_max = 2 in 8 m x 8 m,
+  seed 258: the group circled the resting objects until truncation).
 - **A robot's slot** is the free one (claimed by no other robot committed to the object now)
   nearest its own bearing from the object, so robots take the side they come from and do not
   cross in front of each other; slots where a robot cannot stand come last.
@@ -118,7 +123,7 @@ class Approach:
         ring = float(world.object_radii[obj]) + r + 0.05
         bearing = math.atan2(py - oy, px - ox)
         if obj not in self._base:
-            self._base[obj] = self._orient(obj, bearing, ring, n_slots)
+            self._base[obj] = self._orient(obj, self._facing(obj, bearing, n_slots), ring, n_slots)
         slot = self._claims.get(obj, {}).get(robot)
         if slot is None:
             slot = self._pick(robot, obj, bearing, ring, n_slots)
@@ -227,6 +232,17 @@ class Approach:
         claims[robot] = slot
         self._of[robot] = obj
         return slot
+
+    def _facing(self, obj: int, bearing: float, n_slots: int) -> float:
+        """The bearing the ring is oriented by: the robot's own, but for two slots the one of
+        the object's way to its destination and its opposite that is nearer the robot's."""
+        if n_slots != 2:
+            return bearing
+        world = self.world
+        (ox, oy), (dx, dy) = world.object_positions[obj], world.object_destinations[obj]
+        way = math.atan2(float(dy) - float(oy), float(dx) - float(ox))
+        back = way + math.pi
+        return way if abs(_wrap(way - bearing)) <= abs(_wrap(back - bearing)) else back
 
     def _orient(self, obj: int, bearing: float, ring: float, n_slots: int) -> float:
         """The ring orientation nearest ``bearing`` with the fewest slots nobody can stand at."""

@@ -21,6 +21,11 @@ object and one of its holders the way a straight push or a potential field does:
   each time it turns back (a search that reaches every way round a boundary without going
   round the whole area first; seen: N = 5, n_max = 5, seed 0, a group blocked by an object
   and the top wall went round the whole area, 1,100 ticks without getting closer);
+- **give way**: a group whose straight stride is blocked only by carried groups with higher
+  object ids waits for them, up to :data:`GIVE_WAY` ticks, instead of following their
+  boundary; they go round it. Two groups that each followed the other's boundary circled each
+  other for ever (N = 3, M = 12, n_max = 3 in 10 m x 10 m, seed 10: two one-robot groups
+  bound for nearby destinations, 8,000 ticks);
 - go again once the straight stride is allowed and the group is at least a stride closer to its
   destination than where it was blocked, or when nothing is near any more.
 
@@ -43,13 +48,26 @@ from dataclasses import dataclass
 
 from ost_env.world.params import PhysicsParams
 
-__all__ = ["CLEARANCE", "DETOUR", "TURN", "Box", "Disc", "Group", "GroupSteering", "Member"]
+__all__ = [
+    "CLEARANCE",
+    "DETOUR",
+    "GIVE_WAY",
+    "TURN",
+    "Box",
+    "Disc",
+    "Group",
+    "GroupSteering",
+    "Member",
+]
 
 CLEARANCE = 0.05
 """Gap (m) a group keeps from obstacles and walls where it can."""
 DETOUR = 2.0
 """Metres a following group may get farther from its destination than where it was blocked
 before it turns back (doubled at each turn)."""
+GIVE_WAY = 50
+"""Ticks a group waits for carried groups of higher ids blocking its way before it follows their
+boundary (5 s at the default tick, in which a group covers 2.5 m)."""
 TURN = math.pi / 18
 """Heading step (10 degrees) of the boundary-following search."""
 _HEADINGS = 36  # a whole turn of TURN steps
@@ -64,6 +82,7 @@ class _Track:
     heading: float = 0.0
     side: int = 1  # +1: the boundary on the right (turning left), -1: on the left
     detour: float = DETOUR  # how much farther than ``hit`` it may get before turning back
+    waited: int = 0  # ticks it has given way to groups of higher ids in a row
 
 
 Member = tuple[float, float, float]
@@ -118,7 +137,7 @@ class GroupSteering:
                 d for d in still[bisect_left(still_xs, lo) : bisect_right(still_xs, hi)]
                 if hypot(d[0] - x, d[1] - y) < lim
             ]  # fmt: skip
-            near += [
+            others = [
                 d for d in moving[bisect_left(moving_xs, lo) : bisect_right(moving_xs, hi)]
                 if d[3] != j and hypot(d[0] - x, d[1] - y) < lim
             ]  # fmt: skip
@@ -126,11 +145,16 @@ class GroupSteering:
             track = self._tracks.get(j)
             if track is None:
                 track = self._tracks[j] = _Track()
-            out.append(self._one(g, near, walls, track))
+            out.append(self._one(g, near, others, walls, track))
         return out
 
-    def _one(self, g: Group, near: list[Disc], walls: bool, track: _Track) -> tuple[float, float]:
+    def _one(
+        self, g: Group, still: list[Disc], others: list[Disc], walls: bool, track: _Track
+    ) -> tuple[float, float]:
+        """The velocity of group ``g`` among ``still`` obstacles and the members of ``others``
+        (other carried groups)."""
         p = self.params
+        near = still + others
         dt = p.dt
         tx, ty = g[3] - g[1], g[4] - g[2]
         dist = math.hypot(tx, ty)
@@ -153,8 +177,15 @@ class GroupSteering:
             track.following = False
         if not track.following:
             if direct:
-                track.heading = goal_heading
+                track.heading, track.waited = goal_heading, 0
                 return ux * step / dt, uy * step / dt
+            if track.waited < GIVE_WAY and others:
+                # Blocked only by groups of higher ids? Wait for them to go round.
+                j = g[0]
+                ahead = [d for d in others if d[3] < j]
+                if _Gaps(g, still + ahead, walls, p).allowed(ux * step, uy * step):
+                    track.waited += 1
+                    return 0.0, 0.0
             # Blocked: follow the boundary on the side that turns least from the goal's heading.
             left = _first_allowed(gaps, goal_heading, 1, stride)
             right = _first_allowed(gaps, goal_heading, -1, stride)

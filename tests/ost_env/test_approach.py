@@ -120,6 +120,20 @@ def test_no_headway_changes_place_then_fails():
     assert not a.failed[1] and 1 not in a._claims.get(0, {})
 
 
+@pytest.mark.parametrize(("robot_at", "expected"), [((12.0, 11.0), 0.0), ((8.0, 9.5), math.pi)])
+def test_two_holders_stand_in_line_with_the_way_to_the_destination(robot_at, expected):
+    # Object needing 2 at the centre, bound due east: the ring is oriented by the east-west
+    # line, at the end nearer the first robot, wherever that robot comes from.
+    params = OSTConfig(n_robots=2, n_max=2).physics
+    w = World(params, np.array([robot_at, (3.0, 3.0)]), [ObjectSpec(CENTRE, (18.0, 10.0), 2)])
+    a = Approach(w)
+    a.goal(0, 0, 2)
+    assert gap(a._base[0], expected) < 1e-9
+    assert sorted(gap(a._base[0] + math.pi * k, 0.0) for k in range(2)) == pytest.approx(
+        [0.0, math.pi]
+    )
+
+
 def test_a_robot_at_the_object_beside_its_slot_takes_the_slot_it_stands_at():
     # Robot 1 claims the slot at 120 degrees but touches the object at 240 degrees, where robot
     # 2's slot is; robot 2 is still far off. Robot 1 stands where it is (slot 2) and robot 2

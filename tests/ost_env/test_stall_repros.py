@@ -68,13 +68,20 @@ def test_a_deadlock_the_timeouts_resolve_is_not_a_stall():
     assert env.config.wait_timeout_ticks - 100 < still < stall_threshold(env.config)
 
 
-def test_a_group_circling_for_ever_is_a_stall():
-    """N = 2, M = 4, n_max = 2 in 8 m x 8 m, seed 258: both robots carry object 0 round and
-    round the resting objects (its group, two holders in a line across its way, is wider than
-    every gap towards its destination) until truncation. Its net displacement is metres every
-    few seconds; it never gets closer than 3.3 m, so the detector counts one stall."""
+def test_a_two_robot_group_carries_in_line_and_no_longer_circles():
+    """N = 2, M = 4, n_max = 2 in 8 m x 8 m, seed 258: both robots carried object 0 round and
+    round the resting objects until truncation (its two holders stood side by side across its
+    way, wider than every gap towards its destination; the detector counted one stall of
+    9,916 ticks). They now stand in line with its way (ost_env.modules.approach)."""
     env = ost_v0.parallel_env(n_robots=2, n_objects=4, n_max=2, area_width=8.0, area_height=8.0)
     record = run(env, 258)
-    assert not record["completed"] and record["delivered"] == 0
-    assert record["stalls"] == 1 and env.stall_detector.stalled
-    assert record["longest_no_progress_ticks"] > record["ticks"] - 1000
+    assert record["completed"] and record["stalls"] == 0
+
+
+def test_two_groups_no_longer_circle_each_other():
+    """N = 3, M = 12, n_max = 3 in 10 m x 10 m, seed 10: two one-robot groups bound for nearby
+    destinations each followed the other's boundary, circling each other from tick ~1,700 to
+    truncation (1 stall). The group of the lower id now gives way (ost_env.world.steering)."""
+    env = ost_v0.parallel_env(n_robots=3, n_objects=12, n_max=3, area_width=10.0, area_height=10.0)
+    record = run(env, 10)
+    assert record["completed"] and record["stalls"] == 0
