@@ -70,10 +70,10 @@ def test_greedy_solves_the_tiny_scene(seed):
 
 
 def test_deadlock_timeline_agrees_with_the_oracle_counts():
-    """Pair seed 1: both robots find an object needing two; hcp resolves the deadlock (and
+    """Pair seed 100: both robots find an object needing two; hcp resolves the deadlock (and
     declares it with blocked broadcasts), the script without handling never does."""
     hcp, bare = evaluate(
-        [ScriptController("hcp"), ScriptController("hcp-no-deadlock-handling")], [PAIR], [1]
+        [ScriptController("hcp"), ScriptController("hcp-no-deadlock-handling")], [PAIR], [100]
     )
     for r in (hcp, bare):
         m = r["metrics"]
