@@ -85,3 +85,14 @@ def test_every_extra_and_cli_is_in_the_readme():
     for command in (*commands, "benchmarks.stall_grid", "train", "train.evaluate"):
         assert f"usage: python -m {command} " in cli
     assert "usage: ost-bench run " in cli and "usage: ost-bench report " in cli
+
+
+def test_ci_runs_both_client_groups_as_the_readme_says():
+    run = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    works_with = _section("### Works with")
+    assert "`.ci/run` runs both after the default suite" in works_with
+    lines = [line.strip() for line in run.splitlines()]
+    # after the test command (set -e: a failing suite stops CI before the client tier)
+    suite = next(i for i, line in enumerate(lines) if "-m pytest" in line)
+    assert lines.index("bash .ci/clients main") > suite
+    assert lines.index("bash .ci/clients legacy") > suite
