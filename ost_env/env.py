@@ -17,6 +17,7 @@ from pettingzoo import ParallelEnv
 from ost_env.calls import check_options, check_seed, episode_seed
 from ost_env.capabilities.sensing import objects_within
 from ost_env.channel import Channel
+from ost_env.closing import release_on_completion
 from ost_env.config import OSTConfig
 from ost_env.decision_channel import Batch, DecisionChannel, check_learnable
 from ost_env.decision_space import MOTION_KIND, SEARCH_KIND
@@ -226,7 +227,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         """The step itself, on already checked answers (a copy replays these)."""
         ticks, delivered_now = self._advance(answers)
         reward = delivered_now * self.config.delivery_reward - ticks * self.config.tick_cost
-        done = self.delivered == self.world.n_objects
+        done = self.delivered == self.world.n_objects and self._tick_steps is None
         truncated = not done and self.tick >= self.max_cycles and self._tick_steps is None
         observations = self._observe()
         names = self.agents
@@ -387,6 +388,8 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         )
         for agent in self.robots:
             self.state_ticks[agent.state.name] += 1
+        if self._delivered_last and self.delivered == self.world.n_objects:
+            yield from release_on_completion(self)  # no next tick will see the last delivery
         self._sense_all()
         self._lap("observation", t)
 
