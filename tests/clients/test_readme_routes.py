@@ -4,6 +4,7 @@ other group's snippets are skipped there, and all of them outside the tier."""
 
 from __future__ import annotations
 
+import importlib
 import os
 import re
 import warnings
@@ -18,7 +19,8 @@ WORKS_WITH = (
     .split("\n### Works with\n", 1)[1]
     .split("\n## ", 1)[0]
 )
-ROUTES = re.findall(r"```python\n# (main|legacy) group: ([^\n(]+?) \(.*?\n(.*?)```", WORKS_WITH, re.S)
+SNIPPET = r"```python\n# (main|legacy) group: ([^\n(]+?) \(.*?\n(.*?)```"
+ROUTES = re.findall(SNIPPET, WORKS_WITH, re.S)
 
 pytestmark = [
     pytest.mark.clients,
@@ -53,8 +55,8 @@ def test_the_snippet_runs_and_prints_what_it_says(
         # opentelemetry): their notices, and only while it is imported
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)
-            import agilerl.algorithms.ippo  # noqa: F401
-            import agilerl.vector.pz_async_vec_env  # noqa: F401
+            importlib.import_module("agilerl.algorithms.ippo")
+            importlib.import_module("agilerl.vector.pz_async_vec_env")
     expected = code.rstrip().splitlines()[-1].rsplit("# ", 1)[1]
     exec(compile(code, f"README: {name}", "exec"), {"__name__": "readme_snippet"})
     printed = capsys.readouterr().out.splitlines()
