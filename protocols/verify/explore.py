@@ -66,7 +66,7 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
     queue: deque[int] = deque()
     for scene in scene_list:
         for ranks in itertools.permutations(range(system.n)):
-            key = system.canonical(system.initial(scene, ranks))
+            key = system.initial_canonical(scene, ranks)
             i, new = g.add(key, None)
             if new:
                 g.initial.append(i)

@@ -26,22 +26,33 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from protocols.agent import Agent
-from protocols.catalog import default_catalog
-from protocols.engine import Engine, Firing
+from protocols.engine import Firing
 from protocols.errors import ScriptError
-from protocols.messages import Job
-from protocols.model import COMMITTED_BEHAVIOURS, CONDITION_ORDER, Event, EventKind, Location
+from protocols.model import COMMITTED_BEHAVIOURS, CONDITION_ORDER, EventKind, Location
 from protocols.protocol_set import ProtocolSet, Script
-from protocols.verify.world import AbstractHost, Codec, JobKey, MsgKey, RobotKey, Scene, receivers
+from protocols.verify.step import (
+    R_ARRIVED,
+    R_BLOCKED,
+    R_DEFERRED,
+    R_JOB,
+    R_OFFERED,
+    R_PARTNERS,
+    R_RANK,
+    R_REPLIED,
+    R_SLOT,
+    R_STATE,
+    R_SWEPT,
+    SENSED,
+    Stepper,
+)
+from protocols.verify.world import JobKey, MsgKey, RobotKey, Scene
 
 CONDITIONS = CONDITION_ORDER
 """The condition events the abstract world raises, in the env's order within a tick."""
 TIMEOUTS = frozenset({"wait-timeout", "blocked-timeout"})
-SENSED = ("large-object", "small-object")
 
 Key = tuple[Any, ...]  # (homes, needs, robots, delivered, channels)
-R_STATE, R_DEFERRED, R_JOB, R_SLOT, R_PARTNERS, R_OFFERED, R_BLOCKED, R_REPLIED = range(8)
-R_RANK, R_SWEPT, R_ARRIVED = 8, 9, 10
+__all__ = ["R_DEFERRED", "R_JOB", "R_OFFERED", "R_PARTNERS", "R_SLOT", "R_STATE", "System"]
 
 
 @dataclass
@@ -55,8 +66,15 @@ class Transition:
     undeclared: list[str] = field(default_factory=list)  # sends no declaration allows
 
 
+Op = tuple[tuple[object, ...], int, str, tuple[Any, ...]]  # class, robot, label, what to do
+
+
 class System:
-    """The script's default protocol set run by ``n_robots`` robots in the abstract world."""
+    """The script's default protocol set run by ``n_robots`` robots in the abstract world.
+
+    The world's facts (who is committed to which object, who has arrived, what is in flight)
+    are read off the state key; a robot's reaction to an event is the real engine's
+    (:class:`~protocols.verify.step.Stepper`, which runs it once per distinct situation)."""
 
     def __init__(
         self,
@@ -75,26 +93,15 @@ class System:
         self.n = n_robots
         self.approach_failures = approach_failures
         self._check(self.protocol)
-        self.behaviour = {s.name: b for s, b in self.protocol.behaviours.items()}
-        self.scene = Scene(n_robots, (), ())
-        self.host = AbstractHost(self.scene)
-        self.codec = Codec(self.scene, self.protocol)
-        self.ranks = list(range(n_robots))
-        self.engine = Engine(default_catalog(), self.host, self._priority, record=True)
-        self.agents = [Agent(r, self.protocol) for r in range(n_robots)]
-        self.arrived = [False] * n_robots
-        self.delivered: list[bool] = []
-        self.channels: dict[tuple[int, int], list[MsgKey]] = {}
-        self.cond_events = {n: Event(EventKind.CONDITION, n) for n in CONDITIONS}
         # "rank" (the default) and "min" reduce by renaming; "none" keeps every renaming apart
         if symmetry not in ("rank", "min", "none"):
             raise ValueError(f"symmetry must be rank, min or none, got {symmetry!r}")
         self.symmetry = symmetry
+        self.stepper = Stepper(self.protocol, n_robots)
+        self.behaviour = self.stepper.behaviour
+        self.codec = self.stepper.codec
         identity = self._identity = tuple(range(n_robots))
         self.perms = list(itertools.permutations(identity)) if symmetry == "min" else [identity]
-        self._loaded: Key | None = None
-        self._held: list[RobotKey] = [()] * n_robots  # the robot keys the agents hold now
-        self._rules = {r.label: r for r in self.protocol.rules}
 
     def _check(self, ps: ProtocolSet) -> None:
         problems: list[tuple[Location | None, str]] = []
@@ -109,46 +116,24 @@ class System:
         if problems:
             raise ScriptError(problems)
 
-    def _priority(self, robot: int, job: Job | None) -> tuple[float, ...]:
-        return (self.ranks[robot],)
-
     # -- states ------------------------------------------------------------------------------
     def initial(self, scene: Scene, ranks: tuple[int, ...]) -> Key:
         """Every robot in the initial state, nothing found, nothing in flight."""
+        make = self.codec.robot_key
         robots = [
-            self.codec.robot_key(Agent(r, self.protocol), ranks[r], False, False)
+            self.stepper.intern(make(Agent(r, self.protocol), ranks[r], False, False))
             for r in range(self.n)
         ]
         return (scene.homes, scene.needs, tuple(robots), (False,) * len(scene.homes), ())
 
-    def load(self, key: Key) -> None:
-        """Make the agents and world facts those of ``key``; only robots whose part differs
-        from what the agents hold now are restored."""
-        if self._loaded is key:
-            return
-        homes, needs, robots, delivered, channels = key
-        if self.scene.homes != homes or self.scene.needs != needs:
-            self.scene = Scene(self.n, homes, needs)
-            self.codec.scene = self.host.scene = self.scene
-        held = self._held
-        for r, rk in enumerate(robots):
-            if held[r] is not rk and held[r] != rk:
-                self.codec.restore(self.agents[r], rk)
-                self.ranks[r] = rk[R_RANK]
-                self.host.swept[r] = rk[R_SWEPT]
-                self.arrived[r] = rk[R_ARRIVED]
-                held[r] = rk
-        self.delivered = list(delivered)
-        self.channels = {(s, r): list(q) for s, r, q in channels}
-        self._loaded = key
-
-    def save(self) -> Key:
-        robots = tuple(
-            self.codec.robot_key(a, self.ranks[r], self.host.swept[r], self.arrived[r])
-            for r, a in enumerate(self.agents)
-        )
-        channels = tuple(sorted((s, r, tuple(q)) for (s, r), q in self.channels.items() if q))
-        return (self.scene.homes, self.scene.needs, robots, tuple(self.delivered), channels)
+    def initial_canonical(self, scene: Scene, ranks: tuple[int, ...]) -> Key:
+        """The canonical initial state; with a symmetry reduction its objects are also listed
+        in (subarea, n) order: nothing refers to an object yet, so that renames them."""
+        key = self.canonical(self.initial(scene, ranks))
+        if self.symmetry == "none":
+            return key
+        objects = sorted(zip(key[0], key[1], strict=True))
+        return (tuple(h for h, _ in objects), tuple(n for _, n in objects), *key[2:])
 
     def canonical(self, key: Key) -> Key:
         """One key for all renamings of the robots (symmetry reduction: robots are
@@ -169,184 +154,163 @@ class System:
         best = min((repr(k), k, p) for p in self.perms for k in (permute(key, p),))
         return best[1], best[2]
 
-    # -- world facts ---------------------------------------------------------------------------
-    def dest(self, r: int) -> tuple[object, ...] | None:
-        b = self.behaviour[self.agents[r].state.name]
-        job = self.agents[r].memory.job
-        if b in COMMITTED_BEHAVIOURS:
-            return None if job is None else ("job", job.object_id)
-        return {"to-home": ("home",), "to-resume": ("resume",)}.get(b)
+    # -- world facts, read off a key -----------------------------------------------------------
+    def dest(self, key: Key, r: int) -> tuple[object, ...] | None:
+        return self.stepper.dest(key[2][r])
 
-    def unclaimed(self, r: int) -> list[int]:
-        claimed = {
-            a.memory.job.object_id
-            for a in self.agents
-            if a.memory.job is not None and self.behaviour[a.state.name] in COMMITTED_BEHAVIOURS
-        }
-        return [
-            o
-            for o, h in enumerate(self.scene.homes)
-            if h == r and not self.delivered[o] and o not in claimed
-        ]
+    def _committed(self, rk: RobotKey) -> bool:
+        return rk[R_JOB] is not None and self.behaviour[rk[R_STATE]] in COMMITTED_BEHAVIOURS
 
-    def group_ready(self, obj: int) -> bool:
+    def unclaimed(self, key: Key, r: int) -> list[int]:
+        robots, delivered = key[2], key[3]
+        claimed = {rk[R_JOB][0] for rk in robots if self._committed(rk)}
+        return [o for o, h in enumerate(key[0]) if h == r and not delivered[o] and o not in claimed]
+
+    def group_ready(self, key: Key, obj: int) -> bool:
         count = 0
-        for r, a in enumerate(self.agents):
-            job = a.memory.job
-            if (
-                job is not None
-                and job.object_id == obj
-                and self.behaviour[a.state.name] in COMMITTED_BEHAVIOURS
-                and self.arrived[r]
-            ):
+        for rk in key[2]:
+            if rk[R_ARRIVED] and self._committed(rk) and rk[R_JOB][0] == obj:
                 count += 1
-        return count >= self.scene.needs[obj]
+        return count >= key[1][obj]
 
-    def holds(self, r: int, name: str) -> bool | None:
+    def holds(self, key: Key, r: int, name: str) -> bool | None:
         """Whether condition ``name`` holds for robot r; None: it may or may not (branch)."""
-        a = self.agents[r]
-        job = a.memory.job
+        rk = key[2][r]
+        job = rk[R_JOB]
         if name == "subarea-searched":
-            return self.host.swept[r]
+            return bool(rk[R_SWEPT])
         if name == "at-home":
-            return self.dest(r) == ("home",) and self.arrived[r]
+            return self.stepper.dest(rk) == ("home",) and bool(rk[R_ARRIVED])
         if name == "at-resume-point":
-            return self.dest(r) == ("resume",) and self.arrived[r]
+            return self.stepper.dest(rk) == ("resume",) and bool(rk[R_ARRIVED])
         if name in ("partners-arrived", "group-complete"):
-            return job is not None and self.group_ready(job.object_id)
+            return job is not None and self.group_ready(key, job[0])
         if name == "delivered":
-            return job is not None and self.delivered[job.object_id]
+            return job is not None and bool(key[3][job[0]])
         if name == "approach-failed":
-            helper = job is not None and job.owner != r and self.behaviour[a.state.name] == "to-job"
-            return None if self.approach_failures and helper and not self.arrived[r] else False
+            helper = job is not None and job[1] != r and self.behaviour[rk[R_STATE]] == "to-job"
+            return None if self.approach_failures and helper and not rk[R_ARRIVED] else False
         # the timeouts: they exceed the message latency, so one expires only when every
         # message sent has been delivered (an assumption, stated in the README)
-        return None if not any(self.channels.values()) else False
+        return None if not key[4] else False
 
     # -- transitions ---------------------------------------------------------------------------
     def successors(self, key: Key) -> Iterator[Transition]:
-        self.load(key)
-        ops = self._enabled()  # read from the loaded state before anything runs
-        for cls, robot, label, op in ops:
-            t = self._run(key, cls, robot, label, op)
-            if t.firings or op[0] != "cond":
+        for op in self.enabled(key):
+            t = self.run(key, op)
+            if t is not None:
                 yield t
 
-    def _enabled(self) -> list[tuple[tuple[object, ...], int, str, tuple[Any, ...]]]:
-        ops: list[tuple[tuple[object, ...], int, str, tuple[Any, ...]]] = []
-        for (s, r), q in sorted(self.channels.items()):
-            if q:
-                ops.append((("deliver", s, r), r, f"R-{q[0][0]} from {s}", ("msg", s, r)))
-        for r in range(self.n):
-            for name in self._conditions(r):
+    def enabled(self, key: Key) -> list[Op]:
+        """What may happen next in ``key``, in a fixed order."""
+        _, needs, robots, delivered, channels = key
+        ops: list[Op] = []
+        for s, r, q in channels:
+            ops.append((("deliver", s, r), r, f"R-{q[0][0]} from {s}", ("msg", s, r)))
+        for r, rk in enumerate(robots):
+            for name in self.stepper.conditions(needs, r, rk):
+                h = self.holds(key, r, name)
+                if h is False:
+                    continue
                 ops.append((("cond", r), r, f"C-{name}", ("cond", r, name)))
-        for r in range(self.n):
-            if self.dest(r) is not None and not self.arrived[r]:
+                if h is True:
+                    break
+        for r, rk in enumerate(robots):
+            if not rk[R_ARRIVED] and self.stepper.dest(rk) is not None:
                 ops.append((("arrive", r), r, "arrives", ("arrive", r)))
-            if self.behaviour[self.agents[r].state.name] == "sweep" and not self.host.swept[r]:
-                found = self.unclaimed(r)
+            if not rk[R_SWEPT] and self.behaviour[rk[R_STATE]] == "sweep":
+                found = self.unclaimed(key, r)
                 for o in found:
                     ops.append((("sweep", r), r, f"senses o{o}", ("sense", r, o)))
                 if not found:
                     ops.append((("sweep", r), r, "finishes its sweep", ("swept", r)))
-        for o, n in enumerate(self.scene.needs):
-            if self.delivered[o]:
+        for o, n in enumerate(needs):
+            if delivered[o]:
                 continue
-            carriers = [
-                r
-                for r, a in enumerate(self.agents)
-                if a.memory.job is not None
-                and a.memory.job.object_id == o
-                and self.behaviour[a.state.name] == "carry"
-                and self.arrived[r]
-            ]
-            if len(carriers) >= n:
+            carriers = 0
+            for rk in robots:
+                job = rk[R_JOB]
+                if (
+                    rk[R_ARRIVED]
+                    and job is not None
+                    and job[0] == o
+                    and self.behaviour[rk[R_STATE]] == "carry"
+                ):
+                    carriers += 1
+            if carriers >= n:
                 ops.append((("transport", o), -1, f"o{o} delivered", ("deliver-o", o)))
         return ops
 
-    def _conditions(self, r: int) -> list[str]:
-        """The conditions robot r may raise now: in the env's order, each that holds (or may)
-        and has a rule whose guard passes; one that surely holds ends the list."""
-        agent = self.agents[r]
-        guards = self.engine.catalog.guards
-        out = []
-        for name in CONDITIONS:
-            rules = agent.row.get(self.cond_events[name])
-            if rules is None:
-                continue
-            h = self.holds(r, name)
-            if h is False:
-                continue
-            if not any(x.guard is None or guards[x.guard](agent, self.host) for x in rules):
-                continue
-            out.append(name)
-            if h is True:
-                break
-        return out
-
-    def _run(
-        self, key: Key, cls: tuple[object, ...], robot: int, label: str, op: tuple[Any, ...]
-    ) -> Transition:
-        self.load(key)
-        self._loaded = None  # what follows changes the loaded state
-        # one robot acts (or none: a transport); the engine changes no other robot's agent
-        before = self.dest(robot) if robot >= 0 else None
-        engine, host = self.engine, self.host
-        start = len(engine.firings)
-        host.outbox.clear()
-        kind = op[0]
+    def run(self, key: Key, op: Op) -> Transition | None:
+        """The transition ``op`` makes from ``key`` (None: a condition no rule took)."""
+        cls, robot, label, what = op
+        homes, needs, robots, delivered, channels = key
+        kind = what[0]
+        if kind in ("arrive", "swept"):
+            rk = robots[robot]
+            slot = R_ARRIVED if kind == "arrive" else R_SWEPT
+            new = self.stepper.intern((*rk[:slot], True, *rk[slot + 1 :]))
+            nxt = (homes, needs, _replace(robots, robot, new), delivered, channels)
+            return Transition(cls, robot, label, nxt)
+        if kind == "deliver-o":
+            o = what[1]
+            done = (*delivered[:o], True, *delivered[o + 1 :])
+            return Transition(cls, robot, label, (homes, needs, robots, done, channels))
+        ranks = tuple(rk[R_RANK] for rk in robots)
+        pop: tuple[int, int] | None = None
         if kind == "msg":
-            s, r = op[1], op[2]
-            head = self.channels[(s, r)].pop(0)
-            agent = self.agents[r]
-            fate = "kept" if engine.received(head[0]) in agent.keep_here else "dropped"
-            engine.deliver(agent, [self.codec.message(head)])
-            if len(engine.firings) == start:
-                label = f"R-{head[0]} from {s} reaches {r}: no rule there, {fate}"
+            pop = (what[1], what[2])
+            head = next(q[0] for s, r, q in channels if (s, r) == pop)
+            ev: tuple[Any, ...] = ("msg", head)
         elif kind == "cond":
-            engine.raise_event(self.agents[op[1]], self.cond_events[op[2]])
-        elif kind == "arrive":
-            self.arrived[op[1]] = True
-        elif kind == "sense":
-            r, o = op[1], op[2]
-            job = self.codec.found(o, r)
-            name = SENSED[0] if job.n_required > 1 else SENSED[1]
-            engine.raise_event(self.agents[r], Event(EventKind.SENSED, name), job)
-        elif kind == "swept":
-            self.host.swept[op[1]] = True
-        elif kind == "deliver-o":
-            self.delivered[op[1]] = True
-        firings = engine.firings[start:]
-        del engine.firings[start:]
-        sent: list[MsgKey] = []
-        for sender, receiver, k, about, slot in host.outbox:
-            jk: JobKey | None = None if about is None else (about.object_id, about.owner)
-            for to in receivers(sender, receiver, self.n):
-                m = (k, sender, to, jk, slot)
-                self.channels.setdefault((sender, to), []).append(m)
-                sent.append(m)
-        if robot >= 0 and self.dest(robot) != before:
-            self.arrived[robot] = False  # a new destination: the journey starts again
-        allowed = self._allowed(firings)
-        undeclared = sorted({m[0] for m in sent} - allowed)
-        held = self._held
-        if robot >= 0:
-            held[robot] = self.codec.robot_key(
-                self.agents[robot], self.ranks[robot], self.host.swept[robot], self.arrived[robot]
-            )
-        channels = tuple(sorted((s, r, tuple(q)) for (s, r), q in self.channels.items() if q))
-        scene = self.scene
-        new = (scene.homes, scene.needs, tuple(held), tuple(self.delivered), channels)
-        self._loaded = new
-        return Transition(cls, robot, label, new, list(firings), sent, undeclared)
+            ev = ("cond", what[2])
+        else:
+            ev = ("sense", what[2])
+        out = self.stepper.step(needs, ranks, robot, robots[robot], ev)
+        if kind == "cond" and not out.firings:
+            return None
+        if out.fate:
+            label = f"R-{ev[1][0]} from {what[1]} reaches {robot}: no rule there, {out.fate}"
+        nxt = (
+            homes,
+            needs,
+            _replace(robots, robot, out.robot_key),
+            delivered,
+            _channels(channels, pop, out.sent),
+        )
+        return Transition(
+            cls, robot, label, nxt, list(out.firings), list(out.sent), list(out.undeclared)
+        )
 
-    def _allowed(self, firings: list[Firing]) -> set[str]:
-        out: set[str] = set()
-        for f in firings:
-            rule = self._rules.get(f.rule)
-            if rule is not None:
-                out |= self.protocol.sends_of(rule)
-        return out
+
+def _replace(robots: tuple[RobotKey, ...], r: int, rk: RobotKey) -> tuple[RobotKey, ...]:
+    return (*robots[:r], rk, *robots[r + 1 :])
+
+
+def _channels(
+    channels: tuple[tuple[int, int, tuple[MsgKey, ...]], ...],
+    pop: tuple[int, int] | None,
+    sent: tuple[MsgKey, ...],
+) -> tuple[tuple[int, int, tuple[MsgKey, ...]], ...]:
+    """The in-flight messages after taking the head of ``pop`` and sending ``sent``: sorted
+    ``(sender, receiver, queue)`` triples, empty queues left out."""
+    if not sent:
+        if pop is None:
+            return channels
+        out = []
+        for s, r, q in channels:
+            if (s, r) == pop:
+                if len(q) > 1:
+                    out.append((s, r, q[1:]))
+            else:
+                out.append((s, r, q))
+        return tuple(out)
+    queues = {(s, r): list(q) for s, r, q in channels}
+    if pop is not None:
+        queues[pop].pop(0)
+    for m in sent:
+        queues.setdefault((m[1], m[2]), []).append(m)
+    return tuple(sorted((s, r, tuple(q)) for (s, r), q in queues.items() if q))
 
 
 def _p(p: tuple[int, ...], r: int) -> int:

@@ -1,0 +1,157 @@
+"""One robot handling one event through the real engine, remembered.
+
+The engine's step is deterministic in what it reads: the robot's own part of the state (its
+:meth:`~protocols.verify.world.Codec.robot_key`: FSA state, deferred messages, memory, sweep
+finished, arrived), the event, the scene's n_i (jobs carry them), and the robots' priority
+ranks (M-resolution compares them). Every other input is fixed in the abstract world: the
+position of everything is one point and the clock stands at 0. So each distinct
+``(needs, ranks, robot, robot key, event)`` is run through :class:`~protocols.engine.Engine`
+once and its outcome (the robot's next key, the messages it sent, the rules it fired) reused
+wherever the explorer meets that combination again. Nothing here decides what a rule does:
+a miss restores an agent from the key and lets the engine fire.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from protocols.agent import Agent
+from protocols.catalog import default_catalog
+from protocols.engine import Engine, Firing
+from protocols.messages import Job
+from protocols.model import COMMITTED_BEHAVIOURS, CONDITION_ORDER, Event, EventKind
+from protocols.protocol_set import ProtocolSet
+from protocols.verify.world import AbstractHost, Codec, JobKey, MsgKey, RobotKey, Scene, receivers
+
+SENSED = ("large-object", "small-object")
+R_STATE, R_DEFERRED, R_JOB, R_SLOT, R_PARTNERS, R_OFFERED, R_BLOCKED, R_REPLIED = range(8)
+R_RANK, R_SWEPT, R_ARRIVED = 8, 9, 10
+
+EventKey = tuple[Any, ...]  # ("msg", MsgKey) | ("cond", name) | ("sense", object)
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one engine step did: the robot's next key (``arrived`` cleared when its
+    destination changed), the messages sent (one per receiver), the rules fired, and the
+    message kinds sent that no fired rule declares."""
+
+    robot_key: RobotKey
+    sent: tuple[MsgKey, ...]
+    firings: tuple[Firing, ...]
+    undeclared: tuple[str, ...]
+    fate: str  # a message no rule took: "kept" or "dropped"; else ""
+
+
+class Stepper:
+    """The engine, one scratch agent per robot, and the memo of their steps."""
+
+    def __init__(self, protocol: ProtocolSet, n_robots: int) -> None:
+        self.protocol = protocol
+        self.n = n_robots
+        self.behaviour = {s.name: b for s, b in protocol.behaviours.items()}
+        self.scene = Scene(n_robots, (), ())
+        self.host = AbstractHost(self.scene)
+        self.codec = Codec(self.scene, protocol)
+        self.ranks = list(range(n_robots))
+        self.engine = Engine(default_catalog(), self.host, self._priority, record=True)
+        self.agents = [Agent(r, protocol) for r in range(n_robots)]
+        self._rules = {r.label: r for r in protocol.rules}
+        self._cond_events = {n: Event(EventKind.CONDITION, n) for n in CONDITION_ORDER}
+        self._memo: dict[tuple[Any, ...], Outcome] = {}
+        self._conds: dict[tuple[Any, ...], tuple[str, ...]] = {}
+        self._interned: dict[RobotKey, RobotKey] = {}
+        self.misses = 0
+
+    def _priority(self, robot: int, job: Job | None) -> tuple[float, ...]:
+        return (self.ranks[robot],)
+
+    def intern(self, key: RobotKey) -> RobotKey:
+        """One tuple per distinct robot key: states share them, and equal keys compare by
+        identity first."""
+        return self._interned.setdefault(key, key)
+
+    def dest(self, rk: RobotKey) -> tuple[object, ...] | None:
+        """Where the robot's behaviour takes it (None: nowhere)."""
+        b = self.behaviour[rk[R_STATE]]
+        if b in COMMITTED_BEHAVIOURS:
+            job = rk[R_JOB]
+            return None if job is None else ("job", job[0])
+        if b == "to-home":
+            return ("home",)
+        if b == "to-resume":
+            return ("resume",)
+        return None
+
+    def _load(self, needs: tuple[int, ...], ranks: tuple[int, ...], r: int, rk: RobotKey) -> Agent:
+        if self.scene.needs != needs:
+            self.scene = Scene(self.n, self.scene.homes, needs)
+            self.codec.scene = self.host.scene = self.scene
+        self.ranks[:] = ranks
+        agent = self.agents[r]
+        self.codec.restore(agent, rk)
+        self.host.swept[r] = rk[R_SWEPT]
+        return agent
+
+    def conditions(self, needs: tuple[int, ...], r: int, rk: RobotKey) -> tuple[str, ...]:
+        """The conditions (in the env's order) for which robot r has a rule whose guard passes
+        now; whether each holds is the world's to say."""
+        found = self._conds.get((needs, r, rk))
+        if found is None:
+            agent = self._load(needs, tuple(self.ranks), r, rk)
+            guards = self.engine.catalog.guards
+            names = []
+            for name in CONDITION_ORDER:
+                rules = agent.row.get(self._cond_events[name])
+                host = self.host
+                if rules and any(x.guard is None or guards[x.guard](agent, host) for x in rules):
+                    names.append(name)
+            found = self._conds[(needs, r, rk)] = tuple(names)
+        return found
+
+    def step(
+        self, needs: tuple[int, ...], ranks: tuple[int, ...], r: int, rk: RobotKey, ev: EventKey
+    ) -> Outcome:
+        """Robot r, whose key is ``rk``, handles ``ev`` (the engine runs on a miss)."""
+        memo_key = (needs, ranks, r, rk, ev)
+        found = self._memo.get(memo_key)
+        if found is not None:
+            return found
+        self.misses += 1
+        agent = self._load(needs, ranks, r, rk)
+        engine, host = self.engine, self.host
+        start = len(engine.firings)
+        host.outbox.clear()
+        before = self.dest(rk)
+        fate = ""
+        if ev[0] == "msg":
+            head: MsgKey = ev[1]
+            fate = "kept" if engine.received(head[0]) in agent.keep_here else "dropped"
+            engine.deliver(agent, [self.codec.message(head)])
+        elif ev[0] == "cond":
+            engine.raise_event(agent, self._cond_events[ev[1]])
+        else:  # "sense": robot r senses object ev[1] of its subarea
+            job = self.codec.found(ev[1], r)
+            name = SENSED[0] if job.n_required > 1 else SENSED[1]
+            engine.raise_event(agent, Event(EventKind.SENSED, name), job)
+        firings = tuple(engine.firings[start:])
+        del engine.firings[start:]
+        sent: list[MsgKey] = []
+        for sender, receiver, kind, about, slot in host.outbox:
+            jk: JobKey | None = None if about is None else (about.object_id, about.owner)
+            for to in receivers(sender, receiver, self.n):
+                sent.append((kind, sender, to, jk, slot))
+        key = self.codec.robot_key(agent, rk[R_RANK], rk[R_SWEPT], rk[R_ARRIVED])
+        if self.dest(key) != before:
+            key = (*key[:R_ARRIVED], False)  # a new destination: the journey starts again
+        allowed: set[str] = set()
+        for f in firings:
+            rule = self._rules.get(f.rule)
+            if rule is not None:
+                allowed |= self.protocol.sends_of(rule)
+        undeclared = tuple(sorted({m[0] for m in sent} - allowed))
+        fate = fate if not firings else ""
+        out = Outcome(self.intern(key), tuple(sent), firings, undeclared, fate)
+        self._memo[memo_key] = out
+        return out
