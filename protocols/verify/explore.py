@@ -29,7 +29,7 @@ class Graph:
     edges: list[list[tuple[tuple[object, ...], int]]] = field(default_factory=list)
     parent: list[tuple[int, int] | None] = field(default_factory=list)
     initial: list[int] = field(default_factory=list)
-    undeclared: list[tuple[int, int, list[str]]] = field(default_factory=list)
+    undeclared: list[tuple[int, int, tuple[str, ...]]] = field(default_factory=list)
     # every rule firing the model makes, as (state, event, rule, next state): what a recorded
     # env episode is checked against (trace conformance)
     fired: set[tuple[str, str, str, str]] = field(default_factory=set)
@@ -71,11 +71,12 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
             if new:
                 g.initial.append(i)
                 queue.append(i)
+    as_is = system.steps_canonical
     while queue:
         i = queue.popleft()
         key = g.keys[i]
         for t_index, t in enumerate(system.successors(key)):
-            nxt = system.canonical(t.key)
+            nxt = t.key if as_is else system.canonical(t.key)
             if nxt == key:
                 continue  # nothing changed: not a step
             j, new = g.add(nxt, (i, t_index))

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from protocols.agent import Agent
@@ -59,14 +59,32 @@ __all__ = ["R_DEFERRED", "R_JOB", "R_OFFERED", "R_PARTNERS", "R_SLOT", "R_STATE"
 class Transition:
     cls: tuple[object, ...]  # fairness class, e.g. ("deliver", 0, 1)
     robot: int  # the robot that acts (-1: an object's transport)
-    label: str  # what happened, e.g. "R-help from 0", "arrive", "sweep senses o1"
+    what: tuple[Any, ...]  # the operation: ("msg", s, r, head), ("cond", r, name), ...
     key: Key  # the next state (not canonical)
-    firings: list[Firing] = field(default_factory=list)
-    sent: list[MsgKey] = field(default_factory=list)
-    undeclared: list[str] = field(default_factory=list)  # sends no declaration allows
+    firings: tuple[Firing, ...] = ()
+    sent: tuple[MsgKey, ...] = ()
+    undeclared: tuple[str, ...] = ()  # sends no declaration allows
+    fate: str = ""  # a message no rule took: kept or dropped
+
+    @property
+    def label(self) -> str:
+        """What happened, e.g. "R-help from 0", "arrives", "senses o1" (for tables)."""
+        w = self.what
+        kind = w[0]
+        if kind == "msg":
+            if self.fate:
+                return f"R-{w[3][0]} from {w[1]} reaches {w[2]}: no rule there, {self.fate}"
+            return f"R-{w[3][0]} from {w[1]}"
+        if kind == "cond":
+            return f"C-{w[2]}"
+        if kind == "sense":
+            return f"senses o{w[2]}"
+        if kind == "deliver-o":
+            return f"o{w[1]} delivered"
+        return {"arrive": "arrives", "swept": "finishes its sweep"}[kind]
 
 
-Op = tuple[tuple[object, ...], int, str, tuple[Any, ...]]  # class, robot, label, what to do
+Op = tuple[tuple[object, ...], int, tuple[Any, ...]]  # fairness class, robot, what to do
 
 
 class System:
@@ -101,6 +119,8 @@ class System:
         self.behaviour = self.stepper.behaviour
         self.codec = self.stepper.codec
         identity = self._identity = tuple(range(n_robots))
+        # every step keeps the ranks, so with "rank" only initial states need renaming
+        self.steps_canonical = symmetry == "rank"
         self.perms = list(itertools.permutations(identity)) if symmetry == "min" else [identity]
 
     def _check(self, ps: ProtocolSet) -> None:
@@ -206,24 +226,24 @@ class System:
         _, needs, robots, delivered, channels = key
         ops: list[Op] = []
         for s, r, q in channels:
-            ops.append((("deliver", s, r), r, f"R-{q[0][0]} from {s}", ("msg", s, r)))
+            ops.append((("deliver", s, r), r, ("msg", s, r, q[0])))
         for r, rk in enumerate(robots):
             for name in self.stepper.conditions(needs, r, rk):
                 h = self.holds(key, r, name)
                 if h is False:
                     continue
-                ops.append((("cond", r), r, f"C-{name}", ("cond", r, name)))
+                ops.append((("cond", r), r, ("cond", r, name)))
                 if h is True:
                     break
         for r, rk in enumerate(robots):
             if not rk[R_ARRIVED] and self.stepper.dest(rk) is not None:
-                ops.append((("arrive", r), r, "arrives", ("arrive", r)))
+                ops.append((("arrive", r), r, ("arrive", r)))
             if not rk[R_SWEPT] and self.behaviour[rk[R_STATE]] == "sweep":
                 found = self.unclaimed(key, r)
                 for o in found:
-                    ops.append((("sweep", r), r, f"senses o{o}", ("sense", r, o)))
+                    ops.append((("sweep", r), r, ("sense", r, o)))
                 if not found:
-                    ops.append((("sweep", r), r, "finishes its sweep", ("swept", r)))
+                    ops.append((("sweep", r), r, ("swept", r)))
         for o, n in enumerate(needs):
             if delivered[o]:
                 continue
@@ -238,12 +258,12 @@ class System:
                 ):
                     carriers += 1
             if carriers >= n:
-                ops.append((("transport", o), -1, f"o{o} delivered", ("deliver-o", o)))
+                ops.append((("transport", o), -1, ("deliver-o", o)))
         return ops
 
     def run(self, key: Key, op: Op) -> Transition | None:
         """The transition ``op`` makes from ``key`` (None: a condition no rule took)."""
-        cls, robot, label, what = op
+        cls, robot, what = op
         homes, needs, robots, delivered, channels = key
         kind = what[0]
         if kind in ("arrive", "swept"):
@@ -251,17 +271,16 @@ class System:
             slot = R_ARRIVED if kind == "arrive" else R_SWEPT
             new = self.stepper.intern((*rk[:slot], True, *rk[slot + 1 :]))
             nxt = (homes, needs, _replace(robots, robot, new), delivered, channels)
-            return Transition(cls, robot, label, nxt)
+            return Transition(cls, robot, what, nxt)
         if kind == "deliver-o":
             o = what[1]
             done = (*delivered[:o], True, *delivered[o + 1 :])
-            return Transition(cls, robot, label, (homes, needs, robots, done, channels))
+            return Transition(cls, robot, what, (homes, needs, robots, done, channels))
         ranks = tuple(rk[R_RANK] for rk in robots)
         pop: tuple[int, int] | None = None
         if kind == "msg":
             pop = (what[1], what[2])
-            head = next(q[0] for s, r, q in channels if (s, r) == pop)
-            ev: tuple[Any, ...] = ("msg", head)
+            ev: tuple[Any, ...] = ("msg", what[3])
         elif kind == "cond":
             ev = ("cond", what[2])
         else:
@@ -269,8 +288,6 @@ class System:
         out = self.stepper.step(needs, ranks, robot, robots[robot], ev)
         if kind == "cond" and not out.firings:
             return None
-        if out.fate:
-            label = f"R-{ev[1][0]} from {what[1]} reaches {robot}: no rule there, {out.fate}"
         nxt = (
             homes,
             needs,
@@ -278,9 +295,7 @@ class System:
             delivered,
             _channels(channels, pop, out.sent),
         )
-        return Transition(
-            cls, robot, label, nxt, list(out.firings), list(out.sent), list(out.undeclared)
-        )
+        return Transition(cls, robot, what, nxt, out.firings, out.sent, out.undeclared, out.fate)
 
 
 def _replace(robots: tuple[RobotKey, ...], r: int, rk: RobotKey) -> tuple[RobotKey, ...]:
