@@ -84,6 +84,25 @@ class Transition:
         return {"arrive": "arrives", "swept": "finishes its sweep"}[kind]
 
 
+@dataclass(frozen=True)
+class Info:
+    """Robot r's part of a state as the world sees it: the conditions it has a rule for,
+    where it goes, the object it is committed to (to-job or carry) and carries, and its
+    journey and sweep."""
+
+    rk: RobotKey
+    needs: tuple[int, ...]
+    robot: int
+    conds: tuple[str, ...]
+    dest: tuple[object, ...] | None
+    committed: int | None
+    carrying: int | None
+    arrived: bool
+    swept: bool
+    sweeping: bool
+    approaching: bool  # a helper on its way to another's job (approach-failed may hold)
+
+
 Op = tuple[tuple[object, ...], int, tuple[Any, ...]]  # fairness class, robot, what to do
 
 
@@ -122,6 +141,7 @@ class System:
         # every step keeps the ranks, so with "rank" only initial states need renaming
         self.steps_canonical = symmetry == "rank"
         self.perms = list(itertools.permutations(identity)) if symmetry == "min" else [identity]
+        self._info: dict[int, Info] = {}
 
     def _check(self, ps: ProtocolSet) -> None:
         problems: list[tuple[Location | None, str]] = []
@@ -175,41 +195,55 @@ class System:
         return best[1], best[2]
 
     # -- world facts, read off a key -----------------------------------------------------------
-    def dest(self, key: Key, r: int) -> tuple[object, ...] | None:
-        return self.stepper.dest(key[2][r])
-
-    def _committed(self, rk: RobotKey) -> bool:
-        return rk[R_JOB] is not None and self.behaviour[rk[R_STATE]] in COMMITTED_BEHAVIOURS
-
-    def unclaimed(self, key: Key, r: int) -> list[int]:
-        robots, delivered = key[2], key[3]
-        claimed = {rk[R_JOB][0] for rk in robots if self._committed(rk)}
-        return [o for o, h in enumerate(key[0]) if h == r and not delivered[o] and o not in claimed]
-
-    def group_ready(self, key: Key, obj: int) -> bool:
-        count = 0
-        for rk in key[2]:
-            if rk[R_ARRIVED] and self._committed(rk) and rk[R_JOB][0] == obj:
-                count += 1
-        return count >= key[1][obj]
+    def info(self, needs: tuple[int, ...], r: int, rk: RobotKey) -> Info:
+        """What the world needs to know of robot r (cached per robot key; the key is checked
+        by identity, so an entry never stands for another key)."""
+        found = self._info.get(id(rk))
+        if found is not None and found.rk is rk and found.needs is needs and found.robot == r:
+            return found
+        b = self.behaviour[rk[R_STATE]]
+        job = rk[R_JOB]
+        committed = job[0] if job is not None and b in COMMITTED_BEHAVIOURS else None
+        found = Info(
+            rk=rk,
+            needs=needs,
+            robot=r,
+            conds=self.stepper.conditions(needs, r, rk),
+            dest=self.stepper.dest(rk),
+            committed=committed,
+            carrying=committed if b == "carry" else None,
+            arrived=bool(rk[R_ARRIVED]),
+            swept=bool(rk[R_SWEPT]),
+            sweeping=b == "sweep" and not rk[R_SWEPT],
+            approaching=job is not None and job[1] != r and b == "to-job",
+        )
+        self._info[id(rk)] = found
+        return found
 
     def holds(self, key: Key, r: int, name: str) -> bool | None:
         """Whether condition ``name`` holds for robot r; None: it may or may not (branch)."""
-        rk = key[2][r]
-        job = rk[R_JOB]
+        infos = [self.info(key[1], x, rk) for x, rk in enumerate(key[2])]
+        return self._holds(key, infos, r, name)
+
+    def _holds(self, key: Key, infos: list[Info], r: int, name: str) -> bool | None:
+        me = infos[r]
+        job = me.rk[R_JOB]
         if name == "subarea-searched":
-            return bool(rk[R_SWEPT])
+            return me.swept
         if name == "at-home":
-            return self.stepper.dest(rk) == ("home",) and bool(rk[R_ARRIVED])
+            return me.dest == ("home",) and me.arrived
         if name == "at-resume-point":
-            return self.stepper.dest(rk) == ("resume",) and bool(rk[R_ARRIVED])
+            return me.dest == ("resume",) and me.arrived
         if name in ("partners-arrived", "group-complete"):
-            return job is not None and self.group_ready(key, job[0])
+            if job is None:
+                return False
+            obj = job[0]
+            count = sum(1 for x in infos if x.arrived and x.committed == obj)
+            return count >= key[1][obj]
         if name == "delivered":
             return job is not None and bool(key[3][job[0]])
         if name == "approach-failed":
-            helper = job is not None and job[1] != r and self.behaviour[rk[R_STATE]] == "to-job"
-            return None if self.approach_failures and helper and not rk[R_ARRIVED] else False
+            return None if self.approach_failures and me.approaching and not me.arrived else False
         # the timeouts: they exceed the message latency, so one expires only when every
         # message sent has been delivered (an assumption, stated in the README)
         return None if not key[4] else False
@@ -222,42 +256,39 @@ class System:
                 yield t
 
     def enabled(self, key: Key) -> list[Op]:
-        """What may happen next in ``key``, in a fixed order."""
-        _, needs, robots, delivered, channels = key
+        """What may happen next in ``key``, in a fixed order: deliveries (by channel),
+        conditions, journeys and sweeps (by robot), transports (by object)."""
+        homes, needs, robots, delivered, channels = key
+        infos = [self.info(needs, r, rk) for r, rk in enumerate(robots)]
         ops: list[Op] = []
         for s, r, q in channels:
             ops.append((("deliver", s, r), r, ("msg", s, r, q[0])))
-        for r, rk in enumerate(robots):
-            for name in self.stepper.conditions(needs, r, rk):
-                h = self.holds(key, r, name)
+        for r, inf in enumerate(infos):
+            for name in inf.conds:
+                h = self._holds(key, infos, r, name)
                 if h is False:
                     continue
                 ops.append((("cond", r), r, ("cond", r, name)))
                 if h is True:
                     break
-        for r, rk in enumerate(robots):
-            if not rk[R_ARRIVED] and self.stepper.dest(rk) is not None:
+        claimed: set[int] | None = None
+        for r, inf in enumerate(infos):
+            if not inf.arrived and inf.dest is not None:
                 ops.append((("arrive", r), r, ("arrive", r)))
-            if not rk[R_SWEPT] and self.behaviour[rk[R_STATE]] == "sweep":
-                found = self.unclaimed(key, r)
+            if inf.sweeping:
+                if claimed is None:
+                    claimed = {x.committed for x in infos if x.committed is not None}
+                found = [
+                    o
+                    for o, h in enumerate(homes)
+                    if h == r and not delivered[o] and o not in claimed
+                ]
                 for o in found:
                     ops.append((("sweep", r), r, ("sense", r, o)))
                 if not found:
                     ops.append((("sweep", r), r, ("swept", r)))
         for o, n in enumerate(needs):
-            if delivered[o]:
-                continue
-            carriers = 0
-            for rk in robots:
-                job = rk[R_JOB]
-                if (
-                    rk[R_ARRIVED]
-                    and job is not None
-                    and job[0] == o
-                    and self.behaviour[rk[R_STATE]] == "carry"
-                ):
-                    carriers += 1
-            if carriers >= n:
+            if not delivered[o] and sum(1 for x in infos if x.arrived and x.carrying == o) >= n:
                 ops.append((("transport", o), -1, ("deliver-o", o)))
         return ops
 
