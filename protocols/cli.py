@@ -42,6 +42,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     verify.add_argument(
         "--max-states", type=int, default=2_000_000, help="stop (verdict INCOMPLETE) beyond this"
     )
+    verify.add_argument(
+        "--progress", action="store_true", help="print each scene's states on stderr when done"
+    )
     args = parser.parse_args(argv)
     if args.command == "verify":
         from protocols.verify.run import main as verify_main

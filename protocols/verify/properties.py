@@ -122,7 +122,7 @@ def _fair_cycles(g: Graph) -> list[Finding]:
     if comp is None:
         return []
     members = set(comp)
-    entry = min(comp, key=lambda i: _depth(g, i))
+    entry = min(comp, key=lambda i: depth(g, i))
     return [
         Finding(
             "progress",
@@ -157,7 +157,8 @@ def _fair_component(g: Graph, nodes: set[int]) -> list[int] | None:
     return None
 
 
-def _depth(g: Graph, i: int) -> int:
+def depth(g: Graph, i: int) -> int:
+    """The length of the shortest path from an initial state to state i."""
     d = 0
     while (p := g.parent[i]) is not None:
         i, d = p[0], d + 1

@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -13,36 +16,57 @@ from protocols.protocol_set import Script
 from protocols.verify.counterexample import records, table, trace
 from protocols.verify.explore import Graph, explore, scenes
 from protocols.verify.model import System
-from protocols.verify.properties import Finding, check
+from protocols.verify.properties import Finding, check, depth
 
 MAX_SIZE = 4
 
 
+PROPERTIES = ("safety", "deadlock", "completion", "progress", "unanswered", "declared-sends")
+
+
 @dataclass
 class Verdict:
+    """The outcome over every scene. Each scene's states are their own component (the key
+    holds the scene), so scenes are explored and checked one at a time; ``graphs[k]`` is the
+    graph of the scene that gave ``findings[k]``, the finding of its property with the
+    shortest trace over all scenes."""
+
     script: str
     robots: int
     objects: int
     n_max: int
-    graph: Graph
     findings: list[Finding]
+    graphs: list[Graph]
+    states: int  # over every scene
+    seconds: float  # wall-clock, exploring and checking
+    cpu_seconds: float
+    truncated: bool
+    scenes: int
+    last: Graph  # the last scene's graph
     reports: list[str] = field(default_factory=list)  # one table per finding
     traces: list[list[dict[str, object]]] = field(default_factory=list)
 
     @property
+    def graph(self) -> Graph:
+        """The graph of the first finding, or of the last scene when there is none."""
+        return self.graphs[0] if self.graphs else self.last
+
+    @property
     def ok(self) -> bool:
-        return not self.findings and not self.graph.truncated
+        return not self.findings and not self.truncated
 
     def summary(self) -> str:
-        g = self.graph
         size = f"N={self.robots} M={self.objects} n<={self.n_max}"
-        if g.truncated:
+        if self.truncated:
             verdict = "INCOMPLETE (state limit reached)"
         elif self.findings:
             verdict = "FAIL: " + ", ".join(f.prop for f in self.findings)
         else:
             verdict = "ok"
-        return f"{self.script}: {size}: {len(g.keys)} states, {g.seconds:.1f} s: {verdict}"
+        return (
+            f"{self.script}: {size}: {self.states} states in {self.scenes} scenes, "
+            f"{self.seconds:.1f} s (cpu {self.cpu_seconds:.1f} s): {verdict}"
+        )
 
 
 def _check_size(name: str, value: int, low: int) -> None:
@@ -57,19 +81,50 @@ def verify(
     n_max: int = 2,
     approach_failures: bool = False,
     limit: int = 2_000_000,
+    progress: Callable[[str], None] | None = None,
 ) -> Verdict:
-    """Explore every scene of the given size and check every property."""
+    """Explore every scene of the given size and check every property (``progress``, if
+    given, is told each scene's size as it is done)."""
     _check_size("robots", robots, 1)
     _check_size("objects", objects, 1)
     _check_size("n_max", n_max, 1)
     if n_max > robots:
         raise ValueError(f"n_max ({n_max}) must not exceed robots ({robots}): unsolvable scenes")
+    wall, cpu = time.perf_counter(), time.process_time()
     system = System(script, robots, approach_failures)
-    graph = explore(system, scenes(robots, objects, n_max), limit)
-    findings = check(graph, system.behaviour)
-    verdict = Verdict(script.name, robots, objects, n_max, graph, findings)
-    for f in findings:
-        scene, steps, cycle_from = trace(system, graph, f)
+    best: dict[str, tuple[int, Finding, Graph]] = {}
+    states, truncated, last, done = 0, False, Graph(), 0
+    for scene in scenes(robots, objects, n_max):
+        g = explore(system, [scene], limit - states)
+        states += len(g.keys)
+        done += 1
+        for f in check(g, system.behaviour):
+            d = depth(g, f.state)
+            if f.prop not in best or d < best[f.prop][0]:
+                best[f.prop] = (d, f, g)
+        if progress is not None:
+            progress(f"{scene}: {len(g.keys)} states, {g.seconds:.1f} s")
+        last = g
+        if g.truncated:
+            truncated = True
+            break
+    chosen = [best[p] for p in PROPERTIES if p in best]
+    verdict = Verdict(
+        script.name,
+        robots,
+        objects,
+        n_max,
+        [f for _, f, _ in chosen],
+        [g for _, _, g in chosen],
+        states,
+        time.perf_counter() - wall,
+        time.process_time() - cpu,
+        truncated,
+        done,
+        last,
+    )
+    for f, g in zip(verdict.findings, verdict.graphs, strict=True):
+        scene, steps, cycle_from = trace(system, g, f)
         verdict.reports.append(f"{f.prop}: {f.message}\n\n" + table(scene, steps, cycle_from))
         verdict.traces.append(records(script.name, scene, steps))
     return verdict
@@ -99,6 +154,7 @@ def main(args: argparse.Namespace) -> int:
             args.n_max,
             args.approach_failures,
             args.max_states,
+            (lambda line: print(line, file=sys.stderr, flush=True)) if args.progress else None,
         )
     except (ScriptError, ValueError) as exc:
         print(exc)
