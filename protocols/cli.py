@@ -45,6 +45,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     verify.add_argument(
         "--progress", action="store_true", help="print each scene's states on stderr when done"
     )
+    verify.add_argument(
+        "--timed",
+        action="store_true",
+        help="the timed variant: integer clocks, and no blocked broadcast unless every robot "
+        "is WAITING or BLOCKED",
+    )
+    verify.add_argument("--latency", type=int, help="with --timed: message latency (ticks, 1)")
+    verify.add_argument("--wait-timeout", type=int, help="with --timed: ticks in WAITING (3)")
+    verify.add_argument("--blocked-timeout", type=int, help="with --timed: ticks in BLOCKED (3)")
     args = parser.parse_args(argv)
     if args.command == "verify":
         from protocols.verify.run import main as verify_main

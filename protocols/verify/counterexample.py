@@ -37,6 +37,8 @@ def trace(system: System, g: Graph, finding: Finding) -> tuple[Scene, list[Step]
     """The steps to the witness (then round its cycle); returns the scene (trace names), the
     steps, and the index of the first step of the cycle (len(steps) when there is none)."""
     hops = path_to(g, finding.state)
+    if finding.step >= 0:
+        hops.append((finding.state, finding.step))  # the step that breaks the property
     start = hops[0][0] if hops else finding.state
     cycle_hops = []
     for a, b in zip(finding.cycle, finding.cycle[1:], strict=False):

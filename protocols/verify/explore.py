@@ -30,6 +30,8 @@ class Graph:
     parent: list[tuple[int, int] | None] = field(default_factory=list)
     initial: list[int] = field(default_factory=list)
     undeclared: list[tuple[int, int, tuple[str, ...]]] = field(default_factory=list)
+    # (state, transition index, what): steps that break the timed property (``timed``)
+    flagged: list[tuple[int, int, str]] = field(default_factory=list)
     # every rule firing the model makes, as (state, event, rule, next state): what a recorded
     # env episode is checked against (trace conformance)
     fired: set[tuple[str, str, str, str]] = field(default_factory=set)
@@ -77,6 +79,8 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
         key = g.keys[i]
         for t_index, t in enumerate(system.successors(key)):
             nxt = t.key if as_is else system.canonical(t.key)
+            if t.flag:
+                g.flagged.append((i, t_index, t.flag))
             if nxt == key:
                 continue  # nothing changed: not a step
             j, new = g.add(nxt, (i, t_index))

@@ -65,6 +65,7 @@ class Transition:
     sent: tuple[MsgKey, ...] = ()
     undeclared: tuple[str, ...] = ()  # sends no declaration allows
     fate: str = ""  # a message no rule took: kept or dropped
+    flag: str = ""  # the timed property this step breaks (see ``protocols.verify.timed``)
 
     @property
     def label(self) -> str:
@@ -81,7 +82,7 @@ class Transition:
             return f"senses o{w[2]}"
         if kind == "deliver-o":
             return f"o{w[1]} delivered"
-        return {"arrive": "arrives", "swept": "finishes its sweep"}[kind]
+        return {"arrive": "arrives", "swept": "finishes its sweep", "tick": "time passes"}[kind]
 
 
 @dataclass(frozen=True)
@@ -222,8 +223,7 @@ class System:
 
     def holds(self, key: Key, r: int, name: str) -> bool | None:
         """Whether condition ``name`` holds for robot r; None: it may or may not (branch)."""
-        infos = [self.info(key[1], x, rk) for x, rk in enumerate(key[2])]
-        return self._holds(key, infos, r, name)
+        return self._holds(key, self.infos(key), r, name)
 
     def _holds(self, key: Key, infos: list[Info], r: int, name: str) -> bool | None:
         me = infos[r]
@@ -258,19 +258,33 @@ class System:
     def enabled(self, key: Key) -> list[Op]:
         """What may happen next in ``key``, in a fixed order: deliveries (by channel),
         conditions, journeys and sweeps (by robot), transports (by object)."""
-        homes, needs, robots, delivered, channels = key
-        infos = [self.info(needs, r, rk) for r, rk in enumerate(robots)]
+        infos = self.infos(key)
+        ops: list[Op] = [(("deliver", s, r), r, ("msg", s, r, q[0])) for s, r, q in key[4]]
+        for r in range(self.n):
+            ops += self.cond_ops(key, infos, r)
+        return ops + self.world_ops(key, infos)
+
+    def infos(self, key: Key) -> list[Info]:
+        needs = key[1]
+        return [self.info(needs, r, rk) for r, rk in enumerate(key[2])]
+
+    def cond_ops(self, key: Key, infos: list[Info], r: int) -> list[Op]:
+        """Robot r's conditions that may be raised now: in the env's order, each that holds
+        (or may) and has a rule whose guard passes; one that surely holds ends the list."""
         ops: list[Op] = []
-        for s, r, q in channels:
-            ops.append((("deliver", s, r), r, ("msg", s, r, q[0])))
-        for r, inf in enumerate(infos):
-            for name in inf.conds:
-                h = self._holds(key, infos, r, name)
-                if h is False:
-                    continue
-                ops.append((("cond", r), r, ("cond", r, name)))
-                if h is True:
-                    break
+        for name in infos[r].conds:
+            h = self._holds(key, infos, r, name)
+            if h is False:
+                continue
+            ops.append((("cond", r), r, ("cond", r, name)))
+            if h is True:
+                break
+        return ops
+
+    def world_ops(self, key: Key, infos: list[Info]) -> list[Op]:
+        """Journeys and sweeps (by robot), then transports (by object)."""
+        homes, needs, _, delivered = key[:4]
+        ops: list[Op] = []
         claimed: set[int] | None = None
         for r, inf in enumerate(infos):
             if not inf.arrived and inf.dest is not None:
@@ -295,7 +309,7 @@ class System:
     def run(self, key: Key, op: Op) -> Transition | None:
         """The transition ``op`` makes from ``key`` (None: a condition no rule took)."""
         cls, robot, what = op
-        homes, needs, robots, delivered, channels = key
+        homes, needs, robots, delivered, channels = key[:5]
         kind = what[0]
         if kind in ("arrive", "swept"):
             rk = robots[robot]

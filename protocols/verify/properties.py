@@ -9,6 +9,8 @@
   never come back, so every cycle before completion is progress-free;
 - **safety** (every state): no more robots committed to an object than it needs; no owner with
   more partners than n_i - 1; no robot a partner of two owners at once;
+- **early-blocked** (timed variant only, see ``timed``): no ``blocked`` broadcast while some
+  robot is neither WAITING nor BLOCKED;
 - **unanswered**: no reply left unanswered forever: in no state from which the run cannot move
   on (a deadlock, or a bottom component of the graph) does a robot that replied still stand
   awaiting the answer with no message in flight to it.
@@ -25,10 +27,11 @@ from protocols.verify.model import R_JOB, R_OFFERED, R_PARTNERS, R_STATE, Key
 
 @dataclass(frozen=True)
 class Finding:
-    prop: str  # deadlock, completion, progress, safety, unanswered, declared-sends
+    prop: str  # one of run.PROPERTIES
     message: str
     state: int  # the witness state (or the entry of the cycle)
     cycle: tuple[int, ...] = ()  # for progress: states of a cycle from ``state`` back to it
+    step: int = -1  # for a step that breaks a property: its transition index from ``state``
 
 
 def done(key: Key) -> bool:
@@ -54,6 +57,8 @@ def check(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
     out += _unanswered(g, behaviour)
     for i, t_index, kinds in g.undeclared[:1]:
         out.append(Finding("declared-sends", f"transition {t_index} sends undeclared {kinds}", i))
+    for i, t_index, what in g.flagged[:1]:  # breadth-first: the first is the nearest
+        out.append(Finding("early-blocked", what, i, step=t_index))
     return out
 
 

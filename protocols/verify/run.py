@@ -17,11 +17,20 @@ from protocols.verify.counterexample import records, table, trace
 from protocols.verify.explore import Graph, explore, scenes
 from protocols.verify.model import System
 from protocols.verify.properties import Finding, check, depth
+from protocols.verify.timed import TimedSystem
 
 MAX_SIZE = 4
 
 
-PROPERTIES = ("safety", "deadlock", "completion", "progress", "unanswered", "declared-sends")
+PROPERTIES = (
+    "safety",
+    "deadlock",
+    "completion",
+    "progress",
+    "unanswered",
+    "declared-sends",
+    "early-blocked",
+)
 
 
 @dataclass
@@ -32,6 +41,7 @@ class Verdict:
     shortest trace over all scenes."""
 
     script: str
+    timed: bool
     robots: int
     objects: int
     n_max: int
@@ -56,7 +66,9 @@ class Verdict:
         return not self.findings and not self.truncated
 
     def summary(self) -> str:
-        size = f"N={self.robots} M={self.objects} n<={self.n_max}"
+        size = f"N={self.robots} M={self.objects} n<={self.n_max}" + (
+            " timed" if self.timed else ""
+        )
         if self.truncated:
             verdict = "INCOMPLETE (state limit reached)"
         elif self.findings:
@@ -82,16 +94,22 @@ def verify(
     approach_failures: bool = False,
     limit: int = 2_000_000,
     progress: Callable[[str], None] | None = None,
+    timed: dict[str, int] | None = None,
 ) -> Verdict:
     """Explore every scene of the given size and check every property (``progress``, if
-    given, is told each scene's size as it is done)."""
+    given, is told each scene's size as it is done). ``timed``: the timed variant, with
+    ``latency``, ``wait_timeout`` and ``blocked_timeout`` in ticks (defaults 1, 3, 3)."""
     _check_size("robots", robots, 1)
     _check_size("objects", objects, 1)
     _check_size("n_max", n_max, 1)
     if n_max > robots:
         raise ValueError(f"n_max ({n_max}) must not exceed robots ({robots}): unsolvable scenes")
     wall, cpu = time.perf_counter(), time.process_time()
-    system = System(script, robots, approach_failures)
+    system = (
+        System(script, robots, approach_failures)
+        if timed is None
+        else TimedSystem(script, robots, approach_failures, **timed)
+    )
     best: dict[str, tuple[int, Finding, Graph]] = {}
     states, truncated, last, done = 0, False, Graph(), 0
     for scene in scenes(robots, objects, n_max):
@@ -111,6 +129,7 @@ def verify(
     chosen = [best[p] for p in PROPERTIES if p in best]
     verdict = Verdict(
         script.name,
+        timed is not None,
         robots,
         objects,
         n_max,
@@ -155,6 +174,7 @@ def main(args: argparse.Namespace) -> int:
             args.approach_failures,
             args.max_states,
             (lambda line: print(line, file=sys.stderr, flush=True)) if args.progress else None,
+            _timing(args),
         )
     except (ScriptError, ValueError) as exc:
         print(exc)
@@ -169,6 +189,19 @@ def main(args: argparse.Namespace) -> int:
             print(line)
     print(verdict.summary())
     return 0 if verdict.ok else 1
+
+
+def _timing(args: argparse.Namespace) -> dict[str, int] | None:
+    given = {
+        k: getattr(args, k)
+        for k in ("latency", "wait_timeout", "blocked_timeout")
+        if getattr(args, k) is not None
+    }
+    if not args.timed:
+        if given:
+            raise ValueError(f"--{next(iter(given)).replace('_', '-')} needs --timed")
+        return None
+    return given
 
 
 def replay_gifs(verdict: Verdict, script: str, folder: Path) -> list[str]:

@@ -1,0 +1,162 @@
+"""The timed variant (``verify --timed``): small integer clocks in place of "any moment".
+
+Time passes in ticks, as in the env. A ``tick`` step advances every clock by one; it may be
+taken only when nothing is due, which makes these urgent, as the env's tick makes them:
+
+- a message is delivered exactly ``latency`` ticks after it was sent (each message in flight
+  carries its age; FIFO per (sender, receiver) pair as in the untimed model);
+- a robot raises at most one condition per tick (the first that holds and fires, as the env
+  does), and one that surely holds must be raised before time passes;
+- a timeout holds exactly when the robot's clock has reached it: ``wait-timeout`` at
+  ``wait_timeout`` ticks, ``blocked-timeout`` at ``blocked_timeout``. A clock counts the ticks
+  since the robot entered its state or last fired a timeout rule (the env's
+  ``CooperationModule.elapsed``).
+
+Journeys, sweeps and transports stay nondeterministic (any tick: there is no geometry).
+
+Clocks are kept small and exact: a clock is capped at the largest timeout (every comparison
+``clock >= timeout`` is the same beyond it), and a robot in a state with no timeout rule has
+clock 0 (it is reset when the robot enters another state before anything reads it).
+
+The property checked in addition (``early-blocked``): no ``blocked`` broadcast while some
+robot is in a state other than ``WAITING`` and ``BLOCKED`` (issue 12): a robot declares a
+deadlock only when every robot is stuck.
+
+A timed key is an untimed key plus ``(clocks, raised, ages)``: per robot its clock and whether
+it raised a condition this tick, and per channel of the untimed key the ages of its messages.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+from protocols.protocol_set import Script
+from protocols.verify.model import TIMEOUTS, Key, Op, System, Transition
+from protocols.verify.step import R_STATE
+from protocols.verify.world import Scene
+
+CALM = frozenset({"WAITING", "BLOCKED"})
+"""The states every robot must be in when a ``blocked`` broadcast is sent."""
+LIMIT = 16  # the largest latency or timeout (ticks) accepted: clocks stay small
+
+
+class TimedSystem(System):
+    """:class:`System` with clocks: ``latency``, ``wait_timeout`` and ``blocked_timeout`` in
+    ticks (each 1..16; the env requires blocked_timeout > 2 x latency, the verifier does not,
+    so that a script or setting that declares too early can be shown to)."""
+
+    def __init__(
+        self,
+        script: Script,
+        n_robots: int,
+        approach_failures: bool = False,
+        latency: int = 1,
+        wait_timeout: int = 3,
+        blocked_timeout: int = 3,
+    ) -> None:
+        for name, value in (
+            ("latency", latency),
+            ("wait_timeout", wait_timeout),
+            ("blocked_timeout", blocked_timeout),
+        ):
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= LIMIT:
+                raise ValueError(f"{name} must be an int in 1..{LIMIT} (ticks), got {value!r}")
+        super().__init__(script, n_robots, approach_failures)
+        self.latency = latency
+        self.timeouts = {"wait-timeout": wait_timeout, "blocked-timeout": blocked_timeout}
+        self.cap = max(wait_timeout, blocked_timeout)
+        table = self.protocol.table
+        self._timed_states = frozenset(
+            s.name for s, row in table.items() if any(e.name in TIMEOUTS for e in row)
+        )
+
+    # -- states ------------------------------------------------------------------------------
+    def initial_canonical(self, scene: Scene, ranks: tuple[int, ...]) -> Key:
+        base = super().initial_canonical(scene, ranks)
+        return (*base, ((0,) * self.n, (False,) * self.n, ()))
+
+    def canonical_with(self, key: Key) -> tuple[Key, tuple[int, ...]]:
+        if len(key) == 5:
+            return super().canonical_with(key)
+        # ranks are kept by every step, so only an initial state (all clocks 0, nothing in
+        # flight) is ever renamed: its timing part is the same under any renaming
+        base, p = super().canonical_with(key[:5])
+        if p != self._identity and (key[4] or any(key[5][0])):
+            raise ValueError("a timed state is renamed only before anything happened")
+        return (*base, key[5]), p
+
+    # -- world facts ---------------------------------------------------------------------------
+    def _holds(self, key: Key, infos: list[Any], r: int, name: str) -> bool | None:
+        if name in TIMEOUTS:
+            return key[5][0][r] >= self.timeouts[name]
+        return super()._holds(key, infos, r, name)
+
+    # -- transitions ---------------------------------------------------------------------------
+    def enabled(self, key: Key) -> list[Op]:
+        _, raised, ages = key[5]
+        infos = self.infos(key)
+        ops: list[Op] = [
+            (("deliver", s, r), r, ("msg", s, r, q[0]))
+            for (s, r, q), a in zip(key[4], ages, strict=True)
+            if a[0] >= self.latency
+        ]
+        for r in range(self.n):
+            if not raised[r]:
+                ops += self.cond_ops(key, infos, r)
+        return ops + self.world_ops(key, infos)
+
+    def successors(self, key: Key) -> Iterator[Transition]:
+        urgent = False
+        infos = self.infos(key)
+        for op in self.enabled(key):
+            t = self.run(key, op)
+            if t is None:
+                continue
+            kind = op[2][0]
+            if kind == "msg" or (
+                kind == "cond" and self._holds(key, infos, op[1], op[2][2]) is True
+            ):
+                urgent = True
+            yield t
+        if not urgent:
+            yield self._tick(key)
+
+    def _tick(self, key: Key) -> Transition:
+        clocks, _, ages = key[5]
+        robots = key[2]
+        new = tuple(
+            min(c + 1, self.cap) if robots[r][R_STATE] in self._timed_states else 0
+            for r, c in enumerate(clocks)
+        )
+        aged = tuple(tuple(a + 1 for a in q) for q in ages)
+        return Transition(("tick",), -1, ("tick",), (*key[:5], (new, (False,) * self.n, aged)))
+
+    def run(self, key: Key, op: Op) -> Transition | None:
+        t = super().run(key[:5], op)
+        if t is None:
+            return None
+        clocks, raised, ages = key[5]
+        queues = {(s, r): list(a) for (s, r, _), a in zip(key[4], ages, strict=True)}
+        what = op[2]
+        if what[0] == "msg":
+            queues[(what[1], what[2])].pop(0)
+        for m in t.sent:
+            queues.setdefault((m[1], m[2]), []).append(0)
+        new_ages = tuple(tuple(queues[(s, r)]) for s, r, _ in t.key[4])
+        robot = op[1]
+        new_clocks, new_raised = clocks, raised
+        if robot >= 0:
+            reset = any(f.state != f.next_state or f.event[2:] in TIMEOUTS for f in t.firings)
+            state = t.key[2][robot][R_STATE]
+            c = 0 if reset or state not in self._timed_states else clocks[robot]
+            new_clocks = (*clocks[:robot], c, *clocks[robot + 1 :])
+            if what[0] == "cond":
+                new_raised = (*raised[:robot], True, *raised[robot + 1 :])
+        t.key = (*t.key, (new_clocks, new_raised, new_ages))
+        if any(m[0] == "blocked" for m in t.sent):
+            others = [(r, rk[R_STATE]) for r, rk in enumerate(key[2]) if rk[R_STATE] not in CALM]
+            if others:
+                r, name = others[0]
+                t.flag = f"robot {robot} broadcast blocked while robot {r} is in {name}"
+        return t
