@@ -49,11 +49,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--timed",
         action="store_true",
         help="the timed variant: integer clocks, and no blocked broadcast unless every robot "
-        "is WAITING or BLOCKED",
+        "is calm (WAITING or BLOCKED)",
     )
     verify.add_argument("--latency", type=int, help="with --timed: message latency (ticks, 1)")
-    verify.add_argument("--wait-timeout", type=int, help="with --timed: ticks in WAITING (3)")
+    verify.add_argument("--wait-timeout", type=int, help="with --timed: ticks in WAITING (6)")
     verify.add_argument("--blocked-timeout", type=int, help="with --timed: ticks in BLOCKED (3)")
+    verify.add_argument("--travel", type=int, help="with --timed: longest journey (ticks, 2)")
+    verify.add_argument(
+        "--calm",
+        help="with --timed: the states every robot must be in at a blocked broadcast "
+        "(comma-separated; WAITING,BLOCKED)",
+    )
     args = parser.parse_args(argv)
     if args.command == "verify":
         from protocols.verify.run import main as verify_main

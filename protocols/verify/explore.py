@@ -3,7 +3,7 @@
 The initial states are every scene (each of M objects in one of N subareas, needing 1..K
 robots) with every priority order of the robots (a rank per robot: the verdict holds for any
 fixed total order, the env's ``index``, ``object-size`` and ``discovery-time`` rules among
-them). States are stored by their canonical key (``System.canonical``); each keeps the edge it
+them); with a symmetry reduction the identity order stands for all of them (see below). States are stored by their canonical key (``System.canonical``); each keeps the edge it
 was first reached by, so the shortest path to any state is known.
 """
 
@@ -66,8 +66,16 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
     start = time.perf_counter()
     g = Graph()
     queue: deque[int] = deque()
+    # with a symmetry reduction, the identity order suffices: scene S under priority order p
+    # is scene p(S) under the identity, and the scene list holds p(S) for every p (it lists
+    # every multiset of (subarea, n)); without one, every order is explored
+    orders = (
+        list(itertools.permutations(range(system.n)))
+        if system.symmetry == "none"
+        else [tuple(range(system.n))]
+    )
     for scene in scene_list:
-        for ranks in itertools.permutations(range(system.n)):
+        for ranks in orders:
             key = system.initial_canonical(scene, ranks)
             i, new = g.add(key, None)
             if new:

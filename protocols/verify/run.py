@@ -10,6 +10,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from protocols.errors import ScriptError
 from protocols.protocol_set import Script
@@ -94,11 +95,12 @@ def verify(
     approach_failures: bool = False,
     limit: int = 2_000_000,
     progress: Callable[[str], None] | None = None,
-    timed: dict[str, int] | None = None,
+    timed: dict[str, Any] | None = None,
 ) -> Verdict:
     """Explore every scene of the given size and check every property (``progress``, if
-    given, is told each scene's size as it is done). ``timed``: the timed variant, with
-    ``latency``, ``wait_timeout`` and ``blocked_timeout`` in ticks (defaults 1, 3, 3)."""
+    given, is told each scene's size as it is done). ``timed``: the timed variant's keyword
+    arguments (``latency``, ``wait_timeout``, ``blocked_timeout``, ``travel``, ``calm``; see
+    :class:`~protocols.verify.timed.TimedSystem`)."""
     _check_size("robots", robots, 1)
     _check_size("objects", objects, 1)
     _check_size("n_max", n_max, 1)
@@ -191,12 +193,14 @@ def main(args: argparse.Namespace) -> int:
     return 0 if verdict.ok else 1
 
 
-def _timing(args: argparse.Namespace) -> dict[str, int] | None:
+def _timing(args: argparse.Namespace) -> dict[str, Any] | None:
     given = {
         k: getattr(args, k)
-        for k in ("latency", "wait_timeout", "blocked_timeout")
+        for k in ("latency", "wait_timeout", "blocked_timeout", "travel", "calm")
         if getattr(args, k) is not None
     }
+    if "calm" in given:
+        given["calm"] = tuple(x.strip() for x in given["calm"].split(",") if x.strip())
     if not args.timed:
         if given:
             raise ValueError(f"--{next(iter(given)).replace('_', '-')} needs --timed")

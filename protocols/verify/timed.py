@@ -12,18 +12,24 @@ taken only when nothing is due, which makes these urgent, as the env's tick make
   since the robot entered its state or last fired a timeout rule (the env's
   ``CooperationModule.elapsed``).
 
-Journeys, sweeps and transports stay nondeterministic (any tick: there is no geometry).
+- a journey (to a job, home, the resume point) ends at any tick up to ``travel`` ticks after
+  it began, and must end then: the env's wait timeout (1.5 x the time to cross the diagonal
+  at carrying speed) exceeds every journey, so ``wait_timeout`` should exceed the help round
+  (3 x latency) plus ``travel``, as the defaults do.
+
+Sweeps and transports stay nondeterministic (any tick: there is no geometry).
 
 Clocks are kept small and exact: a clock is capped at the largest timeout (every comparison
 ``clock >= timeout`` is the same beyond it), and a robot in a state with no timeout rule has
 clock 0 (it is reset when the robot enters another state before anything reads it).
 
 The property checked in addition (``early-blocked``): no ``blocked`` broadcast while some
-robot is in a state other than ``WAITING`` and ``BLOCKED`` (issue 12): a robot declares a
-deadlock only when every robot is stuck.
+robot is in a state other than the ``calm`` ones, ``WAITING`` and ``BLOCKED`` by default
+(issue 12): a robot declares a deadlock only when every robot is stuck.
 
-A timed key is an untimed key plus ``(clocks, raised, ages)``: per robot its clock and whether
-it raised a condition this tick, and per channel of the untimed key the ages of its messages.
+A timed key is an untimed key plus ``(clocks, raised, ages, journeys)``: per robot its clock
+and whether it raised a condition this tick, per channel of the untimed key the ages of its
+messages, and per robot the ticks its journey has taken (0 when it is not on one).
 """
 
 from __future__ import annotations
@@ -33,18 +39,19 @@ from typing import Any
 
 from protocols.protocol_set import Script
 from protocols.verify.model import TIMEOUTS, Key, Op, System, Transition
-from protocols.verify.step import R_STATE
+from protocols.verify.step import R_ARRIVED, R_STATE
 from protocols.verify.world import Scene
 
-CALM = frozenset({"WAITING", "BLOCKED"})
-"""The states every robot must be in when a ``blocked`` broadcast is sent."""
+CALM = ("WAITING", "BLOCKED")
+"""The states every robot must be in when a ``blocked`` broadcast is sent (by default)."""
 LIMIT = 16  # the largest latency or timeout (ticks) accepted: clocks stay small
 
 
 class TimedSystem(System):
-    """:class:`System` with clocks: ``latency``, ``wait_timeout`` and ``blocked_timeout`` in
-    ticks (each 1..16; the env requires blocked_timeout > 2 x latency, the verifier does not,
-    so that a script or setting that declares too early can be shown to)."""
+    """:class:`System` with clocks: ``latency``, ``wait_timeout``, ``blocked_timeout`` and
+    ``travel`` in ticks (each 1..16; the env requires blocked_timeout > 2 x latency, the
+    verifier does not, so that a setting that declares too early can be shown to); ``calm``:
+    the states every robot must be in when ``blocked`` is broadcast."""
 
     def __init__(
         self,
@@ -52,18 +59,30 @@ class TimedSystem(System):
         n_robots: int,
         approach_failures: bool = False,
         latency: int = 1,
-        wait_timeout: int = 3,
+        wait_timeout: int = 6,
         blocked_timeout: int = 3,
+        travel: int = 2,
+        calm: tuple[str, ...] = CALM,
     ) -> None:
         for name, value in (
             ("latency", latency),
             ("wait_timeout", wait_timeout),
             ("blocked_timeout", blocked_timeout),
+            ("travel", travel),
         ):
             if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= LIMIT:
                 raise ValueError(f"{name} must be an int in 1..{LIMIT} (ticks), got {value!r}")
         super().__init__(script, n_robots, approach_failures)
+        names = {st.name for st in self.protocol.states}
+        unknown = sorted(set(calm) - names)
+        if unknown or not calm:
+            raise ValueError(
+                f"calm must name states of {script.name} ({', '.join(sorted(names))}), "
+                f"got {', '.join(calm) or 'none'}"
+            )
+        self.calm = frozenset(calm)
         self.latency = latency
+        self.travel = travel
         self.timeouts = {"wait-timeout": wait_timeout, "blocked-timeout": blocked_timeout}
         self.cap = max(wait_timeout, blocked_timeout)
         table = self.protocol.table
@@ -74,7 +93,8 @@ class TimedSystem(System):
     # -- states ------------------------------------------------------------------------------
     def initial_canonical(self, scene: Scene, ranks: tuple[int, ...]) -> Key:
         base = super().initial_canonical(scene, ranks)
-        return (*base, ((0,) * self.n, (False,) * self.n, ()))
+        zeros = (0,) * self.n
+        return (*base, (zeros, (False,) * self.n, (), zeros))
 
     def canonical_with(self, key: Key) -> tuple[Key, tuple[int, ...]]:
         if len(key) == 5:
@@ -94,7 +114,7 @@ class TimedSystem(System):
 
     # -- transitions ---------------------------------------------------------------------------
     def enabled(self, key: Key) -> list[Op]:
-        _, raised, ages = key[5]
+        raised, ages = key[5][1], key[5][2]
         infos = self.infos(key)
         ops: list[Op] = [
             (("deliver", s, r), r, ("msg", s, r, q[0]))
@@ -114,8 +134,10 @@ class TimedSystem(System):
             if t is None:
                 continue
             kind = op[2][0]
-            if kind == "msg" or (
-                kind == "cond" and self._holds(key, infos, op[1], op[2][2]) is True
+            if (
+                kind == "msg"
+                or (kind == "cond" and self._holds(key, infos, op[1], op[2][2]) is True)
+                or (kind == "arrive" and key[5][3][op[1]] >= self.travel)
             ):
                 urgent = True
             yield t
@@ -123,20 +145,28 @@ class TimedSystem(System):
             yield self._tick(key)
 
     def _tick(self, key: Key) -> Transition:
-        clocks, _, ages = key[5]
+        clocks, _, ages, journeys = key[5]
         robots = key[2]
         new = tuple(
             min(c + 1, self.cap) if robots[r][R_STATE] in self._timed_states else 0
             for r, c in enumerate(clocks)
         )
         aged = tuple(tuple(a + 1 for a in q) for q in ages)
-        return Transition(("tick",), -1, ("tick",), (*key[:5], (new, (False,) * self.n, aged)))
+        travelled = tuple(
+            min(j + 1, self.travel) if self._travelling(robots[r]) else 0
+            for r, j in enumerate(journeys)
+        )
+        timing = (new, (False,) * self.n, aged, travelled)
+        return Transition(("tick",), -1, ("tick",), (*key[:5], timing))
+
+    def _travelling(self, rk: Any) -> bool:
+        return not rk[R_ARRIVED] and self.stepper.dest(rk) is not None
 
     def run(self, key: Key, op: Op) -> Transition | None:
         t = super().run(key[:5], op)
         if t is None:
             return None
-        clocks, raised, ages = key[5]
+        clocks, raised, ages, journeys = key[5]
         queues = {(s, r): list(a) for (s, r, _), a in zip(key[4], ages, strict=True)}
         what = op[2]
         if what[0] == "msg":
@@ -145,17 +175,22 @@ class TimedSystem(System):
             queues.setdefault((m[1], m[2]), []).append(0)
         new_ages = tuple(tuple(queues[(s, r)]) for s, r, _ in t.key[4])
         robot = op[1]
-        new_clocks, new_raised = clocks, raised
+        new_clocks, new_raised, new_journeys = clocks, raised, journeys
         if robot >= 0:
+            before, after = key[2][robot], t.key[2][robot]
+            same = self._travelling(after) and self.stepper.dest(before) == self.stepper.dest(after)
+            j = journeys[robot] if same else 0
+            new_journeys = (*journeys[:robot], j, *journeys[robot + 1 :])
             reset = any(f.state != f.next_state or f.event[2:] in TIMEOUTS for f in t.firings)
             state = t.key[2][robot][R_STATE]
             c = 0 if reset or state not in self._timed_states else clocks[robot]
             new_clocks = (*clocks[:robot], c, *clocks[robot + 1 :])
             if what[0] == "cond":
                 new_raised = (*raised[:robot], True, *raised[robot + 1 :])
-        t.key = (*t.key, (new_clocks, new_raised, new_ages))
+        t.key = (*t.key, (new_clocks, new_raised, new_ages, new_journeys))
         if any(m[0] == "blocked" for m in t.sent):
-            others = [(r, rk[R_STATE]) for r, rk in enumerate(key[2]) if rk[R_STATE] not in CALM]
+            calm = self.calm
+            others = [(r, rk[R_STATE]) for r, rk in enumerate(key[2]) if rk[R_STATE] not in calm]
             if others:
                 r, name = others[0]
                 t.flag = f"robot {robot} broadcast blocked while robot {r} is in {name}"
