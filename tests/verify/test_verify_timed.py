@@ -1,0 +1,147 @@
+"""Issue 12: ``verify --timed``: integer clocks, and no ``blocked`` broadcast while some robot
+is neither WAITING nor BLOCKED. Witnesses are checked on the witness itself; the clocks are
+checked against their definition on every explored state and step."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from protocols import load
+from protocols.verify.explore import explore
+from protocols.verify.model import R_STATE
+from protocols.verify.properties import check
+from protocols.verify.run import verify
+from protocols.verify.timed import TimedSystem
+from protocols.verify.world import Scene
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+EARLY = FIXTURES / "hcp-early-blocked.ost"  # H13 broadcasts blocked at the wait timeout
+
+
+def _blocked_steps(system, graph):
+    """(source key, transition) of every step that broadcasts blocked."""
+    return [
+        (k, t)
+        for k in graph.keys
+        for t in system.successors(k)
+        if any(m[0] == "blocked" for m in t.sent)
+    ]
+
+
+def test_a_variant_that_declares_at_once_is_caught_with_a_genuine_witness():
+    # N = 2: robot 1 carries its n = 1 object (for as long as it likes), robot 0 waits on
+    # its n = 2 object, times out, and this variant broadcasts blocked at once
+    system = TimedSystem(load(EARLY), 2)
+    graph = explore(system, [Scene(2, (0, 1), (2, 1))])
+    findings = check(graph, system.behaviour)
+    assert [f.prop for f in findings] == ["early-blocked"]
+    f = findings[0]
+    key = graph.keys[f.state]
+    step = list(system.successors(key))[f.step]
+    # the witness step itself: it broadcasts blocked, and some robot is not WAITING/BLOCKED
+    assert "blocked" in {m[0] for m in step.sent}
+    assert {rk[R_STATE] for rk in key[2]} - {"WAITING", "BLOCKED"}
+    assert any(x.rule == "H13" for x in step.firings)
+
+
+def test_the_counterexample_table_ends_with_the_broadcast():
+    verdict = verify(load(EARLY), robots=2, objects=2, n_max=2, timed={})
+    assert [f.prop for f in verdict.findings] == ["early-blocked"]
+    last = verdict.reports[0].strip().splitlines()[-1]
+    assert "C-wait-timeout" in last and "S-blocked" in last
+    assert "time passes" in verdict.reports[0]
+
+
+def test_hcp_declares_while_a_helper_it_accepted_is_on_its_way():
+    # hcp itself: an accept sent in the tick the wait timeout expires leaves the owner
+    # BLOCKED while its new helper (HELPING, which does not answer isblocked) travels
+    system = TimedSystem(load("hcp"), 2)
+    graph = explore(system, [Scene(2, (0, 1), (1, 2))])
+    findings = check(graph, system.behaviour)
+    assert [f.prop for f in findings] == ["early-blocked"]
+    key = graph.keys[findings[0].state]
+    assert sorted(rk[R_STATE] for rk in key[2]) == ["BLOCKED", "HELPING"]
+
+
+def test_clocks_follow_their_definition_on_every_state_and_step():
+    latency, wait, blocked, travel = 2, 5, 5, 2
+    system = TimedSystem(load("hcp"), 2, False, latency, wait, blocked, travel)
+    graph = explore(system, [Scene(2, (0, 1), (2, 2)), Scene(2, (0, 1), (1, 2))])
+    timers = {s.name for s, row in system.protocol.table.items() if any(
+        e.name in ("wait-timeout", "blocked-timeout") for e in row)}  # fmt: skip
+    ticks = delivered = timeouts = 0
+    for key in graph.keys:
+        clocks, raised, ages, journeys = key[5]
+        assert len(ages) == len(key[4])
+        for (_, _, q), a in zip(key[4], ages, strict=True):
+            assert len(a) == len(q) and all(0 <= x <= latency for x in a)
+            assert list(a) == sorted(a, reverse=True)  # FIFO: the oldest first
+        for r, rk in enumerate(key[2]):
+            assert 0 <= clocks[r] <= max(wait, blocked)
+            if rk[R_STATE] not in timers:
+                assert clocks[r] == 0
+            assert 0 <= journeys[r] <= travel
+        for t in system.successors(key):
+            if t.what[0] == "tick":
+                ticks += 1
+                # time passes only when nothing is due
+                assert all(a[0] < latency for a in ages)
+                for r, rk in enumerate(key[2]):
+                    name = {"WAITING": "wait-timeout", "BLOCKED": "blocked-timeout"}.get(
+                        rk[R_STATE]
+                    )
+                    limit = wait if name == "wait-timeout" else blocked
+                    assert raised[r] or name is None or clocks[r] < limit
+                    assert journeys[r] < travel  # a journey ends by ``travel`` ticks
+            elif t.what[0] == "msg":
+                delivered += 1
+                i = [(s, r) for s, r, _ in key[4]].index((t.what[1], t.what[2]))
+                assert ages[i][0] == latency  # delivered exactly latency ticks after sending
+            elif t.what[0] == "cond" and t.what[2] in ("wait-timeout", "blocked-timeout"):
+                timeouts += 1
+                limit = wait if t.what[2] == "wait-timeout" else blocked
+                assert clocks[t.robot] >= limit and not raised[t.robot]
+    assert ticks and delivered and timeouts
+
+
+def test_timed_arguments_are_checked():
+    with pytest.raises(ValueError, match=r"blocked_timeout must be an int in 1\.\.16"):
+        TimedSystem(load("hcp"), 2, blocked_timeout=0)
+    with pytest.raises(ValueError, match=r"calm must name states of hcp"):
+        TimedSystem(load("hcp"), 2, calm=("NAPPING",))
+
+    def run(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            [sys.executable, "-m", "protocols", "verify", "hcp", *args],
+            capture_output=True, text=True, check=False, cwd=Path(__file__).resolve().parents[2],
+        )  # fmt: skip
+
+    wrong = run("--latency", "2")
+    assert wrong.returncode == 2 and "--latency needs --timed" in wrong.stdout
+    good = run("--robots", "2", "--objects", "1", "--timed")
+    assert good.returncode == 0, good.stdout + good.stderr
+    assert " timed: " in good.stdout and good.stdout.strip().endswith(": ok")
+
+
+@pytest.mark.slow
+def test_blocked_timeout_within_the_round_trip_declares_too_early():
+    # N = 3, two n = 2 objects: a robot that times out asks isblocked; a carrier answers
+    # notblocked. With blocked_timeout > 2 x latency the answer always comes first (no
+    # blocked broadcast at all); at 2 x latency the timeout may win; the variant that
+    # broadcasts at once is caught too.
+    scene = Scene(3, (0, 1), (2, 2))
+    good = TimedSystem(load("hcp"), 3, blocked_timeout=3)
+    g = explore(good, [scene])
+    assert check(g, good.behaviour) == []
+    asks = [t for k in g.keys for t in good.successors(k) if t.what[0] == "cond"]
+    assert any(t.what[2] == "wait-timeout" and t.sent for t in asks)  # not vacuous
+    early = TimedSystem(load("hcp"), 3, blocked_timeout=2)
+    g2 = explore(early, [scene])
+    assert [f.prop for f in check(g2, early.behaviour)] == ["early-blocked"]
+    at_once = TimedSystem(load(EARLY), 3)
+    g3 = explore(at_once, [scene])
+    assert [f.prop for f in check(g3, at_once.behaviour)] == ["early-blocked"]
