@@ -120,6 +120,7 @@ class System:
         n_robots: int,
         approach_failures: bool = False,
         symmetry: str = "rank",
+        memo: bool = True,
     ) -> None:
         if len({name for _, name in script.assignment}) > 1:
             raise ScriptError.at(
@@ -135,7 +136,7 @@ class System:
         if symmetry not in ("rank", "min", "none"):
             raise ValueError(f"symmetry must be rank, min or none, got {symmetry!r}")
         self.symmetry = symmetry
-        self.stepper = Stepper(self.protocol, n_robots)
+        self.stepper = Stepper(self.protocol, n_robots, memo)
         self.behaviour = self.stepper.behaviour
         self.codec = self.stepper.codec
         identity = self._identity = tuple(range(n_robots))
@@ -199,7 +200,7 @@ class System:
     def info(self, needs: tuple[int, ...], r: int, rk: RobotKey) -> Info:
         """What the world needs to know of robot r (cached per robot key; the key is checked
         by identity, so an entry never stands for another key)."""
-        found = self._info.get(id(rk))
+        found = self._info.get(id(rk)) if self.stepper.memo else None
         if found is not None and found.rk is rk and found.needs is needs and found.robot == r:
             return found
         b = self.behaviour[rk[R_STATE]]

@@ -47,8 +47,9 @@ class Outcome:
 class Stepper:
     """The engine, one scratch agent per robot, and the memo of their steps."""
 
-    def __init__(self, protocol: ProtocolSet, n_robots: int) -> None:
+    def __init__(self, protocol: ProtocolSet, n_robots: int, memo: bool = True) -> None:
         self.protocol = protocol
+        self.memo = memo  # False: the engine runs on every step (to test the memo against)
         self.n = n_robots
         self.behaviour = {s.name: b for s, b in protocol.behaviours.items()}
         self.scene = Scene(n_robots, (), ())
@@ -97,7 +98,7 @@ class Stepper:
     def conditions(self, needs: tuple[int, ...], r: int, rk: RobotKey) -> tuple[str, ...]:
         """The conditions (in the env's order) for which robot r has a rule whose guard passes
         now; whether each holds is the world's to say."""
-        found = self._conds.get((needs, r, rk))
+        found = self._conds.get((needs, r, rk)) if self.memo else None
         if found is None:
             agent = self._load(needs, tuple(self.ranks), r, rk)
             guards = self.engine.catalog.guards
@@ -115,7 +116,7 @@ class Stepper:
     ) -> Outcome:
         """Robot r, whose key is ``rk``, handles ``ev`` (the engine runs on a miss)."""
         memo_key = (needs, ranks, r, rk, ev)
-        found = self._memo.get(memo_key)
+        found = self._memo.get(memo_key) if self.memo else None
         if found is not None:
             return found
         self.misses += 1
