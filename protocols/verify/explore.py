@@ -1,10 +1,11 @@
 """Breadth-first exploration of every reachable state of the abstract system, up to symmetry.
 
-The initial states are every scene (each of M objects in one of N subareas, needing 1..K
-robots) with every priority order of the robots (a rank per robot: the verdict holds for any
-fixed total order, the env's ``index``, ``object-size`` and ``discovery-time`` rules among
-them); with a symmetry reduction the identity order stands for all of them (see below). States are stored by their canonical key (``System.canonical``); each keeps the edge it
-was first reached by, so the shortest path to any state is known.
+The initial states are every scene (each of M objects in one of N subareas, needing 1..K robots)
+with every priority order of the robots (a rank per robot: the verdict holds for any fixed total
+order, the env's ``index``, ``object-size`` and ``discovery-time`` rules among them); with a
+symmetry reduction the identity order stands for all of them (see below). States are stored by
+their canonical key (``System.canonical``); each keeps the edge it was first reached by, so the
+shortest path to any state is known.
 """
 
 from __future__ import annotations

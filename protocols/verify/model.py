@@ -32,27 +32,23 @@ from protocols.model import COMMITTED_BEHAVIOURS, CONDITION_ORDER, EventKind, Lo
 from protocols.protocol_set import ProtocolSet, Script
 from protocols.verify.step import (
     R_ARRIVED,
-    R_BLOCKED,
-    R_DEFERRED,
     R_JOB,
     R_OFFERED,
     R_PARTNERS,
     R_RANK,
-    R_REPLIED,
-    R_SLOT,
     R_STATE,
     R_SWEPT,
     SENSED,
     Stepper,
 )
-from protocols.verify.world import JobKey, MsgKey, RobotKey, Scene
+from protocols.verify.world import MsgKey, RobotKey, Scene, permute
 
 CONDITIONS = CONDITION_ORDER
 """The condition events the abstract world raises, in the env's order within a tick."""
 TIMEOUTS = frozenset({"wait-timeout", "blocked-timeout"})
 
 Key = tuple[Any, ...]  # (homes, needs, robots, delivered, channels)
-__all__ = ["R_DEFERRED", "R_JOB", "R_OFFERED", "R_PARTNERS", "R_SLOT", "R_STATE", "System"]
+__all__ = ["R_JOB", "R_OFFERED", "R_PARTNERS", "R_STATE", "System", "permute"]
 
 
 @dataclass
@@ -372,41 +368,3 @@ def _channels(
     for m in sent:
         queues.setdefault((m[1], m[2]), []).append(m)
     return tuple(sorted((s, r, tuple(q)) for (s, r), q in queues.items() if q))
-
-
-def _p(p: tuple[int, ...], r: int) -> int:
-    return p[r] if r >= 0 else r
-
-
-def _pj(p: tuple[int, ...], j: JobKey | None) -> JobKey | None:
-    return None if j is None else (j[0], p[j[1]])
-
-
-def _pm(p: tuple[int, ...], m: MsgKey) -> MsgKey:
-    return (m[0], p[m[1]], p[m[2]], _pj(p, m[3]), m[4])
-
-
-def _pr(p: tuple[int, ...], k: RobotKey) -> RobotKey:
-    return (
-        k[R_STATE],
-        tuple(_pm(p, m) for m in k[R_DEFERRED]),
-        _pj(p, k[R_JOB]),
-        k[R_SLOT],
-        tuple(p[x] for x in k[R_PARTNERS]),
-        _pj(p, k[R_OFFERED]),
-        tuple(sorted((p[x], _pj(p, j)) for x, j in k[R_BLOCKED])),
-        tuple(sorted(p[x] for x in k[R_REPLIED])),
-        k[R_RANK],
-        k[R_SWEPT],
-        k[R_ARRIVED],
-    )
-
-
-def permute(key: Key, p: tuple[int, ...]) -> Key:
-    """``key`` with robot r renamed p[r] everywhere."""
-    homes, needs, robots, delivered, channels = key
-    new: list[RobotKey] = [()] * len(p)
-    for r, rk in enumerate(robots):
-        new[p[r]] = _pr(p, rk)
-    chans = tuple(sorted((p[s], p[r], tuple(_pm(p, m) for m in q)) for s, r, q in channels))
-    return (tuple(p[h] for h in homes), needs, tuple(new), delivered, chans)

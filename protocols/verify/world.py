@@ -27,7 +27,7 @@ ORIGIN = (0.0, 0.0)  # every position: the abstract world has no distances
 
 JobKey = tuple[int, int]  # object, owner
 MsgKey = tuple[str, int, int, JobKey | None, int]  # kind, sender, receiver robot, job, slot
-RobotKey = tuple[Any, ...]  # (homes, needs, robots, delivered, channels)
+RobotKey = tuple[Any, ...]  # see Codec.robot_key
 
 
 @dataclass(frozen=True)
@@ -161,3 +161,42 @@ def receivers(sender: int, receiver: int, n: int) -> list[int]:
     if receiver == TO_OTHERS:
         return [r for r in range(n) if r != sender]
     return [receiver]
+
+
+# -- renaming robots (symmetry) -------------------------------------------------------------
+def _p(p: tuple[int, ...], r: int) -> int:
+    return p[r] if r >= 0 else r
+
+
+def _pj(p: tuple[int, ...], j: JobKey | None) -> JobKey | None:
+    return None if j is None else (j[0], p[j[1]])
+
+
+def _pm(p: tuple[int, ...], m: MsgKey) -> MsgKey:
+    return (m[0], p[m[1]], p[m[2]], _pj(p, m[3]), m[4])
+
+
+def _pr(p: tuple[int, ...], k: RobotKey) -> RobotKey:
+    return (
+        k[0],
+        tuple(_pm(p, m) for m in k[1]),
+        _pj(p, k[2]),
+        k[3],
+        tuple(p[x] for x in k[4]),
+        _pj(p, k[5]),
+        tuple(sorted((p[x], _pj(p, j)) for x, j in k[6])),
+        tuple(sorted(p[x] for x in k[7])),
+        k[8],
+        k[9],
+        k[10],
+    )
+
+
+def permute(key: tuple[Any, ...], p: tuple[int, ...]) -> tuple[Any, ...]:
+    """``key`` with robot r renamed p[r] everywhere."""
+    homes, needs, robots, delivered, channels = key
+    new: list[RobotKey] = [()] * len(p)
+    for r, rk in enumerate(robots):
+        new[p[r]] = _pr(p, rk)
+    chans = tuple(sorted((p[s], p[r], tuple(_pm(p, m) for m in q)) for s, r, q in channels))
+    return (tuple(p[h] for h in homes), needs, tuple(new), delivered, chans)
