@@ -3,7 +3,8 @@ or one step of the abstract world.
 
 A state key is ``(homes, needs, robots, delivered, channels)``: the scene, each robot's
 :meth:`~protocols.verify.world.Codec.robot_key`, which objects are delivered, and the in-flight
-messages as sorted ``(sender, receiver, queue)`` triples. Transitions (each has a *class*, the
+messages as sorted ``(sender, receiver, queue)`` triples (the timed variant adds a sixth part,
+its clocks: see ``timed``). Transitions (each has a *class*, the
 unit of the fairness assumption, see ``properties``):
 
 - ``deliver s r``: robot r receives the oldest message from s still in flight (channels are
