@@ -42,6 +42,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     verify.add_argument(
         "--max-states", type=int, default=2_000_000, help="stop (verdict INCOMPLETE) beyond this"
     )
+    verify.add_argument(
+        "--progress", action="store_true", help="print each scene's states on stderr when done"
+    )
+    verify.add_argument(
+        "--timed",
+        action="store_true",
+        help="the timed variant: integer clocks, and no blocked broadcast unless every robot "
+        "is calm (WAITING or BLOCKED)",
+    )
+    verify.add_argument("--latency", type=int, help="with --timed: message latency (ticks, 1)")
+    verify.add_argument("--wait-timeout", type=int, help="with --timed: ticks in WAITING (6)")
+    verify.add_argument("--blocked-timeout", type=int, help="with --timed: ticks in BLOCKED (3)")
+    verify.add_argument("--travel", type=int, help="with --timed: longest journey (ticks, 2)")
+    verify.add_argument(
+        "--calm",
+        help="with --timed: the states every robot must be in at a blocked broadcast "
+        "(comma-separated; WAITING,BLOCKED)",
+    )
     args = parser.parse_args(argv)
     if args.command == "verify":
         from protocols.verify.run import main as verify_main

@@ -1,10 +1,11 @@
 """Breadth-first exploration of every reachable state of the abstract system, up to symmetry.
 
-The initial states are every scene (each of M objects in one of N subareas, needing 1..K
-robots) with every priority order of the robots (a rank per robot: the verdict holds for any
-fixed total order, the env's ``index``, ``object-size`` and ``discovery-time`` rules among
-them). States are stored by their canonical key (``System.canonical``); each keeps the edge it
-was first reached by, so the shortest path to any state is known.
+The initial states are every scene (each of M objects in one of N subareas, needing 1..K robots)
+with every priority order of the robots (a rank per robot: the verdict holds for any fixed total
+order, the env's ``index``, ``object-size`` and ``discovery-time`` rules among them); with a
+symmetry reduction the identity order stands for all of them (see below). States are stored by
+their canonical key (``System.canonical``); each keeps the edge it was first reached by, so the
+shortest path to any state is known.
 """
 
 from __future__ import annotations
@@ -29,7 +30,9 @@ class Graph:
     edges: list[list[tuple[tuple[object, ...], int]]] = field(default_factory=list)
     parent: list[tuple[int, int] | None] = field(default_factory=list)
     initial: list[int] = field(default_factory=list)
-    undeclared: list[tuple[int, int, list[str]]] = field(default_factory=list)
+    undeclared: list[tuple[int, int, tuple[str, ...]]] = field(default_factory=list)
+    # (state, transition index, what): steps that break the timed property (``timed``)
+    flagged: list[tuple[int, int, str]] = field(default_factory=list)
     # every rule firing the model makes, as (state, event, rule, next state): what a recorded
     # env episode is checked against (trace conformance)
     fired: set[tuple[str, str, str, str]] = field(default_factory=set)
@@ -64,18 +67,29 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
     start = time.perf_counter()
     g = Graph()
     queue: deque[int] = deque()
+    # with a symmetry reduction, the identity order suffices: scene S under priority order p
+    # is scene p(S) under the identity, and the scene list holds p(S) for every p (it lists
+    # every multiset of (subarea, n)); without one, every order is explored
+    orders = (
+        list(itertools.permutations(range(system.n)))
+        if system.symmetry == "none"
+        else [tuple(range(system.n))]
+    )
     for scene in scene_list:
-        for ranks in itertools.permutations(range(system.n)):
-            key = system.canonical(system.initial(scene, ranks))
+        for ranks in orders:
+            key = system.initial_canonical(scene, ranks)
             i, new = g.add(key, None)
             if new:
                 g.initial.append(i)
                 queue.append(i)
+    as_is = system.steps_canonical
     while queue:
         i = queue.popleft()
         key = g.keys[i]
         for t_index, t in enumerate(system.successors(key)):
-            nxt = system.canonical(t.key)
+            nxt = t.key if as_is else system.canonical(t.key)
+            if t.flag:
+                g.flagged.append((i, t_index, t.flag))
             if nxt == key:
                 continue  # nothing changed: not a step
             j, new = g.add(nxt, (i, t_index))

@@ -3,7 +3,8 @@ or one step of the abstract world.
 
 A state key is ``(homes, needs, robots, delivered, channels)``: the scene, each robot's
 :meth:`~protocols.verify.world.Codec.robot_key`, which objects are delivered, and the in-flight
-messages as sorted ``(sender, receiver, queue)`` triples. Transitions (each has a *class*, the
+messages as sorted ``(sender, receiver, queue)`` triples (the timed variant adds a sixth part,
+its clocks: see ``timed``). Transitions (each has a *class*, the
 unit of the fairness assumption, see ``properties``):
 
 - ``deliver s r``: robot r receives the oldest message from s still in flight (channels are
@@ -22,41 +23,93 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from protocols.agent import Agent
-from protocols.catalog import default_catalog
-from protocols.engine import Engine, Firing
+from protocols.engine import Firing
 from protocols.errors import ScriptError
-from protocols.messages import Job
-from protocols.model import COMMITTED_BEHAVIOURS, CONDITION_ORDER, Event, EventKind, Location
+from protocols.model import COMMITTED_BEHAVIOURS, CONDITION_ORDER, EventKind, Location
 from protocols.protocol_set import ProtocolSet, Script
-from protocols.verify.world import AbstractHost, Codec, JobKey, MsgKey, RobotKey, Scene, receivers
+from protocols.verify.step import (
+    R_ARRIVED,
+    R_JOB,
+    R_OFFERED,
+    R_PARTNERS,
+    R_RANK,
+    R_STATE,
+    R_SWEPT,
+    SENSED,
+    Stepper,
+)
+from protocols.verify.world import MsgKey, RobotKey, Scene, permute
 
 CONDITIONS = CONDITION_ORDER
 """The condition events the abstract world raises, in the env's order within a tick."""
 TIMEOUTS = frozenset({"wait-timeout", "blocked-timeout"})
-SENSED = ("large-object", "small-object")
 
 Key = tuple[Any, ...]  # (homes, needs, robots, delivered, channels)
-R_STATE, R_DEFERRED, R_JOB, R_SLOT, R_PARTNERS, R_OFFERED, R_BLOCKED, R_REPLIED = range(8)
-R_RANK, R_SWEPT, R_ARRIVED = 8, 9, 10
+__all__ = ["R_JOB", "R_OFFERED", "R_PARTNERS", "R_STATE", "System", "permute"]
 
 
 @dataclass
 class Transition:
     cls: tuple[object, ...]  # fairness class, e.g. ("deliver", 0, 1)
     robot: int  # the robot that acts (-1: an object's transport)
-    label: str  # what happened, e.g. "R-help from 0", "arrive", "sweep senses o1"
+    what: tuple[Any, ...]  # the operation: ("msg", s, r, head), ("cond", r, name), ...
     key: Key  # the next state (not canonical)
-    firings: list[Firing] = field(default_factory=list)
-    sent: list[MsgKey] = field(default_factory=list)
-    undeclared: list[str] = field(default_factory=list)  # sends no declaration allows
+    firings: tuple[Firing, ...] = ()
+    sent: tuple[MsgKey, ...] = ()
+    undeclared: tuple[str, ...] = ()  # sends no declaration allows
+    fate: str = ""  # a message no rule took: kept or dropped
+    flag: str = ""  # the timed property this step breaks (see ``protocols.verify.timed``)
+
+    @property
+    def label(self) -> str:
+        """What happened, e.g. "R-help from 0", "arrives", "senses o1" (for tables)."""
+        w = self.what
+        kind = w[0]
+        if kind == "msg":
+            if self.fate:
+                return f"R-{w[3][0]} from {w[1]} reaches {w[2]}: no rule there, {self.fate}"
+            return f"R-{w[3][0]} from {w[1]}"
+        if kind == "cond":
+            return f"C-{w[2]}"
+        if kind == "sense":
+            return f"senses o{w[2]}"
+        if kind == "deliver-o":
+            return f"o{w[1]} delivered"
+        return {"arrive": "arrives", "swept": "finishes its sweep", "tick": "time passes"}[kind]
+
+
+@dataclass(frozen=True)
+class Info:
+    """Robot r's part of a state as the world sees it: the conditions it has a rule for,
+    where it goes, the object it is committed to (to-job or carry) and carries, and its
+    journey and sweep."""
+
+    rk: RobotKey
+    needs: tuple[int, ...]
+    robot: int
+    conds: tuple[str, ...]
+    dest: tuple[object, ...] | None
+    committed: int | None
+    carrying: int | None
+    arrived: bool
+    swept: bool
+    sweeping: bool
+    approaching: bool  # a helper on its way to another's job (approach-failed may hold)
+
+
+Op = tuple[tuple[object, ...], int, tuple[Any, ...]]  # fairness class, robot, what to do
 
 
 class System:
-    """The script's default protocol set run by ``n_robots`` robots in the abstract world."""
+    """The script's default protocol set run by ``n_robots`` robots in the abstract world.
+
+    The world's facts (who is committed to which object, who has arrived, what is in flight)
+    are read off the state key; a robot's reaction to an event is the real engine's
+    (:class:`~protocols.verify.step.Stepper`, which runs it once per distinct situation)."""
 
     def __init__(
         self,
@@ -64,6 +117,7 @@ class System:
         n_robots: int,
         approach_failures: bool = False,
         symmetry: str = "rank",
+        memo: bool = True,
     ) -> None:
         if len({name for _, name in script.assignment}) > 1:
             raise ScriptError.at(
@@ -75,26 +129,18 @@ class System:
         self.n = n_robots
         self.approach_failures = approach_failures
         self._check(self.protocol)
-        self.behaviour = {s.name: b for s, b in self.protocol.behaviours.items()}
-        self.scene = Scene(n_robots, (), ())
-        self.host = AbstractHost(self.scene)
-        self.codec = Codec(self.scene, self.protocol)
-        self.ranks = list(range(n_robots))
-        self.engine = Engine(default_catalog(), self.host, self._priority, record=True)
-        self.agents = [Agent(r, self.protocol) for r in range(n_robots)]
-        self.arrived = [False] * n_robots
-        self.delivered: list[bool] = []
-        self.channels: dict[tuple[int, int], list[MsgKey]] = {}
-        self.cond_events = {n: Event(EventKind.CONDITION, n) for n in CONDITIONS}
         # "rank" (the default) and "min" reduce by renaming; "none" keeps every renaming apart
         if symmetry not in ("rank", "min", "none"):
             raise ValueError(f"symmetry must be rank, min or none, got {symmetry!r}")
         self.symmetry = symmetry
+        self.stepper = Stepper(self.protocol, n_robots, memo)
+        self.behaviour = self.stepper.behaviour
+        self.codec = self.stepper.codec
         identity = self._identity = tuple(range(n_robots))
+        # every step keeps the ranks, so with "rank" only initial states need renaming
+        self.steps_canonical = symmetry == "rank"
         self.perms = list(itertools.permutations(identity)) if symmetry == "min" else [identity]
-        self._loaded: Key | None = None
-        self._held: list[RobotKey] = [()] * n_robots  # the robot keys the agents hold now
-        self._rules = {r.label: r for r in self.protocol.rules}
+        self._info: dict[int, Info] = {}
 
     def _check(self, ps: ProtocolSet) -> None:
         problems: list[tuple[Location | None, str]] = []
@@ -109,46 +155,24 @@ class System:
         if problems:
             raise ScriptError(problems)
 
-    def _priority(self, robot: int, job: Job | None) -> tuple[float, ...]:
-        return (self.ranks[robot],)
-
     # -- states ------------------------------------------------------------------------------
     def initial(self, scene: Scene, ranks: tuple[int, ...]) -> Key:
         """Every robot in the initial state, nothing found, nothing in flight."""
+        make = self.codec.robot_key
         robots = [
-            self.codec.robot_key(Agent(r, self.protocol), ranks[r], False, False)
+            self.stepper.intern(make(Agent(r, self.protocol), ranks[r], False, False))
             for r in range(self.n)
         ]
         return (scene.homes, scene.needs, tuple(robots), (False,) * len(scene.homes), ())
 
-    def load(self, key: Key) -> None:
-        """Make the agents and world facts those of ``key``; only robots whose part differs
-        from what the agents hold now are restored."""
-        if self._loaded is key:
-            return
-        homes, needs, robots, delivered, channels = key
-        if self.scene.homes != homes or self.scene.needs != needs:
-            self.scene = Scene(self.n, homes, needs)
-            self.codec.scene = self.host.scene = self.scene
-        held = self._held
-        for r, rk in enumerate(robots):
-            if held[r] is not rk and held[r] != rk:
-                self.codec.restore(self.agents[r], rk)
-                self.ranks[r] = rk[R_RANK]
-                self.host.swept[r] = rk[R_SWEPT]
-                self.arrived[r] = rk[R_ARRIVED]
-                held[r] = rk
-        self.delivered = list(delivered)
-        self.channels = {(s, r): list(q) for s, r, q in channels}
-        self._loaded = key
-
-    def save(self) -> Key:
-        robots = tuple(
-            self.codec.robot_key(a, self.ranks[r], self.host.swept[r], self.arrived[r])
-            for r, a in enumerate(self.agents)
-        )
-        channels = tuple(sorted((s, r, tuple(q)) for (s, r), q in self.channels.items() if q))
-        return (self.scene.homes, self.scene.needs, robots, tuple(self.delivered), channels)
+    def initial_canonical(self, scene: Scene, ranks: tuple[int, ...]) -> Key:
+        """The canonical initial state; with a symmetry reduction its objects are also listed
+        in (subarea, n) order: nothing refers to an object yet, so that renames them."""
+        key = self.canonical(self.initial(scene, ranks))
+        if self.symmetry == "none":
+            return key
+        objects = sorted(zip(key[0], key[1], strict=True))
+        return (tuple(h for h, _ in objects), tuple(n for _, n in objects), *key[2:])
 
     def canonical(self, key: Key) -> Key:
         """One key for all renamings of the robots (symmetry reduction: robots are
@@ -169,219 +193,179 @@ class System:
         best = min((repr(k), k, p) for p in self.perms for k in (permute(key, p),))
         return best[1], best[2]
 
-    # -- world facts ---------------------------------------------------------------------------
-    def dest(self, r: int) -> tuple[object, ...] | None:
-        b = self.behaviour[self.agents[r].state.name]
-        job = self.agents[r].memory.job
-        if b in COMMITTED_BEHAVIOURS:
-            return None if job is None else ("job", job.object_id)
-        return {"to-home": ("home",), "to-resume": ("resume",)}.get(b)
+    # -- world facts, read off a key -----------------------------------------------------------
+    def info(self, needs: tuple[int, ...], r: int, rk: RobotKey) -> Info:
+        """What the world needs to know of robot r (cached per robot key; the key is checked
+        by identity, so an entry never stands for another key)."""
+        found = self._info.get(id(rk)) if self.stepper.memo else None
+        if found is not None and found.rk is rk and found.needs is needs and found.robot == r:
+            return found
+        b = self.behaviour[rk[R_STATE]]
+        job = rk[R_JOB]
+        committed = job[0] if job is not None and b in COMMITTED_BEHAVIOURS else None
+        found = Info(
+            rk=rk,
+            needs=needs,
+            robot=r,
+            conds=self.stepper.conditions(needs, r, rk),
+            dest=self.stepper.dest(rk),
+            committed=committed,
+            carrying=committed if b == "carry" else None,
+            arrived=bool(rk[R_ARRIVED]),
+            swept=bool(rk[R_SWEPT]),
+            sweeping=b == "sweep" and not rk[R_SWEPT],
+            approaching=job is not None and job[1] != r and b == "to-job",
+        )
+        self._info[id(rk)] = found
+        return found
 
-    def unclaimed(self, r: int) -> list[int]:
-        claimed = {
-            a.memory.job.object_id
-            for a in self.agents
-            if a.memory.job is not None and self.behaviour[a.state.name] in COMMITTED_BEHAVIOURS
-        }
-        return [
-            o
-            for o, h in enumerate(self.scene.homes)
-            if h == r and not self.delivered[o] and o not in claimed
-        ]
-
-    def group_ready(self, obj: int) -> bool:
-        count = 0
-        for r, a in enumerate(self.agents):
-            job = a.memory.job
-            if (
-                job is not None
-                and job.object_id == obj
-                and self.behaviour[a.state.name] in COMMITTED_BEHAVIOURS
-                and self.arrived[r]
-            ):
-                count += 1
-        return count >= self.scene.needs[obj]
-
-    def holds(self, r: int, name: str) -> bool | None:
+    def holds(self, key: Key, r: int, name: str) -> bool | None:
         """Whether condition ``name`` holds for robot r; None: it may or may not (branch)."""
-        a = self.agents[r]
-        job = a.memory.job
+        return self._holds(key, self.infos(key), r, name)
+
+    def _holds(self, key: Key, infos: list[Info], r: int, name: str) -> bool | None:
+        me = infos[r]
+        job = me.rk[R_JOB]
         if name == "subarea-searched":
-            return self.host.swept[r]
+            return me.swept
         if name == "at-home":
-            return self.dest(r) == ("home",) and self.arrived[r]
+            return me.dest == ("home",) and me.arrived
         if name == "at-resume-point":
-            return self.dest(r) == ("resume",) and self.arrived[r]
+            return me.dest == ("resume",) and me.arrived
         if name in ("partners-arrived", "group-complete"):
-            return job is not None and self.group_ready(job.object_id)
+            if job is None:
+                return False
+            obj = job[0]
+            count = sum(1 for x in infos if x.arrived and x.committed == obj)
+            return count >= key[1][obj]
         if name == "delivered":
-            return job is not None and self.delivered[job.object_id]
+            return job is not None and bool(key[3][job[0]])
         if name == "approach-failed":
-            helper = job is not None and job.owner != r and self.behaviour[a.state.name] == "to-job"
-            return None if self.approach_failures and helper and not self.arrived[r] else False
+            return None if self.approach_failures and me.approaching and not me.arrived else False
         # the timeouts: they exceed the message latency, so one expires only when every
         # message sent has been delivered (an assumption, stated in the README)
-        return None if not any(self.channels.values()) else False
+        return None if not key[4] else False
 
     # -- transitions ---------------------------------------------------------------------------
     def successors(self, key: Key) -> Iterator[Transition]:
-        self.load(key)
-        ops = self._enabled()  # read from the loaded state before anything runs
-        for cls, robot, label, op in ops:
-            t = self._run(key, cls, robot, label, op)
-            if t.firings or op[0] != "cond":
+        for op in self.enabled(key):
+            t = self.run(key, op)
+            if t is not None:
                 yield t
 
-    def _enabled(self) -> list[tuple[tuple[object, ...], int, str, tuple[Any, ...]]]:
-        ops: list[tuple[tuple[object, ...], int, str, tuple[Any, ...]]] = []
-        for (s, r), q in sorted(self.channels.items()):
-            if q:
-                ops.append((("deliver", s, r), r, f"R-{q[0][0]} from {s}", ("msg", s, r)))
+    def enabled(self, key: Key) -> list[Op]:
+        """What may happen next in ``key``, in a fixed order: deliveries (by channel),
+        conditions, journeys and sweeps (by robot), transports (by object)."""
+        infos = self.infos(key)
+        ops: list[Op] = [(("deliver", s, r), r, ("msg", s, r, q[0])) for s, r, q in key[4]]
         for r in range(self.n):
-            for name in self._conditions(r):
-                ops.append((("cond", r), r, f"C-{name}", ("cond", r, name)))
-        for r in range(self.n):
-            if self.dest(r) is not None and not self.arrived[r]:
-                ops.append((("arrive", r), r, "arrives", ("arrive", r)))
-            if self.behaviour[self.agents[r].state.name] == "sweep" and not self.host.swept[r]:
-                found = self.unclaimed(r)
-                for o in found:
-                    ops.append((("sweep", r), r, f"senses o{o}", ("sense", r, o)))
-                if not found:
-                    ops.append((("sweep", r), r, "finishes its sweep", ("swept", r)))
-        for o, n in enumerate(self.scene.needs):
-            if self.delivered[o]:
-                continue
-            carriers = [
-                r
-                for r, a in enumerate(self.agents)
-                if a.memory.job is not None
-                and a.memory.job.object_id == o
-                and self.behaviour[a.state.name] == "carry"
-                and self.arrived[r]
-            ]
-            if len(carriers) >= n:
-                ops.append((("transport", o), -1, f"o{o} delivered", ("deliver-o", o)))
-        return ops
+            ops += self.cond_ops(key, infos, r)
+        return ops + self.world_ops(key, infos)
 
-    def _conditions(self, r: int) -> list[str]:
-        """The conditions robot r may raise now: in the env's order, each that holds (or may)
-        and has a rule whose guard passes; one that surely holds ends the list."""
-        agent = self.agents[r]
-        guards = self.engine.catalog.guards
-        out = []
-        for name in CONDITIONS:
-            rules = agent.row.get(self.cond_events[name])
-            if rules is None:
-                continue
-            h = self.holds(r, name)
+    def infos(self, key: Key) -> list[Info]:
+        needs = key[1]
+        return [self.info(needs, r, rk) for r, rk in enumerate(key[2])]
+
+    def cond_ops(self, key: Key, infos: list[Info], r: int) -> list[Op]:
+        """Robot r's conditions that may be raised now: in the env's order, each that holds
+        (or may) and has a rule whose guard passes; one that surely holds ends the list."""
+        ops: list[Op] = []
+        for name in infos[r].conds:
+            h = self._holds(key, infos, r, name)
             if h is False:
                 continue
-            if not any(x.guard is None or guards[x.guard](agent, self.host) for x in rules):
-                continue
-            out.append(name)
+            ops.append((("cond", r), r, ("cond", r, name)))
             if h is True:
                 break
-        return out
+        return ops
 
-    def _run(
-        self, key: Key, cls: tuple[object, ...], robot: int, label: str, op: tuple[Any, ...]
-    ) -> Transition:
-        self.load(key)
-        self._loaded = None  # what follows changes the loaded state
-        # one robot acts (or none: a transport); the engine changes no other robot's agent
-        before = self.dest(robot) if robot >= 0 else None
-        engine, host = self.engine, self.host
-        start = len(engine.firings)
-        host.outbox.clear()
-        kind = op[0]
+    def world_ops(self, key: Key, infos: list[Info]) -> list[Op]:
+        """Journeys and sweeps (by robot), then transports (by object)."""
+        homes, needs, _, delivered = key[:4]
+        ops: list[Op] = []
+        claimed: set[int] | None = None
+        for r, inf in enumerate(infos):
+            if not inf.arrived and inf.dest is not None:
+                ops.append((("arrive", r), r, ("arrive", r)))
+            if inf.sweeping:
+                if claimed is None:
+                    claimed = {x.committed for x in infos if x.committed is not None}
+                found = [
+                    o
+                    for o, h in enumerate(homes)
+                    if h == r and not delivered[o] and o not in claimed
+                ]
+                for o in found:
+                    ops.append((("sweep", r), r, ("sense", r, o)))
+                if not found:
+                    ops.append((("sweep", r), r, ("swept", r)))
+        for o, n in enumerate(needs):
+            if not delivered[o] and sum(1 for x in infos if x.arrived and x.carrying == o) >= n:
+                ops.append((("transport", o), -1, ("deliver-o", o)))
+        return ops
+
+    def run(self, key: Key, op: Op) -> Transition | None:
+        """The transition ``op`` makes from ``key`` (None: a condition no rule took)."""
+        cls, robot, what = op
+        homes, needs, robots, delivered, channels = key[:5]
+        kind = what[0]
+        if kind in ("arrive", "swept"):
+            rk = robots[robot]
+            slot = R_ARRIVED if kind == "arrive" else R_SWEPT
+            new = self.stepper.intern((*rk[:slot], True, *rk[slot + 1 :]))
+            nxt = (homes, needs, _replace(robots, robot, new), delivered, channels)
+            return Transition(cls, robot, what, nxt)
+        if kind == "deliver-o":
+            o = what[1]
+            done = (*delivered[:o], True, *delivered[o + 1 :])
+            return Transition(cls, robot, what, (homes, needs, robots, done, channels))
+        ranks = tuple(rk[R_RANK] for rk in robots)
+        pop: tuple[int, int] | None = None
         if kind == "msg":
-            s, r = op[1], op[2]
-            head = self.channels[(s, r)].pop(0)
-            agent = self.agents[r]
-            fate = "kept" if engine.received(head[0]) in agent.keep_here else "dropped"
-            engine.deliver(agent, [self.codec.message(head)])
-            if len(engine.firings) == start:
-                label = f"R-{head[0]} from {s} reaches {r}: no rule there, {fate}"
+            pop = (what[1], what[2])
+            ev: tuple[Any, ...] = ("msg", what[3])
         elif kind == "cond":
-            engine.raise_event(self.agents[op[1]], self.cond_events[op[2]])
-        elif kind == "arrive":
-            self.arrived[op[1]] = True
-        elif kind == "sense":
-            r, o = op[1], op[2]
-            job = self.codec.found(o, r)
-            name = SENSED[0] if job.n_required > 1 else SENSED[1]
-            engine.raise_event(self.agents[r], Event(EventKind.SENSED, name), job)
-        elif kind == "swept":
-            self.host.swept[op[1]] = True
-        elif kind == "deliver-o":
-            self.delivered[op[1]] = True
-        firings = engine.firings[start:]
-        del engine.firings[start:]
-        sent: list[MsgKey] = []
-        for sender, receiver, k, about, slot in host.outbox:
-            jk: JobKey | None = None if about is None else (about.object_id, about.owner)
-            for to in receivers(sender, receiver, self.n):
-                m = (k, sender, to, jk, slot)
-                self.channels.setdefault((sender, to), []).append(m)
-                sent.append(m)
-        if robot >= 0 and self.dest(robot) != before:
-            self.arrived[robot] = False  # a new destination: the journey starts again
-        allowed = self._allowed(firings)
-        undeclared = sorted({m[0] for m in sent} - allowed)
-        held = self._held
-        if robot >= 0:
-            held[robot] = self.codec.robot_key(
-                self.agents[robot], self.ranks[robot], self.host.swept[robot], self.arrived[robot]
-            )
-        channels = tuple(sorted((s, r, tuple(q)) for (s, r), q in self.channels.items() if q))
-        scene = self.scene
-        new = (scene.homes, scene.needs, tuple(held), tuple(self.delivered), channels)
-        self._loaded = new
-        return Transition(cls, robot, label, new, list(firings), sent, undeclared)
-
-    def _allowed(self, firings: list[Firing]) -> set[str]:
-        out: set[str] = set()
-        for f in firings:
-            rule = self._rules.get(f.rule)
-            if rule is not None:
-                out |= self.protocol.sends_of(rule)
-        return out
+            ev = ("cond", what[2])
+        else:
+            ev = ("sense", what[2])
+        out = self.stepper.step(needs, ranks, robot, robots[robot], ev)
+        if kind == "cond" and not out.firings:
+            return None
+        nxt = (
+            homes,
+            needs,
+            _replace(robots, robot, out.robot_key),
+            delivered,
+            _channels(channels, pop, out.sent),
+        )
+        return Transition(cls, robot, what, nxt, out.firings, out.sent, out.undeclared, out.fate)
 
 
-def _p(p: tuple[int, ...], r: int) -> int:
-    return p[r] if r >= 0 else r
+def _replace(robots: tuple[RobotKey, ...], r: int, rk: RobotKey) -> tuple[RobotKey, ...]:
+    return (*robots[:r], rk, *robots[r + 1 :])
 
 
-def _pj(p: tuple[int, ...], j: JobKey | None) -> JobKey | None:
-    return None if j is None else (j[0], p[j[1]])
-
-
-def _pm(p: tuple[int, ...], m: MsgKey) -> MsgKey:
-    return (m[0], p[m[1]], p[m[2]], _pj(p, m[3]), m[4])
-
-
-def _pr(p: tuple[int, ...], k: RobotKey) -> RobotKey:
-    return (
-        k[R_STATE],
-        tuple(_pm(p, m) for m in k[R_DEFERRED]),
-        _pj(p, k[R_JOB]),
-        k[R_SLOT],
-        tuple(p[x] for x in k[R_PARTNERS]),
-        _pj(p, k[R_OFFERED]),
-        tuple(sorted((p[x], _pj(p, j)) for x, j in k[R_BLOCKED])),
-        tuple(sorted(p[x] for x in k[R_REPLIED])),
-        k[R_RANK],
-        k[R_SWEPT],
-        k[R_ARRIVED],
-    )
-
-
-def permute(key: Key, p: tuple[int, ...]) -> Key:
-    """``key`` with robot r renamed p[r] everywhere."""
-    homes, needs, robots, delivered, channels = key
-    new: list[RobotKey] = [()] * len(p)
-    for r, rk in enumerate(robots):
-        new[p[r]] = _pr(p, rk)
-    chans = tuple(sorted((p[s], p[r], tuple(_pm(p, m) for m in q)) for s, r, q in channels))
-    return (tuple(p[h] for h in homes), needs, tuple(new), delivered, chans)
+def _channels(
+    channels: tuple[tuple[int, int, tuple[MsgKey, ...]], ...],
+    pop: tuple[int, int] | None,
+    sent: tuple[MsgKey, ...],
+) -> tuple[tuple[int, int, tuple[MsgKey, ...]], ...]:
+    """The in-flight messages after taking the head of ``pop`` and sending ``sent``: sorted
+    ``(sender, receiver, queue)`` triples, empty queues left out."""
+    if not sent:
+        if pop is None:
+            return channels
+        out = []
+        for s, r, q in channels:
+            if (s, r) == pop:
+                if len(q) > 1:
+                    out.append((s, r, q[1:]))
+            else:
+                out.append((s, r, q))
+        return tuple(out)
+    queues = {(s, r): list(q) for s, r, q in channels}
+    if pop is not None:
+        queues[pop].pop(0)
+    for m in sent:
+        queues.setdefault((m[1], m[2]), []).append(m)
+    return tuple(sorted((s, r, tuple(q)) for (s, r), q in queues.items() if q))
