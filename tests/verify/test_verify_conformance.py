@@ -39,14 +39,18 @@ def test_a_firing_outside_the_model_is_caught():
 
 @pytest.mark.slow
 def test_recorded_episodes_fire_only_model_steps():
-    model = _model_firings("hcp", [(2, 2, 2), (3, 1, 2)])
-    episodes = [(r, m, k, s) for r, m, k in [(2, 3, 2), (3, 4, 3), (4, 8, 3)] for s in range(4)]
+    """Episodes of the sizes the model explored (N = 2, M = 2 and N = 3, M = 1, n_max = 2).
+    Larger episodes fire steps these sizes cannot reach (a HELPING robot deferring a second
+    owner's help request, H7, needs two other owners), and larger models do not finish."""
+    sizes = [(2, 2, 2), (3, 1, 2)]
+    model = _model_firings("hcp", sizes)
     outside: dict[tuple[str, ...], int] = {}
     total = 0
-    for robots, objects, n_max, seed in episodes:
-        for f in _episode_firings("hcp", robots, objects, n_max, seed):
-            total += 1
-            if f not in model:
-                outside[f] = outside.get(f, 0) + 1
-    assert total > 1000  # many rules fired, over 12 episodes
+    for robots, objects, n_max in sizes:
+        for seed in range(20):
+            for f in _episode_firings("hcp", robots, objects, n_max, seed):
+                total += 1
+                if f not in model:
+                    outside[f] = outside.get(f, 0) + 1
+    assert total > 300  # many rules fired over 40 episodes
     assert outside == {}
