@@ -127,7 +127,8 @@ class Approach:
         slot = self._claims.get(obj, {}).get(robot)
         if slot is None:
             slot = self._pick(robot, obj, bearing, ring, n_slots)
-        if world.can_grasp(robot, obj):
+        arrived = world.can_grasp(robot, obj)
+        if arrived:
             slot = self._arrive(robot, obj, bearing, slot, n_slots)
         angle = self._base[obj] + 2.0 * math.pi * slot / n_slots
         tx, ty = ox + ring * math.cos(angle), oy + ring * math.sin(angle)
@@ -139,7 +140,10 @@ class Approach:
         radial = math.hypot(px - ox, py - oy)
         rounding = arc > ALIGNED and radial <= orbit + 1.0
         remaining = orbit * arc + abs(radial - ring)
-        self._headway(robot, obj, bearing, ring, n_slots, remaining, -short if rounding else 0)
+        if arrived:  # at the object: no headway needed
+            self._since[robot] = 0
+        else:
+            self._headway(robot, obj, bearing, ring, n_slots, remaining, -short if rounding else 0)
         if not rounding:
             return tx, ty
         # Round the object outside the robots at their places, a bounded arc at a time.
@@ -182,10 +186,8 @@ class Approach:
         long_way: int,
     ) -> None:
         """Track the remaining way; on no headway turn to ``long_way`` (the sense opposite to the
-        short way's, 0 when not going round) if not tried yet, else change slot."""
-        if self.world.can_grasp(robot, obj):
-            self._since[robot] = 0
-            return
+        short way's, 0 when not going round) if not tried yet, else change slot. Called for a
+        robot not yet at the object."""
         if remaining < self._best[robot] - HEADWAY_EPS:
             self._best[robot] = remaining
             self._since[robot] = 0
