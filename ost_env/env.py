@@ -14,7 +14,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
-from ost_env.calls import check_options, check_seed, episode_seed
+from ost_env.calls import SeedStream, check_options, check_seed, episode_seed
 from ost_env.capabilities.sensing import objects_within
 from ost_env.channel import Channel
 from ost_env.closing import release_on_completion
@@ -127,6 +127,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         self._closed = False
         self.seed_used: int | None = None
         """The episode's seed (drawn by reset(seed=None)); None before the first reset."""
+        self._seeds: SeedStream | None = None  # the next unseeded reset's seed comes from it
         self._renderer: Any = None
         self._tick_steps: Tick | None = None  # the tick in progress, paused on a batch
         self._log: list[dict[int, object]] = []
@@ -144,7 +145,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
     def reset(
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[dict[str, NDArray[np.float32]], dict[str, dict[str, Any]]]:
-        seed = episode_seed(check_seed(seed))  # None: fresh entropy, kept for copies
+        seed, seeds = episode_seed(check_seed(seed), self._seeds)  # kept for copies
         check_options(options)  # accepted and ignored: no option is defined
         cfg = self.config
         rng = np.random.default_rng(seed)
@@ -159,6 +160,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
                 rng, cfg.n_objects, cfg.n_max, params, starts, depots=cfg.depots
             )
         self.seed_used = seed
+        self._seeds = seeds
         self.rng = rng
         self.tick = 0
         self.rects = rects
@@ -318,6 +320,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
             "config": {f: getattr(self.config, f) for f in _FIELDS},
             "reset": self._reset_done,
             "seed": self.seed_used,
+            "seeds": self._seeds,
             "log": list(self._log),
             "time_phases": self.time_phases,
             "closed": self._closed,
@@ -332,6 +335,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
                 self._log.append(answers)
                 self._play(answers)
             self.render_mode = human
+        self._seeds = state["seeds"]  # the copy's next unseeded reset is the original's
         self.time_phases = state["time_phases"]
         self._closed = state["closed"]  # a copy of a closed env is closed too
 

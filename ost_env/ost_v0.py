@@ -114,13 +114,15 @@ values the scene implies: a contradiction is an error.
 
 ## Calls
 ``reset(seed=None, options=None)``: ``seed`` is None or an int >= 0 (ValueError otherwise, a
-bool included); ``options`` is None or a dict, whose keys are accepted and ignored (the env
-defines no options). ``step`` before ``reset()`` or after the episode ended raises RuntimeError;
-a rejected action raises before anything changes. ``close()`` releases the renderer; afterwards
-``step()`` and ``render()`` raise RuntimeError until ``reset()`` reopens the env (the record and
-the trace stay readable). The AEC form (``env()``, ``raw_env()``) checks each agent's action at
-that agent's own step and keeps nothing of a rejected one; a done agent's step takes ``None``,
-and a step once every agent is done raises RuntimeError.
+bool included); a seed restarts the env's stream of episode seeds, and an unseeded reset takes
+the stream's next seed (fresh entropy only before any seed), kept in ``env.seed_used``;
+``options`` is None or a dict, whose keys are accepted and ignored (the env defines no options).
+``step`` before ``reset()`` or after the episode ended raises RuntimeError; a rejected action
+raises before anything changes. ``close()`` releases the renderer; afterwards ``step()`` and
+``render()`` raise RuntimeError until ``reset()`` reopens the env (the record and the trace stay
+readable). The AEC form (``env()``, ``raw_env()``) checks each agent's action at that agent's
+own step and keeps nothing of a rejected one; a done agent's step takes ``None``, and a step
+once every agent is done raises RuntimeError.
 
 ## Version History
 - v0: initial release.

@@ -53,7 +53,8 @@ class OSTVecEnv(VecEnv):
 
     Seeds: ``seed(s)`` (or ``seed=s`` here) gives env ``e`` the seed ``s + e`` for its next
     episode, and its k-th episode after that the seed ``s + e + k * n_envs``, so no two
-    episodes of one run share a seed. Unseeded, every episode draws fresh entropy.
+    episodes of one run share a seed. Unseeded, each env's first episode draws fresh entropy and
+    its later ones follow from it (the env's own stream of seeds).
     """
 
     def __init__(

@@ -103,6 +103,24 @@ def test_an_unseeded_episode_copies_too():
 
 
 @pytest.mark.parametrize("how", list(COPIERS))
+def test_a_copy_resets_to_the_originals_next_episode(how):
+    """The stream of episode seeds is copied too: the next unseeded reset of a copy plays the
+    episode the original's next unseeded reset plays."""
+    env = ost_v0.parallel_env(n_robots=2, n_objects=3, n_max=2)
+    env.reset(seed=3)
+    env.reset()
+    advance(env, 20)
+    twin = COPIERS[how](env)
+    twin.reset()
+    env.reset()
+    assert twin.seed_used == env.seed_used
+    assert twin.scene() == env.scene()
+    twin.reset()
+    env.reset()
+    assert twin.scene() == env.scene()
+
+
+@pytest.mark.parametrize("how", list(COPIERS))
 def test_a_copy_after_close_is_closed_and_reopens(how):
     env = ost_v0.parallel_env(render_mode="rgb_array", n_robots=2, n_objects=3, n_max=2)
     env.reset(seed=4)

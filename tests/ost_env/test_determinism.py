@@ -148,3 +148,29 @@ def test_global_rng_seeds_do_not_change_the_trajectory() -> None:
     random.random()
     second = trajectory_hash(5, ticks=200)
     assert first == second
+
+
+def _episodes(env: Any, seeds: list[int | None]) -> list[tuple[int | None, str]]:
+    """The seed and scene of each reset in turn (``None``: an unseeded reset)."""
+    out = []
+    for seed in seeds:
+        env.reset(seed=seed)
+        out.append((env.seed_used, repr(env.scene())))
+    return out
+
+
+def test_seeding_once_then_resetting_replays_the_same_episodes() -> None:
+    """As in Gymnasium: a seed restarts the stream of episode seeds and an unseeded reset takes
+    its next one, so a client that seeds once and resets after (TorchRL, SuperSuit, RLlib)
+    plays the same episodes in every run; a fresh draw of entropy per reset did not."""
+    order: list[int | None] = [5, None, None, None]
+    first = _episodes(ost_v0.parallel_env(**CONFIG), order)
+    second = _episodes(ost_v0.parallel_env(**CONFIG), order)
+    assert first == second
+    assert len({scene for _, scene in first}) == 4  # each reset a new episode
+    assert first[0][0] == 5
+    # a seed restarts the stream wherever it stood
+    env = ost_v0.parallel_env(**CONFIG)
+    assert _episodes(env, [9, None, 5, None, None])[2:] == first[:3]
+    # the stream is the env's own: another seed, other episodes
+    assert _episodes(ost_v0.parallel_env(**CONFIG), [6, None])[1] != first[1]
