@@ -34,7 +34,8 @@ class Args:
     """maskable-ppo (default for cooperation and search), ppo (default for motion; on a
     discrete module only with --config illegal_action=noop) or sac (motion only)."""
     total_timesteps: int = 20_000
-    """Training budget in SB3 timesteps (one per learning robot per env step)."""
+    """Training budget in SB3 timesteps (one per learning robot per env step); 0 saves the
+    untrained policy, a baseline that learned nothing."""
     seed: int = 0
     """Seed of the policy and the envs (env e starts at episode seed seed + e)."""
     out: str = "runs/train"
@@ -68,8 +69,16 @@ class Args:
     def __post_init__(self) -> None:
         if self.module not in MODULES:
             raise ValueError(f"module must be one of {MODULES}, got {self.module!r}")
+        if (
+            not isinstance(self.total_timesteps, int)
+            or isinstance(self.total_timesteps, bool)
+            or self.total_timesteps < 0
+        ):
+            raise ValueError(
+                f"total_timesteps must be an int >= 0 (0 saves the untrained policy), got "
+                f"{self.total_timesteps!r}"
+            )
         for name in (
-            "total_timesteps",
             "n_envs",
             "n_steps",
             "batch_size",

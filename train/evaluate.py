@@ -1,13 +1,16 @@
-"""``python -m train.evaluate RUN_OR_CHECKPOINT [--seeds 0-99] [--out DIR] [--workers K]``
+"""``python -m train.evaluate RUN_OR_CHECKPOINT [--seeds 0-99] [--out DIR] [--workers K]
+[--baseline RUN ...]``
 
 Plays a trained policy, the script (``hcp``, every module scripted) and a random policy for the
-same module (the same robots, the same K options) on the same seeds and the run's own env
-config, through the evaluation runner that ``ost-bench`` uses (:func:`baselines.runner.evaluate`).
-Writes into ``--out`` (default: the run folder's ``eval/``): ``records.json`` (one record per
-episode), ``evaluation.md`` (a table: success rate, completion time as the interquartile mean
-with a stratified-bootstrap 95 % CI, deadlocks entered and unresolved, messages, decisions),
-``completion.png`` (completion times per controller) and ``learning_curve.png`` (the run's
-episode return and completion ticks over its timesteps, from ``tb/progress.csv``).
+same module (the same robots, the same K options), and each ``--baseline`` run of the same
+module, robots and env config (one trained with ``--total-timesteps 0`` is the untrained
+policy), on the same seeds and the run's own env config, through the evaluation runner that
+``ost-bench`` uses (:func:`baselines.runner.evaluate`). Writes into ``--out`` (default: the run
+folder's ``eval/``): ``records.json`` (one record per episode), ``evaluation.md`` (a table:
+success rate, completion time as the interquartile mean with a stratified-bootstrap 95 % CI,
+deadlocks entered and unresolved, messages, decisions), ``completion.png`` (completion times per
+controller) and ``learning_curve.png`` (the run's episode return and completion ticks over its
+timesteps, from ``tb/progress.csv``).
 """
 
 from __future__ import annotations
@@ -71,6 +74,44 @@ def controllers_for(model: Path) -> list[Controller]:
             robots=None if robots == tuple(range(n)) else robots,
         ),
     ]
+
+
+def baseline_for(model: Path, other: Path) -> CheckpointController:
+    """``other``'s checkpoint, refused unless it learned the same module for the same robots
+    with the same K on the same env config as ``model``."""
+    found = find_model(other)
+    mine, theirs = checkpoint_info(model), checkpoint_info(found)
+    same = (mine.module, mine.learned, mine.decision_options, mine.script) == (
+        theirs.module,
+        theirs.learned,
+        theirs.decision_options,
+        theirs.script,
+    )
+    if not same:
+        raise ValueError(
+            f"--baseline {other}: it learned {theirs.module} for {theirs.learned} "
+            f"(K={theirs.decision_options}, {theirs.script}), the run {mine.module} for "
+            f"{mine.learned} (K={mine.decision_options}, {mine.script}); a baseline must be "
+            "a run of the same module and robots"
+        )
+    if scene_for(found).config != scene_for(model).config:
+        raise ValueError(
+            f"--baseline {other}: its env config differs from the run's; a baseline must be "
+            "trained with the same --config"
+        )
+    return CheckpointController(str(found))
+
+
+def baseline_label(controller: CheckpointController) -> str:
+    """``baseline NAME (T timesteps)``, T from the run's ``train.json``."""
+    folder = Path(controller.path).parent
+    summary = folder / "train.json"
+    timesteps = (
+        json.loads(summary.read_text(encoding="utf-8"))["timesteps"] if summary.is_file() else None
+    )
+    return f"baseline {folder.name}" + (
+        f" ({timesteps:,} timesteps)" if timesteps is not None else ""
+    )
 
 
 def scene_for(model: Path) -> Scene:
@@ -204,19 +245,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seeds", default="0-99", help="episode seeds, e.g. 0-99 or 1,5,9")
     parser.add_argument("--out", type=Path, default=None, help="default: RUN/eval")
     parser.add_argument("--workers", type=int, default=1, help="worker processes")
+    parser.add_argument(
+        "--baseline",
+        type=Path,
+        action="append",
+        default=[],
+        help="another run (or model.zip) of the same module, robots and --config, played as a "
+        "row of its own; repeatable. One trained with --total-timesteps 0 is the untrained "
+        "policy",
+    )
     args = parser.parse_args(argv)
     try:
         seeds = parse_seeds(args.seeds)
         model = find_model(args.run)
         controllers = controllers_for(model)
+        baselines = [baseline_for(model, other) for other in args.baseline]
+        names = [c.name for c in [*controllers, *baselines]]
+        if len(set(names)) != len(names):
+            raise ValueError(
+                f"--baseline: two checkpoints share a name ({', '.join(names)}); the name is "
+                "the run folder's, so give each run its own folder name"
+            )
         scene = scene_for(model)
     except ValueError as exc:
         parser.error(str(exc))
     out = args.out if args.out is not None else model.parent / "eval"
     backend = "processes" if args.workers > 1 else "serial"
-    records = evaluate(controllers, [scene], seeds, workers=args.workers, backend=backend)
+    records = evaluate(
+        [*controllers, *baselines], [scene], seeds, workers=args.workers, backend=backend
+    )
     roles = ("learned", "script", "random")
     labels = {c.name: label for c, label in zip(controllers, roles, strict=True)}
+    labels.update({c.name: baseline_label(c) for c in baselines})
     rows = summarise(records, labels)
     text = table(rows, seeds, scene)
     write_text(out / "records.json", json.dumps(records, indent=1, sort_keys=True) + "\n")

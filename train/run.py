@@ -146,6 +146,9 @@ def train(args: Args, callbacks: Sequence[BaseCallback] = ()) -> dict[str, Any]:
             )
         finally:
             model.logger.close()
+    else:  # nothing left to learn (or --total-timesteps 0): save the policy as it stands
+        saver.init_callback(model)
+        model.logger.close()
     seconds = time.perf_counter() - started
     saver.save_now()
     digest = save_model(model, out / "model.zip")
