@@ -13,22 +13,32 @@ import torch
 
 from baselines.controllers import RandomController, ScriptController
 from train.args import Args
-from train.evaluate import controllers_for, parse_seeds, scene_for
+from train.evaluate import baseline_for, controllers_for, parse_seeds, scene_for
 from train.run import train
 
 TINY = ("n_robots=3", "n_objects=2", "n_max=2", "area_width=8.0", "area_height=8.0")
 FAST = {"n_envs": 1, "n_steps": 16, "batch_size": 16, "n_epochs": 1, "progress": False}
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory) -> Path:
+def tiny_run(out: Path, timesteps: int = 32, module: str = "search", cycles: int = 200) -> Path:
     torch.set_num_threads(1)
-    out = tmp_path_factory.mktemp("run")
-    config = (*TINY, "max_cycles=200")
+    config = (*TINY, f"max_cycles={cycles}")
     train(
-        Args(module="search", robots="0,2", config=config, out=str(out), total_timesteps=32, **FAST)
+        Args(
+            module=module,
+            robots="0,2",
+            config=config,
+            out=str(out),
+            total_timesteps=timesteps,
+            **FAST,
+        )
     )
     return out
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory) -> Path:
+    return tiny_run(tmp_path_factory.mktemp("run"))
 
 
 def test_the_random_policy_is_for_the_same_module_robots_and_scene(run: Path) -> None:
@@ -67,3 +77,30 @@ def test_evaluate_writes_the_table_the_records_and_the_figures(run: Path, tmp_pa
 def test_bad_seeds_are_errors(text: str, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         parse_seeds(text)
+
+
+def test_a_baseline_run_is_a_row_of_its_own(run: Path, tmp_path: Path) -> None:
+    """``--baseline``: the untrained policy (``--total-timesteps 0``) played on the same seeds."""
+    zero = tiny_run(tmp_path / "untrained", timesteps=0)
+    out = tmp_path / "eval"
+    command = [sys.executable, "-W", "error", "-m", "train.evaluate", str(run)]
+    command += ["--seeds", "0-1", "--out", str(out), "--baseline", str(zero)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr
+    assert "| baseline untrained (0 timesteps) |" in (out / "evaluation.md").read_text()
+    records = json.loads((out / "records.json").read_text())
+    assert len(records) == 8  # learned, script, random and the baseline, 2 seeds each
+    mine = [r for r in records if r["controller"] == "ckpt-untrained-model"]
+    assert [r["seed"] for r in sorted(mine, key=lambda r: r["seed"])] == [0, 1]
+    assert all(r["metrics"]["decisions"] > 0 for r in mine)
+
+
+def test_a_baseline_of_another_module_or_config_is_refused(run: Path, tmp_path: Path) -> None:
+    other_module = tiny_run(tmp_path / "coop", timesteps=0, module="cooperation")
+    with pytest.raises(ValueError, match="same module and robots"):
+        baseline_for(run / "model.zip", other_module)
+    other_config = tiny_run(tmp_path / "long", timesteps=0, cycles=300)
+    with pytest.raises(ValueError, match="env config differs"):
+        baseline_for(run / "model.zip", other_config)
+    with pytest.raises(ValueError, match=r"no model\.zip"):
+        baseline_for(run / "model.zip", tmp_path / "nothing")

@@ -143,6 +143,7 @@ def test_an_altered_or_torn_checkpoint_is_refused(tmp_path: Path) -> None:
         (["--config", "n_robots"], "key=value"),
         (["--config", "latency=0"], "latency"),
         (["--module", "planning"], "module must be one of"),
+        (["--total-timesteps", "-1"], "total_timesteps must be an int >= 0"),
     ],
 )
 def test_bad_arguments_are_clear_errors(
@@ -183,3 +184,18 @@ def test_the_command_line_runs(tmp_path: Path) -> None:
     assert "100%" in done.stderr  # the progress bar's last line
     again = subprocess.run(command, capture_output=True, text=True, timeout=300, check=False)
     assert again.returncode == 2 and "holds a run already" in again.stderr
+
+
+def test_zero_timesteps_saves_the_untrained_policy(tmp_path: Path) -> None:
+    """``--total-timesteps 0`` learns nothing: the saved weights are a fresh model's of the
+    same seed, and a second seed gives other weights."""
+    from train.run import make_envs, make_model
+
+    zero = args(tmp_path / "zero", module="cooperation", total_timesteps=0, seed=3)
+    summary = train(zero)
+    assert summary["timesteps"] == 0 and summary["episodes"] == 0
+    saved = load_model(tmp_path / "zero" / "model.zip", MaskablePPO)
+    fresh = make_model(zero, make_envs(zero))
+    assert weights(saved) == weights(fresh)
+    other = args(tmp_path / "other", module="cooperation", total_timesteps=0, seed=4)
+    assert weights(make_model(other, make_envs(other))) != weights(fresh)
