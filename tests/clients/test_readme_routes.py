@@ -26,9 +26,13 @@ pytestmark = [
     pytest.mark.clients,
     # the clients' own notices, which the snippets say they print: TorchRL's about the PettingZoo
     # version it was tested with, SB3's VecMonitor that cannot read render_mode through
-    # SuperSuit's ConcatVecEnv
+    # SuperSuit's ConcatVecEnv, and RLlib's when a second algorithm in one process registers
+    # its env wrapper again (tests/clients/test_rllib.py builds one first)
     pytest.mark.filterwarnings("ignore:PettingZoo in TorchRL is tested using version"),
     pytest.mark.filterwarnings("ignore:The `render_mode` attribute is not defined"),
+    pytest.mark.filterwarnings(
+        "ignore:.*Overriding environment rllib-multi-agent-env-v0 already in registry"
+    ),
 ]
 
 
