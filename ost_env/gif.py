@@ -1,9 +1,9 @@
 """Recording episodes as animated GIFs and single frames as PNGs.
 
-:func:`record_episode` plays one episode with the no-op action, keeps every ``every``-th frame
-(and the last), and writes them as a looping GIF; :func:`save_frame` writes the current frame of
-an env as a PNG. Both write to a temporary file in the target's directory and move it into place
-with ``os.replace``, so a reader never sees half a file.
+:func:`record_episode` plays one episode (no-op actions, or a policy's), keeps every
+``every``-th frame (and the last), and writes them as a looping GIF; :func:`save_frame` writes
+the current frame of an env as a PNG. Both write to a temporary file in the target's directory
+and move it into place with ``os.replace``, so a reader never sees half a file.
 
 Frames share one palette, taken from the first frame (its legend shows every state and message
 colour), so the GIF does not flicker and PIL can store each frame as the box that changed.
@@ -12,7 +12,7 @@ colour), so the GIF does not flicker and PIL can store each frame as the box tha
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +27,8 @@ from ost_env.render import Renderer
 __all__ = ["record_episode", "save_frame"]
 
 EnvFactory = Callable[..., ParallelEnv[Any, Any, Any]]
+Policy = Callable[[Any, Mapping[str, Any]], dict[str, Any]]
+"""The actions for a step, from the env and the observations of the last step (or reset)."""
 
 
 def record_episode(
@@ -38,8 +40,11 @@ def record_episode(
     fps: float = 10.0,
     width: int | None = None,
     hold_last: float = 2.0,
+    policy: Policy | None = None,
 ) -> dict[str, Any]:
-    """Play one episode with no-op actions and write it to ``path`` as an animated GIF.
+    """Play one episode and write it to ``path`` as an animated GIF: with no-op actions (every
+    module scripted), or the actions ``policy(env, observations)`` returns each step (a learned
+    module's, e.g. ``baselines.checkpoint.load_policy``).
 
     ``env`` is an OST parallel env, or a factory called as ``env(render_mode="rgb_array")``
     (a factory's env is closed afterwards; a given env is left open). Frames are drawn at tick 0,
@@ -58,7 +63,7 @@ def record_episode(
     game: Any = env(render_mode="rgb_array") if owned else env
     renderer = Renderer("rgb_array", game.config)
     try:
-        game.reset(seed=seed)
+        observations, _ = game.reset(seed=seed)
         palette: Image.Image | None = None
         frames: list[tuple[int, Image.Image]] = []
 
@@ -77,7 +82,8 @@ def record_episode(
         keep()
         record: dict[str, Any] = {}
         while game.agents:
-            game.step({a: 0 for a in game.agents})
+            actions = {a: 0 for a in game.agents} if policy is None else policy(game, observations)
+            observations, *_ = game.step(actions)
             renderer.observe(game)
             if not game.agents:
                 record = game.episode_record()

@@ -32,7 +32,7 @@ from baselines.controllers import (
     RandomController,
     ScriptController,
 )
-from baselines.runner import CONTROLLER_KEYS, Scene, evaluate
+from baselines.runner import CONTROLLER_KEYS, Scene, Task, episode_config, evaluate
 from ost_env.atomic import write_text, write_with
 
 
@@ -239,6 +239,27 @@ def plot_learning_curve(run: Path, path: Path) -> bool:
     return True
 
 
+def write_gifs(
+    controllers: Sequence[Controller], scene: Scene, seed: int, out: Path
+) -> dict[Path, dict[str, Any]]:
+    """One episode of ``seed`` per controller (the learned policy, then the script) as GIFs
+    ``learned-SEED.gif`` and ``script-SEED.gif``, to be shown side by side; each GIF's episode
+    record."""
+    from ost_env import ost_v0
+    from ost_env.gif import record_episode
+
+    written = {}
+    for label, controller in zip(("learned", "script"), controllers, strict=False):
+        config = episode_config(Task(scene, controller, seed))
+        config["render_mode"] = "rgb_array"
+        env = ost_v0.parallel_env(**config)
+        path = out / f"{label}-{seed}.gif"
+        record = record_episode(env, path, seed=seed, width=420, policy=controller.policy(seed))
+        env.close()
+        written[path] = record
+    return written
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m train.evaluate", description=__doc__)
     parser.add_argument("run", type=Path, help="a python -m train run folder or its model.zip")
@@ -254,8 +275,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         "row of its own; repeatable. One trained with --total-timesteps 0 is the untrained "
         "policy",
     )
+    parser.add_argument(
+        "--gif",
+        type=int,
+        default=None,
+        metavar="SEED",
+        help="also write learned-SEED.gif and script-SEED.gif: one episode of each, side by side",
+    )
     args = parser.parse_args(argv)
     try:
+        if args.gif is not None and args.gif < 0:
+            raise ValueError(f"--gif takes a seed >= 0, got {args.gif}")
         seeds = parse_seeds(args.seeds)
         model = find_model(args.run)
         controllers = controllers_for(model)
@@ -283,10 +313,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     write_text(out / "evaluation.md", text)
     plot_completion(rows, out / "completion.png")
     curve = plot_learning_curve(model.parent, out / "learning_curve.png")
+    gifs = {} if args.gif is None else write_gifs(controllers, scene, args.gif, out)
     print(text, end="")
     print(
         f"written: {out}/evaluation.md, records.json, completion.png"
         + (", learning_curve.png" if curve else "")
+        + "".join(f", {g.name}" for g in gifs)
     )
     return 0
 

@@ -13,7 +13,7 @@ import torch
 
 from baselines.controllers import RandomController, ScriptController
 from train.args import Args
-from train.evaluate import baseline_for, controllers_for, parse_seeds, scene_for
+from train.evaluate import baseline_for, controllers_for, parse_seeds, scene_for, write_gifs
 from train.run import train
 
 TINY = ("n_robots=3", "n_objects=2", "n_max=2", "area_width=8.0", "area_height=8.0")
@@ -104,3 +104,22 @@ def test_a_baseline_of_another_module_or_config_is_refused(run: Path, tmp_path: 
         baseline_for(run / "model.zip", other_config)
     with pytest.raises(ValueError, match=r"no model\.zip"):
         baseline_for(run / "model.zip", tmp_path / "nothing")
+
+
+def test_the_gifs_show_the_episodes_the_table_counts(run: Path, tmp_path: Path) -> None:
+    """``--gif SEED``: the learned and the scripted episode of that seed, each the episode the
+    evaluation runner plays for the same controller and seed (same length, same deliveries)."""
+    from PIL import Image
+
+    from baselines.runner import evaluate
+
+    controllers = controllers_for(run / "model.zip")
+    scene = scene_for(run / "model.zip")
+    gifs = write_gifs(controllers, scene, 1, tmp_path)
+    assert [p.name for p in gifs] == ["learned-1.gif", "script-1.gif"]
+    played = evaluate(controllers[:2], [scene], [1])
+    for (path, record), counted in zip(gifs.items(), played, strict=True):
+        with Image.open(path) as image:
+            assert image.format == "GIF" and image.n_frames >= 2
+        assert record["ticks"] == counted["metrics"]["ticks"]
+        assert record["delivered"] == counted["metrics"]["delivered"]
