@@ -1,7 +1,9 @@
 """Playing a policy trained by ``python -m train``: the evaluation runner's loader hook.
 
 A checkpoint is a run's ``model.zip`` with ``model.zip.sha256`` beside it and the run's
-``run.json`` (the algorithm, the learned module and robots, the env config it was trained on).
+``run.json`` (the algorithm, the learned module and robots, the env config it was trained on),
+or the ``model.zip`` of one of the run's resumable checkpoints
+(``RUN/checkpoints/ckpt-N/model.zip``, verified by that folder's ``MANIFEST.sha256``).
 :func:`load_policy` verifies the sha256 (:func:`train.checkpoints.load_model`: a torn or altered
 file is a ValueError), checks on the first step that the model's observation space is the env's,
 and answers each step's pending decisions with the model's deterministic (masked) choice, one
@@ -32,14 +34,24 @@ class CheckpointInfo:
     script: str
 
 
+def run_folder(path: str | Path) -> Path:
+    """The run a ``model.zip`` belongs to: its folder, or for a resumable checkpoint
+    (``RUN/checkpoints/ckpt-N/model.zip``) the run folder above it."""
+    p = Path(path)
+    return p.parent.parent.parent if p.parent.parent.name == "checkpoints" else p.parent
+
+
 def checkpoint_info(path: str | Path) -> CheckpointInfo:
-    """What ``run.json`` beside the checkpoint says; ValueError naming the missing piece."""
+    """What the run's ``run.json`` says; ValueError naming the missing piece."""
     p = Path(path)
     if not p.is_file():
         raise ValueError(f"checkpoint {str(p)!r}: no such file")
-    if not Path(f"{p}.sha256").is_file():
-        raise ValueError(f"checkpoint {str(p)!r}: no {p.name}.sha256 beside it")
-    run = p.parent / "run.json"
+    if not Path(f"{p}.sha256").is_file() and not (p.parent / "MANIFEST.sha256").is_file():
+        raise ValueError(
+            f"checkpoint {str(p)!r}: no {p.name}.sha256 (nor a checkpoint's MANIFEST.sha256) "
+            "beside it"
+        )
+    run = run_folder(p) / "run.json"
     try:
         data = json.loads(run.read_text(encoding="utf-8"))
         algorithm = str(data["algorithm"])

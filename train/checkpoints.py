@@ -66,12 +66,19 @@ def verified_bytes(path: str | os.PathLike[str], expected: str | None = None) ->
         raise ValueError(f"{path}: no such checkpoint file")
     if expected is None:
         sidecar = Path(f"{path}.sha256")
-        if not sidecar.is_file():
+        manifest = path.parent / MANIFEST
+        if not sidecar.is_file() and manifest.is_file():  # a file of a resumable checkpoint
+            listed = read_manifest(manifest)
+            if path.name not in listed:
+                raise ValueError(f"{manifest}: lists no {path.name}; cannot verify the checkpoint")
+            expected = listed[path.name]
+        elif not sidecar.is_file():
             raise ValueError(f"{path}: {sidecar.name} is missing; cannot verify the checkpoint")
-        fields = sidecar.read_text(encoding="utf-8").split()
-        if not fields:
-            raise ValueError(f"{sidecar}: empty; cannot verify the checkpoint")
-        expected = fields[0]
+        else:
+            fields = sidecar.read_text(encoding="utf-8").split()
+            if not fields:
+                raise ValueError(f"{sidecar}: empty; cannot verify the checkpoint")
+            expected = fields[0]
     data = path.read_bytes()
     actual = _sha256(data)
     if actual != expected:
@@ -165,6 +172,15 @@ def save_checkpoint(model: BaseAlgorithm, venv: VecEnv, folder: str | os.PathLik
     return final
 
 
+def read_manifest(manifest: Path) -> dict[str, str]:
+    """A checkpoint's ``MANIFEST.sha256``: file name -> sha256."""
+    files: dict[str, str] = {}
+    for line in manifest.read_text(encoding="utf-8").splitlines():
+        digest, _, file = line.partition("  ")
+        files[file] = digest
+    return files
+
+
 def latest_checkpoint(folder: str | os.PathLike[str]) -> Checkpoint | None:
     """The checkpoint ``folder``/latest names, its manifest read (None when there is none)."""
     root = Path(folder)
@@ -176,10 +192,7 @@ def latest_checkpoint(folder: str | os.PathLike[str]) -> Checkpoint | None:
     manifest = ckpt / MANIFEST
     if not name.startswith("ckpt-") or not manifest.is_file():
         raise ValueError(f"{pointer}: names {name!r}, which is not a complete checkpoint folder")
-    files: dict[str, str] = {}
-    for line in manifest.read_text(encoding="utf-8").splitlines():
-        digest, _, file = line.partition("  ")
-        files[file] = digest
+    files = read_manifest(manifest)
     missing = {"model.zip", "venv.pkl", "rng.pkl"} - set(files)
     if missing:
         raise ValueError(f"{manifest}: lists no {sorted(missing)}")

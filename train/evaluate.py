@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.bench.stats import Rate, bootstrap, iqm
-from baselines.checkpoint import checkpoint_info
+from baselines.checkpoint import checkpoint_info, run_folder
 from baselines.controllers import (
     CheckpointController,
     Controller,
@@ -51,7 +51,8 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def find_model(path: Path) -> Path:
-    """The run's ``model.zip`` (a run folder or the file itself)."""
+    """The ``model.zip`` of a run folder, of a resumable checkpoint folder
+    (``RUN/checkpoints/ckpt-N``), or the file itself."""
     model = path / "model.zip" if path.is_dir() else path
     if not model.is_file():
         raise ValueError(f"{path}: no model.zip (train it with python -m train first)")
@@ -62,7 +63,7 @@ def controllers_for(model: Path) -> list[Controller]:
     """The checkpoint, the script and a random policy for the same module, robots and K."""
     info = checkpoint_info(model)
     robots = tuple(sorted({r for _, rs in info.learned for r in rs}))
-    run = json.loads((model.parent / "run.json").read_text(encoding="utf-8"))
+    run = json.loads((run_folder(model) / "run.json").read_text(encoding="utf-8"))
     n = int(run["env_config"]["n_robots"])
     return [
         CheckpointController(str(model)),
@@ -103,20 +104,23 @@ def baseline_for(model: Path, other: Path) -> CheckpointController:
 
 
 def baseline_label(controller: CheckpointController) -> str:
-    """``baseline NAME (T timesteps)``, T from the run's ``train.json``."""
-    folder = Path(controller.path).parent
-    summary = folder / "train.json"
-    timesteps = (
-        json.loads(summary.read_text(encoding="utf-8"))["timesteps"] if summary.is_file() else None
-    )
-    return f"baseline {folder.name}" + (
-        f" ({timesteps:,} timesteps)" if timesteps is not None else ""
-    )
+    """``baseline NAME (T timesteps)``: T from the run's ``train.json``, or for a resumable
+    checkpoint from its folder's name (``NAME`` then says which checkpoint of which run)."""
+    model = Path(controller.path)
+    run = run_folder(model)
+    if run != model.parent:
+        steps = int(model.parent.name.removeprefix("ckpt-"))
+        return f"baseline {run.name} {model.parent.name} ({steps:,} timesteps)"
+    summary = run / "train.json"
+    if not summary.is_file():
+        return f"baseline {run.name}"
+    timesteps = json.loads(summary.read_text(encoding="utf-8"))["timesteps"]
+    return f"baseline {run.name} ({timesteps:,} timesteps)"
 
 
 def scene_for(model: Path) -> Scene:
     """The env config the run trained on, without the controller's settings."""
-    config = json.loads((model.parent / "run.json").read_text(encoding="utf-8"))["env_config"]
+    config = json.loads((run_folder(model) / "run.json").read_text(encoding="utf-8"))["env_config"]
     scene = {k: v for k, v in config.items() if k not in CONTROLLER_KEYS}
     scene.pop("render_mode", None)
     scene.pop("record_in_infos", None)
@@ -262,7 +266,11 @@ def write_gifs(
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m train.evaluate", description=__doc__)
-    parser.add_argument("run", type=Path, help="a python -m train run folder or its model.zip")
+    parser.add_argument(
+        "run",
+        type=Path,
+        help="a python -m train run folder, one of its checkpoints/ckpt-N folders, or a model.zip",
+    )
     parser.add_argument("--seeds", default="0-99", help="episode seeds, e.g. 0-99 or 1,5,9")
     parser.add_argument("--out", type=Path, default=None, help="default: RUN/eval")
     parser.add_argument("--workers", type=int, default=1, help="worker processes")
@@ -299,7 +307,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         scene = scene_for(model)
     except ValueError as exc:
         parser.error(str(exc))
-    out = args.out if args.out is not None else model.parent / "eval"
+    run = run_folder(model)
+    default = "eval" if run == model.parent else f"eval-{model.parent.name}"  # a checkpoint's
+    out = args.out if args.out is not None else run / default
     backend = "processes" if args.workers > 1 else "serial"
     records = evaluate(
         [*controllers, *baselines], [scene], seeds, workers=args.workers, backend=backend
@@ -312,7 +322,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     write_text(out / "records.json", json.dumps(records, indent=1, sort_keys=True) + "\n")
     write_text(out / "evaluation.md", text)
     plot_completion(rows, out / "completion.png")
-    curve = plot_learning_curve(model.parent, out / "learning_curve.png")
+    curve = plot_learning_curve(run, out / "learning_curve.png")
     gifs = {} if args.gif is None else write_gifs(controllers, scene, args.gif, out)
     print(text, end="")
     print(

@@ -13,14 +13,24 @@ import torch
 
 from baselines.controllers import RandomController, ScriptController
 from train.args import Args
-from train.evaluate import baseline_for, controllers_for, parse_seeds, scene_for, write_gifs
+from train.evaluate import (
+    baseline_for,
+    baseline_label,
+    controllers_for,
+    find_model,
+    parse_seeds,
+    scene_for,
+    write_gifs,
+)
 from train.run import train
 
 TINY = ("n_robots=3", "n_objects=2", "n_max=2", "area_width=8.0", "area_height=8.0")
 FAST = {"n_envs": 1, "n_steps": 16, "batch_size": 16, "n_epochs": 1, "progress": False}
 
 
-def tiny_run(out: Path, timesteps: int = 32, module: str = "search", cycles: int = 200) -> Path:
+def tiny_run(
+    out: Path, timesteps: int = 32, module: str = "search", cycles: int = 200, every: int = 10_000
+) -> Path:
     torch.set_num_threads(1)
     config = (*TINY, f"max_cycles={cycles}")
     train(
@@ -30,6 +40,7 @@ def tiny_run(out: Path, timesteps: int = 32, module: str = "search", cycles: int
             config=config,
             out=str(out),
             total_timesteps=timesteps,
+            checkpoint_every=every,
             **FAST,
         )
     )
@@ -123,3 +134,24 @@ def test_the_gifs_show_the_episodes_the_table_counts(run: Path, tmp_path: Path) 
             assert image.format == "GIF" and image.n_frames >= 2
         assert record["ticks"] == counted["metrics"]["ticks"]
         assert record["delivered"] == counted["metrics"]["delivered"]
+
+
+def test_a_resumable_checkpoint_is_evaluated_like_a_run(tmp_path: Path) -> None:
+    """``RUN/checkpoints/ckpt-N`` plays its own weights (verified by its manifest) on the run's
+    config; its table goes to ``RUN/eval-ckpt-N``; an altered checkpoint file is refused."""
+    from baselines.checkpoint import load_policy
+
+    run = tiny_run(tmp_path / "run", timesteps=64, every=16)
+    ckpt = run / "checkpoints" / "ckpt-000000000032"
+    model = find_model(ckpt)
+    learned, _, _ = controllers_for(model)
+    assert scene_for(model) == scene_for(run / "model.zip")
+    assert baseline_label(learned) == "baseline run ckpt-000000000032 (32 timesteps)"
+    command = [sys.executable, "-W", "error", "-m", "train.evaluate", str(ckpt), "--seeds", "0"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr
+    records = json.loads((run / "eval-ckpt-000000000032" / "records.json").read_text())
+    assert len(records) == 3 and records[0]["metrics"]["decisions"] > 0
+    model.write_bytes(model.read_bytes() + b"x")
+    with pytest.raises(ValueError, match="differs from the recorded"):
+        load_policy(model)
