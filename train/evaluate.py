@@ -59,12 +59,17 @@ def find_model(path: Path) -> Path:
     return model
 
 
+def trained_config(model: Path) -> dict[str, Any]:
+    """The env config in the ``run.json`` of the run ``model`` belongs to."""
+    run = json.loads((run_folder(model) / "run.json").read_text(encoding="utf-8"))
+    return dict(run["env_config"])
+
+
 def controllers_for(model: Path) -> list[Controller]:
     """The checkpoint, the script and a random policy for the same module, robots and K."""
     info = checkpoint_info(model)
     robots = tuple(sorted({r for _, rs in info.learned for r in rs}))
-    run = json.loads((run_folder(model) / "run.json").read_text(encoding="utf-8"))
-    n = int(run["env_config"]["n_robots"])
+    n = int(trained_config(model)["n_robots"])
     return [
         CheckpointController(str(model)),
         ScriptController(info.script),
@@ -120,8 +125,7 @@ def baseline_label(controller: CheckpointController) -> str:
 
 def scene_for(model: Path) -> Scene:
     """The env config the run trained on, without the controller's settings."""
-    config = json.loads((run_folder(model) / "run.json").read_text(encoding="utf-8"))["env_config"]
-    scene = {k: v for k, v in config.items() if k not in CONTROLLER_KEYS}
+    scene = {k: v for k, v in trained_config(model).items() if k not in CONTROLLER_KEYS}
     scene.pop("render_mode", None)
     scene.pop("record_in_infos", None)
     return Scene("run", scene)
@@ -246,14 +250,14 @@ def plot_learning_curve(run: Path, path: Path) -> bool:
 def write_gifs(
     controllers: Sequence[Controller], scene: Scene, seed: int, out: Path
 ) -> dict[Path, dict[str, Any]]:
-    """One episode of ``seed`` per controller (the learned policy, then the script) as GIFs
-    ``learned-SEED.gif`` and ``script-SEED.gif``, to be shown side by side; each GIF's episode
-    record."""
+    """One episode of ``seed`` for the learned policy and the script (the first two of
+    :func:`controllers_for`) as GIFs ``learned-SEED.gif`` and ``script-SEED.gif``, to be shown
+    side by side; each GIF's episode record."""
     from ost_env import ost_v0
     from ost_env.gif import record_episode
 
     written = {}
-    for label, controller in zip(("learned", "script"), controllers, strict=False):
+    for label, controller in zip(("learned", "script"), controllers[:2], strict=True):
         config = episode_config(Task(scene, controller, seed))
         config["render_mode"] = "rgb_array"
         env = ost_v0.parallel_env(**config)

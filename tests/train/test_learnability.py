@@ -12,11 +12,10 @@ from pathlib import Path
 import pytest
 import torch
 
-from baselines.bench.stats import Rate
 from baselines.controllers import CheckpointController
 from baselines.runner import evaluate
 from train.args import Args
-from train.evaluate import controllers_for, scene_for
+from train.evaluate import controllers_for, scene_for, summarise
 from train.run import train
 
 pytestmark = pytest.mark.slow
@@ -30,11 +29,6 @@ CONFIG = (
     "max_cycles=1500",
 )
 SEEDS = range(1000, 1030)  # not the seeds training played (0 + e, then onwards)
-
-
-def success(records: list[dict], controller: str) -> Rate:
-    mine = [r["metrics"]["completed"] for r in records if r["controller"] == controller]
-    return Rate(sum(bool(c) for c in mine), len(mine))
 
 
 def test_a_short_run_beats_its_untrained_network_and_the_random_policy(tmp_path: Path) -> None:
@@ -56,7 +50,8 @@ def test_a_short_run_beats_its_untrained_network_and_the_random_policy(tmp_path:
     learned, _, random = controllers_for(runs["trained"])
     untrained = CheckpointController(str(runs["untrained"]))
     records = evaluate([learned, untrained, random], [scene_for(runs["trained"])], SEEDS)
-    rates = {c.name: success(records, c.name) for c in (learned, untrained, random)}
+    rows = summarise(records, {c.name: c.name for c in (learned, untrained, random)})
+    rates = {row["name"]: row["completed"] for row in rows}
     trained_low, _ = rates[learned.name].bounds()
     for other in (untrained, random):
         _, other_high = rates[other.name].bounds()
