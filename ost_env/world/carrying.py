@@ -25,6 +25,7 @@ import numpy as np
 import pymunk
 from numpy.typing import NDArray
 
+from ost_env.world.cornered import cornered
 from ost_env.world.params import PhysicsParams
 from ost_env.world.steering import Box, Disc, Group, GroupSteering, Member
 
@@ -120,6 +121,7 @@ class Carrying:
         self._still_xs: list[float] = []
         self._moving_objs: list[tuple[int, float]] = []
         self._moving_holders: list[tuple[int, int]] = []
+        self._free: list[int] = []
         self._holder_rows: list[tuple[int, int]] = []
         none = np.zeros(0, dtype=np.intp)
         self._hx, self._hslot = none, none
@@ -206,6 +208,7 @@ class Carrying:
         self._still, self._still_xs = still, [d[0] for d in still]
         self._moving_objs = [(j, radius[j]) for j in carried]
         self._moving_holders = [(i, j) for i, j in holding if j in slot]
+        self._free = [i for i, j in enumerate(held) if j < 0]
         live = [r for j, r in enumerate(radius) if status[j] != DELIVERED]
         self._biggest = max([*live, rr] if holding else [*live, 0.0])
         self._holder_rows = [(2 * i, slot.get(j, -1)) for i, j in holding]
@@ -238,8 +241,13 @@ class Carrying:
             moving_discs.sort()
             groups: list[Group] = [(j, *pos[j], gx, gy, mem, ext, box)
                                    for j, gx, gy, mem, ext, box in self._carried]  # fmt: skip
+            free = [rob[i] for i in self._free]
+            w, h = self.params.area_width, self.params.area_height
+            backed = cornered(
+                free, rr, self._still, self._still_xs, moving_discs, self._biggest, w, h
+            )
             vel = self._steering.steer(
-                groups, self._still, self._still_xs, moving_discs, self._biggest
+                groups, self._still, self._still_xs, moving_discs, self._biggest, backed
             )
             for (j, *_), (vx, vy) in zip(self._carried, vel, strict=True):
                 c = base + 2 * j

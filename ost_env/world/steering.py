@@ -32,11 +32,12 @@ object and one of its holders the way a straight push or a potential field does:
 A stride is allowed if it leaves every member at least :data:`CLEARANCE` from every obstacle
 and wall, or at least does not bring it closer to one it is already nearer than that to (so a
 group can slide along, or back away from, what it touches). Obstacles are the other
-non-delivered objects and every robot that holds an object (a holder of a resting object is
-pinned there; one of a carried group moves with it). Free robots are none: the group's contacts
-push them aside and they steer clear of it themselves. If no heading is allowed the group
-waits. Everything runs on Python floats in a fixed order: deterministic, one implementation for
-every size.
+non-delivered objects, every robot that holds an object (a holder of a resting object is
+pinned there; one of a carried group moves with it), and the free robots that cannot give way
+because they already touch something else (:mod:`ost_env.world.cornered`). Other free robots
+are none: the group's contacts push them aside and they steer clear of it themselves. If no
+heading is allowed the group waits. Everything runs on Python floats in a fixed order:
+deterministic, one implementation for every size.
 """
 
 from __future__ import annotations
@@ -116,10 +117,13 @@ class GroupSteering:
         still_xs: Sequence[float],
         moving: Sequence[Disc],
         biggest: float,
+        backed: Sequence[tuple[float, float, int]] = (),
     ) -> list[tuple[float, float]]:
         """Velocities of ``groups``. Obstacles are ``still`` (sorted, with their x in
         ``still_xs``) and ``moving`` (sorted), of radius at most ``biggest``; a group ignores
-        those it owns (its own object and holders)."""
+        those it owns (its own object and holders). ``backed`` are the free robots that cannot
+        give way (:func:`ost_env.world.cornered.cornered`: x, y, and the one group they may be
+        pushed by, or -1 for none): obstacles like the still ones to every other group."""
         p = self.params
         moving_xs = [d[0] for d in moving]
         margin = biggest + CLEARANCE + 2 * p.carry_speed * p.dt
@@ -141,6 +145,12 @@ class GroupSteering:
                 d for d in moving[bisect_left(moving_xs, lo) : bisect_right(moving_xs, hi)]
                 if d[3] != j and hypot(d[0] - x, d[1] - y) < lim
             ]  # fmt: skip
+            if backed:
+                rr = p.robot_radius
+                near += [
+                    (bx, by, rr, -1) for bx, by, b in backed
+                    if b != j and hypot(bx - x, by - y) < lim
+                ]  # fmt: skip
             walls = min(x - box[0], y - box[1], w - x - box[2], h - y - box[3]) < watch
             track = self._tracks.get(j)
             if track is None:

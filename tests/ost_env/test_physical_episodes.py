@@ -31,6 +31,29 @@ def test_repro_episode_keeps_every_tolerance(config: dict[str, int], seed: int) 
     assert record["completed"]
 
 
+# Episodes of the stress grid where a carried group squeezed a free robot against something
+# that could not give way (before such robots became obstacles, ost_env.world.cornered):
+SQUEEZES = [
+    # a holder dragged 0.30 m from its place, a robot 6 cm into a resting object
+    ({"n_robots": 7, "n_max": 7}, 57),
+    # a free robot shot out of the squeeze at 2.27 times its top speed
+    ({"n_robots": 8, "n_max": 8}, 85),
+    # one tick at 1.504 times a free robot's top speed (tolerance 1.5)
+    ({"n_robots": 3, "n_max": 3}, 89),
+    # a holder 0.01269 m from its place (tolerance 0.0125)
+    ({"n_robots": 8}, 7),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("config", "seed"), SQUEEZES)
+def test_squeeze_episode_keeps_every_tolerance(config: dict[str, int], seed: int) -> None:
+    env = ost_v0.parallel_env(**config)
+    record, check = run_checked(env, seed)
+    assert check.violations() == []
+    assert record["completed"]
+
+
 # A stress grid: the default scene, larger teams, objects needing the whole team, depots.
 GRID = [
     ({}, range(30)),

@@ -146,6 +146,21 @@ def test_a_group_pressing_a_robot_against_the_wall_cannot_squeeze_it() -> None:
     assert w.all_inside()
 
 
+@pytest.mark.parametrize("dy", [0.0, -0.5])
+def test_a_group_does_not_squeeze_a_robot_against_a_resting_object(dy: float) -> None:
+    """An idle robot touches the left side of a resting object that lies across the group's
+    way. Pushing the robot into it, the group met a light body between two that cannot yield:
+    the solver let a holder stray from its place, the robot sink 8.6 cm into another and shoot
+    out at 2.3 times its top speed (dy = -0.5); with dy = 0 the group stuck there. It must
+    treat the robot as an obstacle instead and go round both."""
+    r1 = P.object_radius(3)
+    rest = ObjectSpec((9.0, 10.0), (2.0, 2.0), 3)
+    free = (9.0 - r1 - P.robot_radius - 0.01, 10.0)
+    w, check = _scene((5.0, 10.0 + dy), (15.0, 10.0 + dy), 2, [180.0, 90.0], [rest], [free])
+    assert _carry(w, check, 600) > 0
+    _clean(check)
+
+
 def test_holders_of_a_resting_object_are_pinned_to_it() -> None:
     # Object needs 2, one holder: nothing moves; a free robot shoves the holder at top speed.
     w, check = _scene((5.0, 10.0), (15.0, 10.0), 2, [180.0], free=[(3.0, 10.0)])
