@@ -19,6 +19,7 @@ from baselines.replay import replay_info
 from ost_env import ost_v0
 from ost_env.atomic import write_text
 from ost_env.gif import record_episode
+from protocols.errors import ScriptError
 from protocols.graph import graph_of
 from protocols.loader import load
 from protocols.render import dot, mermaid, table
@@ -41,9 +42,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--script", default="hcp", help="shipped script name or .ost path")
     parser.add_argument("--seed", type=int, default=0, help="the episode's seed, an int >= 0")
     parser.add_argument("--out", type=Path, default=Path("out"), help="folder for the files")
-    parser.add_argument("--every", type=int, default=10, help="keep every k-th frame in the GIF")
+    parser.add_argument(
+        "--every", type=int, default=10, help="keep every k-th frame in the GIF (an int >= 1)"
+    )
     parser.add_argument("--no-gif", action="store_true", help="skip the GIF (faster)")
     args = parser.parse_args(argv)
+    if args.seed < 0:
+        parser.error(f"argument --seed: must be an int >= 0, got {args.seed}")
+    if args.every < 1:
+        parser.error(f"argument --every: must be an int >= 1, got {args.every}")
+    try:
+        load(args.script)
+    except ScriptError as exc:
+        parser.error(f"argument --script: {exc}")
     out: Path = args.out
     written = write_rule_diagram(args.script, out)
     if args.no_gif:

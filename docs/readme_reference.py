@@ -38,6 +38,9 @@ EXTRAS = {
 DEFAULTS = {"n_objects": "8", "n_max": "3", "wait_timeout": "None", "blocked_timeout": "None"}
 """Defaults the dataclass stores as a sentinel (None until filled): the effective value."""
 
+TYPES = {"learned_modules": "Sequence[str] | Mapping[str, Sequence[int]]"}
+"""Fields annotated ``Any`` because the config normalises what they accept: what a user passes."""
+
 
 def field_docs() -> dict[str, tuple[str, str]]:
     """Field name -> (annotation, docstring), from OSTConfig's source."""
@@ -76,6 +79,7 @@ def config_table() -> str:
         if f.name == "extra":
             continue
         kind, doc = docs[f.name]
+        kind = TYPES.get(f.name, kind)
         if not doc:
             raise ValueError(f"OSTConfig.{f.name} has no docstring: document it in config.py")
         if f.name in DEFAULTS:
@@ -136,6 +140,7 @@ def cli_help() -> str:
         ("python -m protocols", protocols, []),
         ("python -m protocols check", protocols, ["check"]),
         ("python -m protocols show", protocols, ["show"]),
+        ("python -m protocols verify", protocols, ["verify"]),
         ("python -m benchmarks.speed", speed, []),
         ("python -m benchmarks.stall_grid", stall_grid, []),
         ("ost-bench", bench, []),

@@ -81,8 +81,11 @@ def test_every_extra_and_cli_is_in_the_readme():
     for name in extras["optional-dependencies"]:
         assert f"| `{name}` |" in table
     cli = _section("## Command-line options")
-    commands = ("baselines.episode", "protocols check", "protocols show", "benchmarks.speed")
-    for command in (*commands, "benchmarks.stall_grid", "train", "train.evaluate"):
+    commands = (
+        *("baselines.episode", "protocols check", "protocols show", "protocols verify"),
+        *("benchmarks.speed", "benchmarks.stall_grid", "train", "train.evaluate"),
+    )
+    for command in commands:
         assert f"usage: python -m {command} " in cli
     assert "usage: ost-bench run " in cli and "usage: ost-bench report " in cli
 

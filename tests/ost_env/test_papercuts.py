@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from importlib import metadata
 
 import pytest
@@ -87,3 +88,36 @@ def test_legend_explains_every_mark_and_fits_the_frame() -> None:
     assert {"grey line: from object", "cell (thin grey grid)", "sensing range"} <= labels
     assert {"covered cell", "next cell to sweep", "destination", "delivered"} <= labels
     assert max(y for _, y in drawn) + LEGEND_ROW <= frame.shape[0]  # nothing cut off
+
+
+@pytest.mark.parametrize(
+    ("argv", "said"),
+    [
+        (["--seed", "-1"], "argument --seed: must be an int >= 0, got -1"),
+        (["--every", "0"], "argument --every: must be an int >= 1, got 0"),
+        (["--every", "-3", "--no-gif"], "argument --every: must be an int >= 1, got -3"),
+        (["--script", "nope"], "argument --script: unknown script 'nope'"),
+    ],
+)
+def test_the_main_job_refuses_bad_arguments_before_writing(
+    tmp_path, capsys, argv: list[str], said: str
+) -> None:
+    """They were tracebacks (numpy's seed check, the GIF writer's, a ScriptError), after the
+    rule diagram had already been written."""
+    with pytest.raises(SystemExit) as exc:
+        episode.main([*argv, "--out", str(tmp_path / "out")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: python -m baselines.episode") and said in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_main_job_names_the_users_script_file(tmp_path, capsys) -> None:
+    script = tmp_path / "mine.ost"
+    text = (shipped_dir() / "hcp.ost").read_text(encoding="utf-8")
+    script.write_text(text.replace("include", "includ", 1), encoding="utf-8")
+    with pytest.raises(SystemExit):
+        episode.main(["--script", str(script), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert re.search(r"argument --script: \S*mine\.ost:\d+:\d+: ", err), err
+    assert not (tmp_path / "out").exists()
