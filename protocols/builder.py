@@ -84,11 +84,14 @@ class _Builder:
         self.sets: dict[str, frozenset[State]] = {}
         self.decision_lines: dict[str, Location] = {}  # decision -> its "may enter" line
         self.incomplete: set[str] = set()  # module sets some of whose rules could not be built
+        self.partial: set[str] = set()  # protocol sets some of whose module sets are unknown
+        self.initial_known = True  # False when the initial state is missing or unknown
 
     def build(self) -> Script:
         self._states()
         self._sets()
         initial = self._initial()
+        self.initial_known = initial is not None
         terminal = frozenset(self._known_state(n, loc) for n, loc in self.s.terminal) - {None}
         sends = self._sends()
         decisions = self._decisions()
@@ -288,6 +291,7 @@ class _Builder:
         for part, loc in parts:
             if part not in known:
                 self.p.add(loc, f"unknown module set {part!r}; declared: {', '.join(known)}")
+                self.partial.add(name)
                 continue
             ms = known[part]
             if any(c.module == ms.module for c in chosen):
@@ -312,20 +316,26 @@ class _Builder:
         check_labels(ps.module_sets, self.p.add)
         check_emits(ps, raised, self.impl, self.p.add)
         check_decision_rules(ps, self.impl.decision_states, self.decision_lines, self.p.add)
+        # A protocol set that names an unknown module set lacks the events that one raises:
+        # "no module raises" would follow from the misspelt name, not add to it.
+        whole = ps.name not in self.partial
         for event in ps.keep:
-            if event not in raised:
+            if whole and event not in raised:
                 self.p.add(ps.location, f"{ps.name}: keep names {event}, which no module raises")
         for state, row in ps.table.items():
             for event, rules in row.items():
                 self._check_alternatives(ps, state, event, rules)
-        # A rule dropped for an unknown name leaves the graph without its edges: its verdicts
-        # (unreachable, no way out) would follow from the first mistake, not add to it.
-        if not any(ms.name in self.incomplete for ms in ps.module_sets):
+        # A rule dropped for an unknown name, a module set the protocol set names but nobody
+        # declared, or an unknown initial state leaves the graph without its edges or its
+        # start: its verdicts (unreachable, no way out) would follow from the first mistake,
+        # not add to it.
+        complete = not any(ms.name in self.incomplete for ms in ps.module_sets)
+        if complete and whole and self.initial_known:
             check_graph(ps, {n: loc for n, loc in self.s.states}, self.p.add)
 
     def _check_rule(self, ps: ProtocolSet, rule: Rule, raised: frozenset[Event]) -> None:
         where = rule.location
-        if rule.event not in raised:
+        if rule.event not in raised and ps.name not in self.partial:
             declared = ", ".join(sorted(str(e) for e in raised))
             self.p.add(
                 where,

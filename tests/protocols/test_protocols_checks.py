@@ -311,3 +311,26 @@ def test_an_unknown_state_in_a_user_script_is_reported_once(tmp_path: Path) -> N
     ((where, message),) = _problems(tmp_path, text)
     assert where == f"{tmp_path / 'bad.ost'}:8:9"
     assert message.startswith("unknown state or state set I-REPLI; known: SEARCHING, ")
+
+
+# -- a mistake is reported once, without the findings that follow from it ------------------------
+def test_an_unknown_initial_state_is_the_only_finding(tmp_path: Path) -> None:
+    # it was followed by "state X is unreachable from the initial state ?" for every state
+    text = 'script t\ninclude "ost-base"\ninitial SEARCHNG\nprotocol p = ost-search, ost-motion\n'
+    (problem,) = _problems(tmp_path, text)
+    assert problem[0] == f"{tmp_path / 'bad.ost'}:3:9"
+    assert problem[1].startswith("unknown state SEARCHNG; declared states: SEARCHING, ")
+
+
+def test_an_unknown_module_set_in_a_protocol_is_the_only_finding(tmp_path: Path) -> None:
+    # the protocol set without its cooperation module set left states unreachable or with no
+    # way out, each reported before the misspelt name that caused them
+    text = HCP.replace(
+        "protocol hcp = ost-search, ost-motion, hcp-cooperation",
+        "protocol hcp = ost-search, ost-motion, hcp-coop",
+    )
+    assert text != HCP
+    line = _line_of(text, "protocol hcp =")
+    (problem,) = _problems(tmp_path, text)
+    assert problem[0].startswith(f"{tmp_path / 'bad.ost'}:{line}:")
+    assert problem[1].startswith("unknown module set 'hcp-coop'; declared: ")
