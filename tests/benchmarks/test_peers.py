@@ -4,6 +4,7 @@ library warning (pytest turns warnings into errors)."""
 
 from __future__ import annotations
 
+import os
 import types
 
 import pytest
@@ -41,7 +42,8 @@ def test_simple_spread_is_the_newest_version_shipped(tmp_path):
 @pytest.mark.parametrize("name", list(peers.PEERS))
 def test_each_installed_peer_steps_without_warnings(name):
     package = peers.PEERS[name][1]
-    if not peers.installed(package):
+    # .ci/clients main installs the bench extra and asks for every peer (OST_REQUIRE_CLIENTS=1).
+    if not peers.installed(package) and os.environ.get("OST_REQUIRE_CLIENTS") != "1":
         pytest.skip(f"{package} is not installed (the bench extra)")
     rate = peers.peer_steps_per_second(name, 20)
     assert rate is not None and rate > 0
