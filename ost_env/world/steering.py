@@ -23,15 +23,30 @@ object and one of its holders the way a straight push or a potential field does:
   and the top wall went round the whole area, 1,100 ticks without getting closer);
 - **give way**: a group whose straight stride is blocked only by carried groups with higher
   object ids waits for them, up to :data:`GIVE_WAY` ticks, instead of following their
-  boundary; they go round it. Two groups that each followed the other's boundary circled each
-  other for ever (N = 3, M = 12, n_max = 3 in 10 m x 10 m, seed 10: two one-robot groups
-  bound for nearby destinations, 8,000 ticks);
+  boundary (dropping a boundary it was following: the straight way is clear of everything
+  else). Two groups that each followed the other's boundary circled each other for ever
+  (N = 3, M = 12, n_max = 3 in 10 m x 10 m, seed 10: two one-robot groups bound for nearby
+  destinations, 8,000 ticks);
+- **step aside**: while it waits, each of those groups whose members block that straight
+  stride steps out of its way instead of steering for its own destination: square to the
+  waiting group's heading, on the side it is on (turning from there the least that is allowed,
+  never back towards that way), forgetting any boundary it followed. Going round was not
+  enough where a group's destination lay under the waiting group: it followed that group's
+  boundary and stayed in its way, the waiting group followed its boundary back once done
+  waiting, and the two moved about together (N = 5, n_max = 5, seed 15, 1,146 ticks);
 - go again once the straight stride is allowed and the group is at least a stride closer to its
-  destination than where it was blocked, or when nothing is near any more.
+  destination than where it was blocked, or when nothing is near any more; or, if only carried
+  groups blocked it when this follow began (the straight stride was clear of the still
+  obstacles and walls), once no carried group is near any more: they moved on, and the
+  distance where it was blocked says nothing about the boundary it follows now. A group
+  blocked near its destination by a passing group followed that group's boundary to two
+  resting objects and circled them, never again that close (N = 5, n_max = 5, seed 111,
+  7,746 ticks to truncation).
 
 A stride is allowed if it leaves every member at least :data:`CLEARANCE` from every obstacle
-and wall, or at least does not bring it closer to one it is already nearer than that to (so a
-group can slide along, or back away from, what it touches). Obstacles are the other
+and wall (:data:`SQUEEZE` for the straight stride towards the destination), or at least does
+not bring it closer to one it is already nearer than that to (so a group can slide along, or
+back away from, what it touches). Obstacles are the other
 non-delivered objects and every robot that holds an object (a holder of a resting object is
 pinned there; one of a carried group moves with it). Free robots are none: the group's contacts
 push them aside and they steer clear of it themselves. If no heading is allowed the group
@@ -52,6 +67,7 @@ __all__ = [
     "CLEARANCE",
     "DETOUR",
     "GIVE_WAY",
+    "SQUEEZE",
     "TURN",
     "Box",
     "Disc",
@@ -68,6 +84,13 @@ before it turns back (doubled at each turn)."""
 GIVE_WAY = 50
 """Ticks a group waits for carried groups of higher ids blocking its way before it follows their
 boundary (5 s at the default tick, in which a group covers 2.5 m)."""
+SQUEEZE = 0.01
+"""Gap (m) the straight stride towards the destination may leave (the boundary-following
+strides keep :data:`CLEARANCE`), so a group goes straight through a gap that fits it with less
+than two clearances to spare. Seen: N = 7, n_max = 7, seed 92, a group of four whose only way
+to its destination in a corner was a corridor 9 cm wider than the group (between a resting
+object and the right wall) followed the boundary of the corner's objects and walls for 7,885
+ticks. Above the solver's contact jitter (under 5 mm): the group still touches nothing."""
 TURN = math.pi / 18
 """Heading step (10 degrees) of the boundary-following search."""
 _HEADINGS = 36  # a whole turn of TURN steps
@@ -83,6 +106,7 @@ class _Track:
     side: int = 1  # +1: the boundary on the right (turning left), -1: on the left
     detour: float = DETOUR  # how much farther than ``hit`` it may get before turning back
     waited: int = 0  # ticks it has given way to groups of higher ids in a row
+    transient: bool = False  # blocked by carried groups alone when this follow began
 
 
 Member = tuple[float, float, float]
@@ -102,6 +126,8 @@ class GroupSteering:
     def __init__(self, params: PhysicsParams) -> None:
         self.params = params
         self._tracks: dict[int, _Track] = {}
+        # This tick: group -> (centre x, y, heading x, y) of a group of lower id waiting for it.
+        self._make_way: dict[int, tuple[float, float, float, float]] = {}
 
     def forget_all_but(self, carried: Sequence[int]) -> None:
         """Drop the memory of groups no longer carried (a new carry starts afresh)."""
@@ -127,6 +153,7 @@ class GroupSteering:
         w, h = p.area_width, p.area_height
         hypot = math.hypot
         out: list[tuple[float, float]] = []
+        self._make_way.clear()
         for g in groups:
             j, x, y, box = g[0], g[1], g[2], g[7]
             # Obstacles near enough to matter this tick: within two strides plus the clearance
@@ -170,22 +197,35 @@ class GroupSteering:
             track.following, track.heading = False, goal_heading
             return ux * step / dt, uy * step / dt
         gaps = _Gaps(g, near, walls, p)
-        direct = gaps.allowed(ux * step, uy * step)
+        dx, dy = ux * step, uy * step
+        direct = gaps.allowed(dx, dy, SQUEEZE)
+        j = g[0]
+        way = self._make_way.get(j)
+        if way is not None:
+            return self._step_aside(gaps, way, track, stride)
+        if not direct and track.waited < GIVE_WAY and others:
+            # Blocked only by groups of higher ids? Wait for them, and they step aside. A
+            # boundary this group was following is dropped: the straight way is clear of
+            # everything else.
+            ahead = [d for d in others if d[3] < j]
+            if _Gaps(g, still + ahead, walls, p).allowed(dx, dy, SQUEEZE):
+                track.waited += 1
+                track.following = False
+                for other in sorted({d[3] for d in others if d[3] > j}):
+                    theirs = [d for d in others if d[3] == other]
+                    if not _Gaps(g, theirs, False, p).allowed(dx, dy, SQUEEZE):
+                        self._make_way.setdefault(other, (g[1], g[2], ux, uy))
+                return 0.0, 0.0
         if track.following and (
-            not gaps.anything_near() or (direct and dist <= track.hit - stride)
+            not gaps.anything_near()
+            or (direct and dist <= track.hit - stride)
+            or (track.transient and not _Gaps(g, others, False, p).anything_near())
         ):
             track.following = False
         if not track.following:
             if direct:
                 track.heading, track.waited = goal_heading, 0
-                return ux * step / dt, uy * step / dt
-            if track.waited < GIVE_WAY and others:
-                # Blocked only by groups of higher ids? Wait for them to go round.
-                j = g[0]
-                ahead = [d for d in others if d[3] < j]
-                if _Gaps(g, still + ahead, walls, p).allowed(ux * step, uy * step):
-                    track.waited += 1
-                    return 0.0, 0.0
+                return dx / dt, dy / dt
             # Blocked: follow the boundary on the side that turns least from the goal's heading.
             left = _first_allowed(gaps, goal_heading, 1, stride)
             right = _first_allowed(gaps, goal_heading, -1, stride)
@@ -193,6 +233,9 @@ class GroupSteering:
                 return 0.0, 0.0
             side = 1 if right is None or (left is not None and left <= right) else -1
             track.following, track.hit, track.side, track.detour = True, dist, side, DETOUR
+            # Blocked by carried groups alone (the straight stride clears the still obstacles
+            # and walls): they move on, and the hit distance means nothing once they have.
+            track.transient = _Gaps(g, still, walls, p).allowed(dx, dy, SQUEEZE)
             start = goal_heading
         else:
             if dist > track.hit + track.detour:
@@ -207,6 +250,33 @@ class GroupSteering:
         a = start + track.side * k * TURN
         track.heading = math.remainder(a, 2 * math.pi)
         return math.cos(a) * stride / dt, math.sin(a) * stride / dt
+
+    def _step_aside(
+        self,
+        gaps: _Gaps,
+        way: tuple[float, float, float, float],
+        track: _Track,
+        stride: float,
+    ) -> tuple[float, float]:
+        """A stride out of the straight way of a group of lower id that waits for this one:
+        square to that way, on the side of it this group is on, turning from there the least
+        that is allowed; none allowed, it stands. Its boundary memory is dropped: once out of
+        the way it decides afresh."""
+        track.following = False
+        cx, cy, ux, uy = way
+        x, y = gaps.centre
+        left = -(x - cx) * uy + (y - cy) * ux >= 0.0
+        start = math.atan2(ux, -uy) if left else math.atan2(-ux, uy)
+        best: tuple[int, float] | None = None
+        for side in (1, -1):
+            k = _first_allowed(gaps, start, side, stride)
+            if k is not None and (best is None or k < best[0]):
+                best = (k, start + side * k * TURN)
+        if best is None or best[0] * TURN >= math.pi / 2:
+            return 0.0, 0.0  # every way out of its way turns back into it
+        a = best[1]
+        track.heading = math.remainder(a, 2 * math.pi)
+        return math.cos(a) * stride / self.params.dt, math.sin(a) * stride / self.params.dt
 
 
 def _first_allowed(gaps: _Gaps, start: float, side: int, stride: float) -> int | None:
@@ -250,6 +320,7 @@ class _Gaps:
                 if gap < watch:
                     sides.append((axis, sign, gap))
         self._pairs, self._walls = pairs, sides
+        self.centre = (x, y)
 
     def anything_near(self) -> bool:
         near = 2 * CLEARANCE
@@ -257,14 +328,14 @@ class _Gaps:
             gap < near for *_, gap in self._walls
         )
 
-    def allowed(self, dx: float, dy: float) -> bool:
+    def allowed(self, dx: float, dy: float, clearance: float = CLEARANCE) -> bool:
         for rx, ry, touch, gap in self._pairs:
             new = math.hypot(rx + dx, ry + dy) - touch
-            if new < CLEARANCE and new < gap:
+            if new < clearance and new < gap:
                 return False
         for axis, sign, gap in self._walls:
             new = gap + sign * (dy if axis else dx)
-            if new < CLEARANCE and new < gap:
+            if new < clearance and new < gap:
                 return False
         return True
 

@@ -312,3 +312,23 @@ def test_an_object_that_stops_being_carried_stays_exactly_where_it_stopped(stop:
         assert _body_position(w, 0) == here
         assert tuple(w.object_positions[0].tolist()) == here
     _clean(check)
+
+
+def test_a_group_goes_straight_through_a_gap_narrower_than_two_clearances() -> None:
+    """Stress grid, N = 7, n_max = 7, seed 92: a group of four bound for the top right corner,
+    whose only way there was a corridor between a resting object and the right wall 9 cm wider
+    than the group, followed the boundary of the corner's objects and walls, back and forth
+    with the detour doubling, for 7,885 ticks: every stride into the corridor left a gap under
+    CLEARANCE. The straight stride now needs only SQUEEZE. Here: the same corridor, the rest of
+    the way closed by a row of resting objects with gaps narrower than the group."""
+    w_area = P.area_width
+    ring = _ring(4)
+    x = w_area - ring - P.robot_radius - 0.05  # the right holder 5 cm off the right wall
+    left = x - ring - P.robot_radius  # the left holder's far side
+    r = P.object_radius(3)
+    row = [ObjectSpec((left - 0.04 - r - 2.5 * k, 12.0), (1.0, 1.0), 3) for k in range(7)]
+    w, check = _scene((x, 8.0), (x, 16.0), 4, [0.0, 90.0, 180.0, 270.0], row)
+    t = _carry(w, check, 1500)
+    assert t > 0, "the group never got through the corridor"
+    assert t < 1.1 * (8.0 - P.delivery_tolerance) / (P.carry_speed * P.dt), t  # straight
+    _clean(check)

@@ -6,9 +6,11 @@ only once it outlasts the messages in flight (ost_env.oracle).
 
 from __future__ import annotations
 
+import pytest
 from scenes import twin_deadlock
 
 from ost_env import ost_v0
+from ost_env.invariants import watch
 from ost_env.stalls import stall_threshold
 
 
@@ -85,3 +87,35 @@ def test_two_groups_no_longer_circle_each_other():
     env = ost_v0.parallel_env(n_robots=3, n_objects=12, n_max=3, area_width=10.0, area_height=10.0)
     record = run(env, 10)
     assert record["completed"] and record["stalls"] == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("n", "seed"),
+    [
+        # A group of four, blocked by a passing group near its destination, followed that
+        # group's boundary to two resting objects and circled them (7,746 ticks, 5 of 8
+        # delivered at truncation); tests/ost_env/test_steering.py replays it.
+        (5, 111),
+        # A one-robot group whose destination lay under a group of four by the left wall, the
+        # two following each other's boundaries (completed in 4,201 ticks after a stall of
+        # 1,146); test_steering.py replays it.
+        (5, 15),
+        # A group of four whose only way to its corner was a corridor 9 cm wider than itself
+        # (7,885 ticks, 5 of 8 delivered); test_rigid_carrying.py builds the corridor.
+        (7, 92),
+    ],
+)
+def test_the_stress_grid_stalls_complete_without_a_stall(n: int, seed: int) -> None:
+    """The three stalls of the 1,000-episode stress grid at commit beee7db (N = n, M = 8,
+    n_max = n, hcp, all actions 0), each tick checked against the world's invariants."""
+    env = ost_v0.parallel_env(n_robots=n, n_max=n)
+    env.reset(seed=seed)
+    check = watch(env.world)
+    while env.agents:
+        env.step({a: 0 for a in env.agents})
+    record = env.episode_record()
+    assert record["completed"] and record["delivered"] == 8
+    assert record["stalls"] == record["stalled_ticks"] == 0
+    assert record["deadlocks_unresolved"] == 0
+    assert check.violations() == []
