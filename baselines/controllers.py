@@ -30,7 +30,6 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ost_env.modules.behaviour import COMMITTED
 from ost_env.world.physics import AT_ORIGIN
 
 SHIPPED_SCRIPTS = ("hcp", "hcp-no-deadlock-handling", "hcp-literal")
@@ -160,11 +159,7 @@ def _greedy_search(env: Any, observations: Mapping[str, Any]) -> dict[str, Any]:
     world = env.world
     status = world.object_status
     positions = world.object_positions
-    claimed = {  # privileged: every robot's commitment, read centrally
-        a.memory.job.object_id
-        for a in env.robots
-        if a.memory.job is not None and env._behaviour[a.state] in COMMITTED
-    }
+    claimed = env.claimed()  # privileged: every robot's commitment, read centrally
     start = env.decisions.actions.search_start
     out: dict[str, Any] = {a: 0 for a in env.agents}
     for agent, point in env.pending().items():

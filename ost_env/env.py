@@ -437,7 +437,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
                 self.motion.state_changed()
 
     def _sense(self, robot: int, agent: Agent) -> Generator[Batch, dict[int, object], None]:
-        obj = self.search.sensed(self.world, robot, self._seen, self._claimed)
+        obj = self.search.sensed(self.world, robot, self._seen, self.claimed)
         if obj < 0:
             return
         n = int(self.world.object_n[obj])
@@ -446,8 +446,9 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         event = LARGE if n > 1 else SMALL
         yield from self._decide(self.manager.engine.raise_steps(agent, event, job))
 
-    def _claimed(self) -> set[int]:
-        """Objects some robot is committed to now."""
+    def claimed(self) -> set[int]:
+        """Objects some robot is committed to now (its state's behaviour goes to or carries its
+        job's object): privileged, every robot's commitment read centrally."""
         behaviour = self._behaviour
         return {
             a.memory.job.object_id
