@@ -45,10 +45,11 @@ def cornered(
 ) -> list[tuple[float, float, int]]:
     """The backed robots among ``free`` (centres of free robots of ``radius``): x, y, and
     :data:`ANY` or the id of the one carried group that backs it. ``still`` are sorted with
-    their x in ``still_xs``, ``moving`` are the carried groups' members (object id last), all
-    of radius at most ``biggest``; the area is ``width`` x ``height``."""
+    their x in ``still_xs``, ``moving`` (sorted) are the carried groups' members (object id
+    last), all of radius at most ``biggest``; the area is ``width`` x ``height``."""
     hypot = math.hypot
     reach = radius + biggest + TOUCH
+    moving_xs = [d[0] for d in moving]
     backer: list[int | None] = []
     for x, y in free:
         b: int | None = None
@@ -61,7 +62,8 @@ def cornered(
                     b = ANY
                     break
         if b is None:
-            for cx, cy, cr, j in moving:
+            lo, hi = bisect_left(moving_xs, x - reach), bisect_right(moving_xs, x + reach)
+            for cx, cy, cr, j in moving[lo:hi]:
                 if hypot(cx - x, cy - y) - radius - cr < TOUCH:
                     if b is None:
                         b = j
@@ -69,16 +71,16 @@ def cornered(
                         b = ANY
                         break
         backer.append(b)
-    # Chains: a robot touching one backed by anything fixed is backed so too.
+    # Chains: a robot touching one backed by anything fixed is backed so too (a search outwards
+    # from those, over the robots sorted by x).
     touch2 = 2 * radius + TOUCH
-    changed = True
-    while changed:
-        changed = False
-        for i, (x, y) in enumerate(free):
-            if backer[i] == ANY:
-                continue
-            for k, (u, v) in enumerate(free):
-                if backer[k] == ANY and k != i and hypot(u - x, v - y) < touch2:
-                    backer[i], changed = ANY, True
-                    break
+    order = sorted(range(len(free)), key=lambda i: free[i])
+    xs = [free[i][0] for i in order]
+    todo = [i for i in order if backer[i] == ANY]
+    while todo:
+        x, y = free[todo.pop()]
+        for k in order[bisect_left(xs, x - touch2) : bisect_right(xs, x + touch2)]:
+            if backer[k] != ANY and hypot(free[k][0] - x, free[k][1] - y) < touch2:
+                backer[k] = ANY
+                todo.append(k)
     return [(x, y, b) for (x, y), b in zip(free, backer, strict=True) if b is not None]

@@ -3,7 +3,11 @@ on analytic cases: distances chosen on either side of the touching gap."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+
+import numpy as np
+import pytest
 
 from ost_env.world.cornered import ANY, TOUCH, cornered
 from ost_env.world.steering import Disc
@@ -61,3 +65,44 @@ def test_a_chain_of_touching_robots_against_a_wall_is_backed_throughout() -> Non
     # A gap in the chain: the robots beyond it are free to be pushed.
     broken = chain[:2] + [(x + 0.5, y) for x, y in chain[2:]]
     assert [(x, b) for x, _, b in _backed(broken)] == [(chain[0][0], ANY), (chain[1][0], ANY)]
+
+
+def _brute_force(
+    free: Sequence[tuple[float, float]], still: Sequence[Disc], moving: Sequence[Disc]
+) -> list[tuple[float, float, int]]:
+    """Every pair tried, and the chain rule applied until nothing changes."""
+    backer: list[int | None] = []
+    for x, y in free:
+        near_fixed = min(x, y, W - x, H - y) - R < TOUCH or any(
+            math.hypot(cx - x, cy - y) - R - cr < TOUCH for cx, cy, cr, _ in still
+        )
+        groups = {j for cx, cy, cr, j in moving if math.hypot(cx - x, cy - y) - R - cr < TOUCH}
+        if near_fixed or len(groups) > 1:
+            backer.append(ANY)
+        else:
+            backer.append(groups.pop() if groups else None)
+    changed = True
+    while changed:
+        changed = False
+        for i, (x, y) in enumerate(free):
+            if backer[i] != ANY and any(
+                backer[k] == ANY and k != i and math.hypot(u - x, v - y) < 2 * R + TOUCH
+                for k, (u, v) in enumerate(free)
+            ):
+                backer[i], changed = ANY, True
+    return [(x, y, b) for (x, y), b in zip(free, backer, strict=True) if b is not None]
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_random_crowds_match_a_brute_force_reference(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    # A crowded 5 m x 5 m corner, so that touches and chains are common.
+    free = [tuple(p) for p in rng.uniform(0.0, 5.0, (25, 2)).tolist()]
+    still: list[Disc] = [(*rng.uniform(0.0, 5.0, 2).tolist(), 0.6, k) for k in range(3)]
+    moving: list[Disc] = sorted(
+        (*rng.uniform(0.0, 5.0, 2).tolist(), float(rng.choice([R, 0.5])), int(rng.integers(2)))
+        for _ in range(6)
+    )
+    got = _backed(free, still, moving)
+    assert got == _brute_force(free, still, moving)
+    assert any(b == ANY for *_, b in got) and len(got) < len(free)
