@@ -22,15 +22,15 @@ from ost_env.gif import record_episode
 from protocols.errors import ScriptError
 from protocols.graph import graph_of
 from protocols.loader import load
+from protocols.protocol_set import Script
 from protocols.render import dot, mermaid, table
 
 
-def write_rule_diagram(script: str, out: Path) -> list[Path]:
-    """The rule table + Mermaid diagram (Markdown) and the DOT diagram of a script."""
-    protocol = load(script).default
-    graph = graph_of(protocol)
+def write_rule_diagram(script: Script, name: str, out: Path) -> list[Path]:
+    """The rule table + Mermaid diagram (Markdown) and the DOT diagram of a loaded script,
+    named ``name`` (its shipped name or file stem)."""
+    graph = graph_of(script.default)
     markdown = f"{table(graph)}\n```mermaid\n{mermaid(graph)}```\n"
-    name = Path(script).stem
     return [
         write_text(out / f"{name}-rules.md", markdown),
         write_text(out / f"{name}.dot", dot(graph)),
@@ -52,11 +52,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.every < 1:
         parser.error(f"argument --every: must be an int >= 1, got {args.every}")
     try:
-        load(args.script)
+        script = load(args.script)
     except ScriptError as exc:
         parser.error(f"argument --script: {exc}")
     out: Path = args.out
-    written = write_rule_diagram(args.script, out)
+    written = write_rule_diagram(script, Path(args.script).stem, out)
     if args.no_gif:
         env = ost_v0.parallel_env(script=args.script)
         env.reset(seed=args.seed)

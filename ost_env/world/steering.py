@@ -207,12 +207,12 @@ class GroupSteering:
             track.following, track.heading = False, goal_heading
             return ux * step / dt, uy * step / dt
         gaps = _Gaps(g, near, walls, p)
-        dx, dy = ux * step, uy * step
-        direct = gaps.allowed(dx, dy, SQUEEZE)
         j = g[0]
         way = self._make_way.get(j)
         if way is not None:
             return self._step_aside(gaps, way, track, stride)
+        dx, dy = ux * step, uy * step
+        direct = gaps.allowed(dx, dy, SQUEEZE)
         if not direct and track.waited < GIVE_WAY and others:
             # Blocked only by groups of higher ids? Wait for them, and they step aside. A
             # boundary this group was following is dropped: the straight way is clear of
