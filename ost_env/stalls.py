@@ -72,9 +72,6 @@ def object_progress(config: OSTConfig) -> float:
     return OBJECT_FRACTION * config.carry_speed * config.dt * OBJECT_WINDOW
 
 
-_SCALAR_ROBOTS = 32
-
-
 def stall_threshold(config: OSTConfig) -> int:
     """K for ``config``: one tick more than the wait timeout, the blocked timeout and a message
     round trip together, and at least :data:`MIN_STALL_TICKS`; 864 ticks (86.4 s) at the
@@ -120,15 +117,10 @@ class StallDetector:
         self.robot_eps = float(robot_eps)
         self.object_eps = float(object_eps)
         self.n_robots = n_robots
-        self._goal = np.zeros((n_robots, 2), dtype=np.float64)
-        self._had_goal = np.zeros(n_robots, dtype=bool)
-        self._best = np.full(n_robots, np.inf, dtype=np.float64)
         self._destinations = destinations.copy()
         self._last = positions.copy()  # the object positions of the last tick
         gap = positions - destinations
         self._object_best = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])
-        # Up to _SCALAR_ROBOTS robots the goals and best distances live in Python lists.
-        self._scalar = n_robots <= _SCALAR_ROBOTS
         self._goal_list: list[list[float] | None] = [None] * n_robots
         self._best_list = [math.inf] * n_robots
         self.run = 0  # ticks since the last progress
@@ -150,10 +142,7 @@ class StallDetector:
         object_positions: NDArray[np.float64],
     ) -> bool:
         """Account one tick; returns whether it made progress."""
-        if self._scalar:
-            progress = self._robots_scalar(robot_positions, goals, active)
-        else:
-            progress = self._robots_array(robot_positions, goals, active)
+        progress = self._robots(robot_positions, goals, active)
         # Resting and delivered objects never change a bit: on a tick where no object moved,
         # none can have got closer, and the distances are not computed.
         if not np.array_equal(object_positions, self._last):
@@ -167,13 +156,13 @@ class StallDetector:
         self._account(progress)
         return progress
 
-    def _robots_scalar(
+    def _robots(
         self,
         robot_positions: NDArray[np.float64],
         goals: NDArray[np.float64],
         active: NDArray[np.bool_],
     ) -> bool:
-        """Python floats: a handful of robots cost less than numpy's per-call overhead."""
+        """Whether some active robot got closer to its goal; a new goal starts a new best."""
         best, goal_of, eps = self._best_list, self._goal_list, self.robot_eps
         progress = False
         for robot, (on, (x, y), g) in enumerate(
@@ -190,23 +179,6 @@ class StallDetector:
                 best[robot] = dist
                 progress = True
         return progress
-
-    def _robots_array(
-        self,
-        robot_positions: NDArray[np.float64],
-        goals: NDArray[np.float64],
-        active: NDArray[np.bool_],
-    ) -> bool:
-        """The same rule as :meth:`_robots_scalar`, on arrays, for many robots."""
-        gap = robot_positions - goals
-        dist = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])
-        same = active & self._had_goal & (goals == self._goal).all(axis=1)
-        closer = same & (dist < self._best - self.robot_eps)
-        renew = ~same | closer  # a new goal (or none) starts a new best; a gain moves it
-        self._best[renew] = dist[renew]
-        self._goal[:] = goals
-        self._had_goal[:] = active
-        return bool(closer.any())
 
     def _account(self, progress: bool) -> None:
         self.progressed = progress

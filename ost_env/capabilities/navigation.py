@@ -14,37 +14,30 @@ Each active robot sums three vectors:
 An obstacle never repels a robot from a place closer to it than the robot's own goal is: the
 range of each repulsion is capped by the goal's gap to that obstacle. Without that cap a goal
 within ``avoid_range`` of a wall, an object or a waiting robot is an unreachable equilibrium.
-The sum is clipped to top speed; inactive robots get zero. The numpy paths here are vectorised,
-and their neighbour search uses :mod:`ost_env.capabilities.sensing`, O(N) for large teams; small
-teams take the pure-Python path of :mod:`ost_env.capabilities.navigation_python`.
+The sum is clipped to top speed; inactive robots get zero.
+
+One compiled kernel (:mod:`ost_env.capabilities.jit`) computes it for any team size: the disc
+obstacles are sorted by x once per call and each robot visits only the strip of them within
+reach along x (two binary searches), so a tick costs O((N + M) log(N + M)) plus the pairs in
+reach, never all pairs.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ost_env.capabilities.navigation_python import navigate_python
-from ost_env.capabilities.sensing import DENSE_MAX_PAIRS, SpatialHash
+from ost_env.capabilities.jit import kernel
 from ost_env.world.params import PhysicsParams
 
-__all__ = ["PYTHON_MAX_PAIRS", "SWIRL", "NavMethod", "approach_point", "navigate"]
-
-NavMethod = Literal["auto", "dense", "hash", "python"]
-
-PYTHON_MAX_PAIRS = 8192
-"""``auto`` uses the pure-Python path while N * (N + M) is at most this.
-
-Measured with M = 2N at the default density: python beats both numpy paths up to N ~ 50 (336 vs
-422 us at N = 48) and ties the hash path at N = 64; its cost grows with N times the x-strip, so
-beyond that the hash path wins. Above this bound ``auto`` falls back to the dense/hash rule.
-"""
+__all__ = ["SWIRL", "approach_point", "navigate"]
 
 SWIRL = 0.5
 """Default tangential share of the robot/object repulsion."""
+
+_NO_OBJECTS = np.zeros((0, 2), dtype=np.float64)
 
 
 def navigate(
@@ -58,59 +51,50 @@ def navigate(
     object_mask: NDArray[np.bool_] | None = None,
     goal_objects: NDArray[np.intp] | None = None,
     swirl: float = SWIRL,
-    method: NavMethod = "auto",
 ) -> NDArray[np.float64]:
     """Desired velocities (N, 2) that take each active robot to its goal around obstacles.
 
     ``object_mask`` marks the objects that are obstacles (e.g. not delivered); ``goal_objects[i]``
     is the object robot i is approaching (never repelled by it) or -1. All robots repel active
-    ones, whether active themselves or not. The dense, hash and python paths agree to rounding
-    (~1e-15); ``auto`` picks by size (N and M) only, so a given scene always takes the same path.
+    ones, whether active themselves or not. Coincident centres push nothing (the solver
+    separates them).
     """
-    pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
-    goal = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
-    act = np.asarray(active, dtype=bool).reshape(-1)
+    pos = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 2)
+    goal = np.ascontiguousarray(goals, dtype=np.float64).reshape(-1, 2)
+    act = np.ascontiguousarray(active, dtype=np.bool_).reshape(-1)
     n = len(pos)
     if goal.shape != pos.shape or act.shape != (n,):
         raise ValueError(
             f"positions {pos.shape}, goals {goal.shape} and active {act.shape} must agree"
         )
-    m = 0 if object_positions is None else len(object_positions)
-    path = _pick(method, n, n + m)
-    p = params
-    if path == "python":
-        own = _own(goal_objects, n)
-        return navigate_python(
-            pos, goal, act, p, object_positions, object_radii, object_mask, own, swirl
-        )
-    if not act.any():
-        return np.zeros((n, 2), dtype=np.float64)
-
-    to_goal = goal - pos
-    dist = np.hypot(to_goal[:, 0], to_goal[:, 1])
-    slow = 3.0 * p.step_length
-    # speed * min(1, dist / slow) along the unit vector to the goal; zero on the goal.
-    gain = np.zeros(n)
-    np.divide(np.minimum(dist, slow), dist, out=gain, where=dist > 0)
-    out = to_goal * (gain * (p.speed / slow))[:, None]
-
-    centres, radii, skip = _discs(pos, p, object_positions, object_radii, object_mask)
-    own = _own(goal_objects, n)
-    if path == "dense":
-        push = _disc_push_dense(pos, goal, centres, radii, skip, own, p)
+    if object_positions is None:
+        obj, rad, keep = _NO_OBJECTS, np.zeros(0), np.zeros(0, dtype=np.bool_)
     else:
-        push = _disc_push_hash(pos, goal, centres, radii, skip, own, p)
-    if swirl:
-        out[:, 0] -= swirl * push[:, 1]
-        out[:, 1] += swirl * push[:, 0]
-    out += push
-    out += _wall_repulsion(pos, goal, p)
-
-    spd = np.hypot(out[:, 0], out[:, 1])
-    fast = spd > p.speed
-    if fast.any():
-        out[fast] *= (p.speed / spd[fast])[:, None]
-    out[~act] = 0.0
+        if object_radii is None:
+            raise ValueError("object_radii is required with object_positions")
+        obj = np.ascontiguousarray(object_positions, dtype=np.float64).reshape(-1, 2)
+        rad = np.ascontiguousarray(object_radii, dtype=np.float64).reshape(-1)
+        if rad.shape != (len(obj),):
+            raise ValueError(f"object_radii has {rad.shape} entries for {len(obj)} objects")
+        if object_mask is None:
+            keep = np.ones(len(obj), dtype=np.bool_)
+        else:
+            keep = np.ascontiguousarray(object_mask, dtype=np.bool_).reshape(-1)
+            if keep.shape != (len(obj),):
+                raise ValueError(f"object_mask must have shape ({len(obj)},), got {keep.shape}")
+    if goal_objects is None:
+        own = np.full(n, -1, dtype=np.int64)
+    else:
+        own = np.ascontiguousarray(goal_objects, dtype=np.int64).reshape(-1)
+        if own.shape != (n,):
+            raise ValueError(f"goal_objects must have shape ({n},), got {own.shape}")
+    p = params
+    consts = np.array(
+        (p.robot_radius, p.avoid_range, p.speed, 3.0 * p.step_length, p.avoid_gain,
+         float(swirl), p.area_width, p.area_height)
+    )  # fmt: skip
+    out = np.zeros((n, 2), dtype=np.float64)
+    _schema(pos, goal, act, obj, rad, keep, own, consts, out)
     return out
 
 
@@ -143,166 +127,129 @@ def approach_point(
     return ox + ring * math.cos(angle), oy + ring * math.sin(angle)
 
 
-def _pick(method: NavMethod, n_queries: int, n_discs: int) -> NavMethod:
-    """The path that computes the push; ``auto`` depends on the sizes only (determinism)."""
-    if method in ("dense", "hash", "python"):
-        return method
-    if method != "auto":
-        raise ValueError(f"method must be 'auto', 'dense', 'hash' or 'python', got {method!r}")
-    pairs = n_queries * n_discs
-    if pairs <= PYTHON_MAX_PAIRS:
-        return "python"
-    return "dense" if pairs <= DENSE_MAX_PAIRS else "hash"
-
-
-def _own(goal_objects: NDArray[np.intp] | None, n: int) -> NDArray[np.intp] | None:
-    if goal_objects is None:
-        return None
-    own = np.asarray(goal_objects, dtype=np.intp).reshape(-1)
-    if own.shape != (n,):
-        raise ValueError(f"goal_objects must have shape ({n},), got {own.shape}")
-    return own
-
-
-def _discs(
-    pos: NDArray[np.float64],
-    p: PhysicsParams,
-    object_positions: NDArray[np.float64] | None,
-    object_radii: NDArray[np.float64] | None,
-    object_mask: NDArray[np.bool_] | None,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.intp]]:
-    """Every disc obstacle: the N robots first, then the M objects.
-
-    Returns centres (N + M, 2), radii and ``skip``, the object ids (offset by N) that are no
-    obstacle; robots and objects obey one repulsion formula.
-    """
-    n = len(pos)
-    if object_positions is None or not len(object_positions):
-        return pos, np.full(n, p.robot_radius), np.zeros(0, dtype=np.intp)
-    if object_radii is None:
-        raise ValueError("object_radii is required with object_positions")
-    obj = np.asarray(object_positions, dtype=np.float64).reshape(-1, 2)
-    rad = np.asarray(object_radii, dtype=np.float64).reshape(-1)
-    centres = np.concatenate((pos, obj))
-    radii = np.concatenate((np.full(n, p.robot_radius), rad))
-    skip = np.zeros(0, dtype=np.intp)
-    if object_mask is not None:
-        skip = n + np.flatnonzero(~np.asarray(object_mask, dtype=bool))
-    return centres, radii, skip
-
-
-def _falloff_terms(
-    dx: NDArray[np.float64],
-    dy: NDArray[np.float64],
-    gap: NDArray[np.float64],
-    reach: NDArray[np.float64],
-    dist: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """Per-pair weight w with push = w * (dx, dy): (1 - gap / reach) / dist inside reach, else 0.
-
-    Coincident centres (dist 0) push nothing: the solver separates them.
-    """
-    on = np.maximum(gap, 0.0) < reach  # also false wherever reach <= 0
-    w = np.zeros_like(gap)
-    np.divide(gap, reach, out=w, where=on)
-    np.subtract(1.0, w, out=w, where=on)
-    np.divide(w, dist, out=w, where=on & (dist > 0))
-    w[on & (dist <= 0)] = 0.0
-    return w
-
-
-def _gaps(
-    dx: NDArray[np.float64],
-    dy: NDArray[np.float64],
-    gdx: NDArray[np.float64],
-    gdy: NDArray[np.float64],
-    touch: NDArray[np.float64],
-    p: PhysicsParams,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Per robot-disc pair: centre distance, surface gap, and the repulsion's reach (the goal's
-    gap to the disc, capped at avoid_range), from the robot's and its goal's offsets."""
-    dist = np.hypot(dx, dy)
-    gap = dist - touch
-    reach = np.hypot(gdx, gdy)
-    reach -= touch
-    np.minimum(reach, p.avoid_range, out=reach)
-    return dist, gap, reach
-
-
-def _disc_push_dense(
+@kernel
+def _schema(
     pos: NDArray[np.float64],
     goal: NDArray[np.float64],
-    centres: NDArray[np.float64],
-    radii: NDArray[np.float64],
-    skip: NDArray[np.intp],
-    own: NDArray[np.intp] | None,
-    p: PhysicsParams,
-) -> NDArray[np.float64]:
-    n = len(pos)
-    dx = pos[:, 0, None] - centres[None, :, 0]
-    dy = pos[:, 1, None] - centres[None, :, 1]
-    gdx = goal[:, 0, None] - centres[None, :, 0]
-    gdy = goal[:, 1, None] - centres[None, :, 1]
-    dist, gap, reach = _gaps(dx, dy, gdx, gdy, radii + p.robot_radius, p)
-    # A zero reach switches a pair off: a robot and itself, non-obstacles, its own goal object.
-    np.fill_diagonal(reach[:, :n], 0.0)
-    if len(skip):
-        reach[:, skip] = 0.0
-    if own is not None:
-        rows = np.flatnonzero(own >= 0)
-        reach[rows, n + own[rows]] = 0.0
-    w = _falloff_terms(dx, dy, gap, reach, dist)
-    scale = p.avoid_gain * p.speed
-    return np.stack(((w * dx).sum(axis=1), (w * dy).sum(axis=1)), axis=1) * scale
+    act: NDArray[np.bool_],
+    obj: NDArray[np.float64],
+    rad: NDArray[np.float64],
+    keep: NDArray[np.bool_],
+    own: NDArray[np.int64],
+    consts: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> None:
+    """The schema for every robot, written into ``out`` (zeros on entry). ``consts``: robot
+    radius, avoid range, top speed, slow-down distance, avoid gain, swirl, area width, height
+    (one array: numba's dispatch costs per argument)."""
+    r, cap, speed, slow, gain_avoid, swirl, width, height = (
+        consts[0], consts[1], consts[2], consts[3], consts[4], consts[5], consts[6], consts[7]
+    )  # fmt: skip
+    n = pos.shape[0]
+    m = obj.shape[0]
+    # Discs: robots 0..n-1 (touch distance 2r), then the kept objects as n + k (touch r_k + r).
+    size = n
+    for k in range(m):
+        if keep[k]:
+            size += 1
+    dx_ = np.empty(size)
+    dy_ = np.empty(size)
+    touch_ = np.empty(size)
+    id_ = np.empty(size, dtype=np.int64)
+    biggest = r
+    for i in range(n):
+        dx_[i] = pos[i, 0]
+        dy_[i] = pos[i, 1]
+        touch_[i] = r + r
+        id_[i] = i
+    c = n
+    for k in range(m):
+        if keep[k]:
+            dx_[c] = obj[k, 0]
+            dy_[c] = obj[k, 1]
+            touch_[c] = rad[k] + r
+            id_[c] = n + k
+            if rad[k] > biggest:
+                biggest = rad[k]
+            c += 1
+    order = np.argsort(dx_, kind="mergesort")
+    xs = dx_[order]
+    ys = dy_[order]
+    touch = touch_[order]
+    ids = id_[order]
+    # A pair pushes only below centre distance avoid_range + touch, at most this.
+    lim = cap + r + biggest
+    to_speed = speed / slow
+    scale = gain_avoid * speed
+    far_x = width - r
+    far_y = height - r
+    for i in range(n):
+        if not act[i]:
+            continue
+        x = pos[i, 0]
+        y = pos[i, 1]
+        gx = goal[i, 0]
+        gy = goal[i, 1]
+        tx = gx - x
+        ty = gy - y
+        dist = math.hypot(tx, ty)
+        gain = 0.0
+        if dist > 0.0:
+            gain = (dist if dist < slow else slow) / dist * to_speed
+        vx = tx * gain
+        vy = ty * gain
+        mine = n + own[i] if own[i] >= 0 else i
+        px = 0.0
+        py = 0.0
+        lo = np.searchsorted(xs, x - lim, side="left")
+        hi = np.searchsorted(xs, x + lim, side="right")
+        for s in range(lo, hi):
+            j = ids[s]
+            if j in (i, mine):
+                continue
+            ox = xs[s]
+            oy = ys[s]
+            ddx = x - ox
+            ddy = y - oy
+            d = math.hypot(ddx, ddy)
+            gap = d - touch[s]
+            if gap >= cap or d <= 0.0:
+                continue
+            reach = math.hypot(gx - ox, gy - oy) - touch[s]
+            if reach > cap:
+                reach = cap
+            # max(gap, 0) < reach: the repulsion's reach is the goal's own gap, capped.
+            if reach > 0.0 and gap < reach:
+                w = (1.0 - gap / reach) / d
+                px += w * ddx
+                py += w * ddy
+        px *= scale
+        py *= scale
+        vx -= swirl * py
+        vy += swirl * px
+        vx += px
+        vy += py
+        vx += _walls(x, gx, r, far_x, cap, scale)
+        vy += _walls(y, gy, r, far_y, cap, scale)
+        spd = math.hypot(vx, vy)
+        if spd > speed:
+            f = speed / spd
+            vx *= f
+            vy *= f
+        out[i, 0] = vx
+        out[i, 1] = vy
 
 
-def _disc_push_hash(
-    pos: NDArray[np.float64],
-    goal: NDArray[np.float64],
-    centres: NDArray[np.float64],
-    radii: NDArray[np.float64],
-    skip: NDArray[np.intp],
-    own: NDArray[np.intp] | None,
-    p: PhysicsParams,
-) -> NDArray[np.float64]:
-    n = len(pos)
-    grid = SpatialHash(p.avoid_range + p.robot_radius + float(radii.max()))
-    grid.build(centres)
-    i, k = grid.candidates(pos)
-    keep = i != k
-    if len(skip):
-        keep &= ~np.isin(k, skip)
-    if own is not None:
-        # -1 (no goal object) must map to no disc, not to disc n - 1, the last robot.
-        own_disc = np.where(own >= 0, n + own, -1)
-        keep &= k != own_disc[i]
-    i, k = i[keep], k[keep]
-    dx = pos[i, 0] - centres[k, 0]
-    dy = pos[i, 1] - centres[k, 1]
-    gdx = goal[i, 0] - centres[k, 0]
-    gdy = goal[i, 1] - centres[k, 1]
-    dist, gap, reach = _gaps(dx, dy, gdx, gdy, radii[k] + p.robot_radius, p)
-    w = _falloff_terms(dx, dy, gap, reach, dist)
-    scale = p.avoid_gain * p.speed
-    push = np.empty((n, 2), dtype=np.float64)
-    push[:, 0] = np.bincount(i, weights=w * dx, minlength=n)
-    push[:, 1] = np.bincount(i, weights=w * dy, minlength=n)
-    return push * scale
+@kernel
+def _walls(c: float, goal: float, r: float, far: float, cap: float, scale: float) -> float:
+    """Push along one axis from its two walls: the low one (gap c - r) minus the high one
+    (gap far - c), each only if the goal's own gap to that wall is positive."""
+    return _wall(c - r, goal - r, cap, scale) - _wall(far - c, far - goal, cap, scale)
 
 
-def _wall_repulsion(
-    pos: NDArray[np.float64], goal: NDArray[np.float64], p: PhysicsParams
-) -> NDArray[np.float64]:
-    r = p.robot_radius
-    # Gaps to the left, bottom, right and top walls, of the robot and of its goal.
-    far = np.array([-r, -r, p.area_width - r, p.area_height - r])
-    sign = np.array([1.0, 1.0, -1.0, -1.0])
-    gaps = np.concatenate((pos, pos), axis=1) * sign + far
-    reach = np.concatenate((goal, goal), axis=1) * sign + far
-    np.minimum(reach, p.avoid_range, out=reach)
-    on = np.maximum(gaps, 0.0) < reach
-    f = np.zeros_like(gaps)
-    np.divide(gaps, reach, out=f, where=on)
-    np.subtract(1.0, f, out=f, where=on)
-    f *= p.avoid_gain * p.speed
-    return f[:, :2] - f[:, 2:]
+@kernel
+def _wall(gap: float, goal_gap: float, cap: float, scale: float) -> float:
+    reach = goal_gap if goal_gap < cap else cap
+    if reach > 0.0 and gap < reach:
+        return (1.0 - gap / reach) * scale
+    return 0.0

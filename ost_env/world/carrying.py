@@ -62,9 +62,6 @@ speed, and bumping a holder it moves the holder less than 1/40 of the overlap; t
 yields to what cannot yield (resting objects, walls, a robot pinned against them)."""
 
 _NO_COLLISION = pymunk.ShapeFilter(categories=0, mask=0)
-# Up to this many holders their commands are written from Python floats; beyond it by numpy
-# fancy indexing, whose few calls cost ~20 us whatever the count.
-_SCALAR_HOLDERS = 24
 
 
 class Carrying:
@@ -123,14 +120,6 @@ class Carrying:
         self._moving_holders: list[tuple[int, int]] = []
         self._free: list[int] = []
         self._holder_rows: list[tuple[int, int]] = []
-        none = np.zeros(0, dtype=np.intp)
-        self._hx, self._hslot = none, none
-        # Rounding leaves the squared distance and hypot within ~1e-16 of exact, so outside a
-        # 1e-9 band around tol**2 the square decides as hypot would. Near float's range limits
-        # that no longer holds, and hypot decides every case.
-        tol = params.delivery_tolerance
-        band = (tol * tol * (1.0 - 1e-9), tol * tol * (1.0 + 1e-9))
-        self._tol2_band = band if 1e-100 < tol < 1e100 else (-1.0, math.inf)
 
     def attach(self, robot: int, obj: int) -> None:
         """Pin ``robot`` to ``obj`` at its grasp offset (already in the offset buffer)."""
@@ -212,8 +201,6 @@ class Carrying:
         live = [r for j, r in enumerate(radius) if status[j] != DELIVERED]
         self._biggest = max([*live, rr] if holding else [*live, 0.0])
         self._holder_rows = [(2 * i, slot.get(j, -1)) for i, j in holding]
-        self._hx = np.array([c for c, _ in self._holder_rows], dtype=np.intp)
-        self._hslot = np.array([s for _, s in self._holder_rows], dtype=np.intp)
         self._plan_ok = True
 
     def _set_moving(self, ids: list[int]) -> None:
@@ -256,40 +243,21 @@ class Carrying:
                     moving.append(j)
         # A holder moves with its group; the joint keeps it at its place. A holder of an object
         # that is not carried stands still (its joint pins it to the resting object).
-        if len(self._holder_rows) <= _SCALAR_HOLDERS:
-            rest = (0.0, 0.0)
-            for c, k in self._holder_rows:
-                cmd[c], cmd[c + 1] = vel[k] if k >= 0 else rest
-        else:
-            v = np.zeros((len(vel) + 1, 2), dtype=np.float64)  # last row: standing still
-            if vel:
-                v[:-1] = vel
-            hv = v[self._hslot]
-            cmd[self._hx] = hv[:, 0]
-            cmd[self._hx + 1] = hv[:, 1]
+        rest = (0.0, 0.0)
+        for c, k in self._holder_rows:
+            cmd[c], cmd[c + 1] = vel[k] if k >= 0 else rest
         self._set_moving(moving)
 
     def check_deliveries(self) -> None:
         """Deliver every moving object now within tolerance of its destination."""
-        ids = self.moving_ids
         pos, dst = self._obj_pos, self._obj_dst
         tol = self.params.delivery_tolerance
-        done: list[int]
-        if len(ids) <= _SCALAR_HOLDERS:
-            lo, hi = self._tol2_band
-            done = []
-            for j in ids:
-                dx, dy = dst.item(j, 0) - pos.item(j, 0), dst.item(j, 1) - pos.item(j, 1)
-                d2 = dx * dx + dy * dy
-                # Outside a thin band around the tolerance the squared distance decides as
-                # hypot would; inside it hypot itself decides, so the outcome is hypot's.
-                if d2 <= lo or (d2 < hi and float(np.hypot(dx, dy)) <= tol):
-                    done.append(j)
-        else:
-            fx = 2 * np.array(ids, dtype=np.intp)
-            pf, df = pos.reshape(-1), dst.reshape(-1)
-            dist = np.hypot(df.take(fx) - pf.take(fx), df.take(fx + 1) - pf.take(fx + 1))
-            done = [j for j, ok in zip(ids, (dist <= tol).tolist(), strict=True) if ok]
+        hypot = math.hypot
+        done = [
+            j
+            for j in self.moving_ids
+            if hypot(dst.item(j, 0) - pos.item(j, 0), dst.item(j, 1) - pos.item(j, 1)) <= tol
+        ]
         for j in done:
             self._status[j] = DELIVERED
             self._obj_shapes[j].filter = _NO_COLLISION

@@ -12,8 +12,8 @@ Velocities go in and states come out through ``pymunk.batch``, one C call each p
 per-body property access (~1.6 us each) would dominate the tick. Bodies are never removed from the
 space (a delivered object only loses its collisions), so pymunk's body order, which the batch API
 follows, stays the insertion order checked at construction (no body changes type either: that
-would move it between Chipmunk's body lists). With few robots the speed check and
-clipping run on Python floats: at small N numpy's per-call overhead, not arithmetic, is the cost.
+would move it between Chipmunk's body lists). The speed check is one numpy reduction; the few
+commands a rounding above top speed are scaled one by one.
 """
 
 from __future__ import annotations
@@ -52,9 +52,6 @@ _STATE_FIELDS = pmb.BodyFields.POSITION | pmb.BodyFields.VELOCITY
 # Spare floats past the state records: pymunk grows (reallocs) an array it appends to once fewer
 # than three free slots remain, and it must never realloc the numpy memory lent to it.
 _STATE_SPARE = 16
-# Up to this many robots the speed check and clipping run on Python floats.
-_SCALAR_ROBOTS = 32
-
 
 _INT = (int, np.integer)
 _A = TypeVar("_A", bound=np.ndarray[Any, Any])
@@ -369,17 +366,9 @@ class World:
             raise ValueError(f"desired_velocities must have shape {(self._n, 2)}, got {v.shape}")
         # hypot neither overflows nor warns, so NaN or inf anywhere leaves a non-finite speed.
         spd = np.hypot(v[:, 0], v[:, 1], out=self._spd)
-        if self._n <= _SCALAR_ROBOTS:
-            speeds = spd.tolist()
-            # Speeds are >= 0 or NaN, so a finite sum proves them all finite; only a sum that
-            # overflowed needs the one-by-one look. max() below would miss a NaN not in front.
-            if not math.isfinite(sum(speeds)) and not all(map(math.isfinite, speeds)):
-                raise ValueError("desired_velocities must be finite")
-            top = max(speeds)
-        else:
-            top = float(spd.max())
-            if not math.isfinite(top):
-                raise ValueError("desired_velocities must be finite")
+        top = float(spd.max())  # NaN if any speed is NaN: max propagates it
+        if not math.isfinite(top):
+            raise ValueError("desired_velocities must be finite")
         rob_cmd = self._cmd_rows[: self._n]
         rob_cmd[:] = v
         if top > p.speed:
@@ -400,15 +389,10 @@ class World:
 
     def _clip(self, spd: NDArray[np.float64]) -> None:
         speed, cmd = self.params.speed, self._cmd
-        fast = np.flatnonzero(spd > speed)
-        if len(fast) <= _SCALAR_ROBOTS:
-            # Navigation leaves a few speeds a rounding above the top: scale those one by one.
-            for i in fast.tolist():
-                f = speed / spd.item(i)
-                cmd[2 * i], cmd[2 * i + 1] = cmd.item(2 * i) * f, cmd.item(2 * i + 1) * f
-        else:
-            rob_cmd = self._cmd_rows[: self._n]
-            rob_cmd[fast] *= (speed / spd[fast])[:, None]
+        # Navigation leaves a few speeds a rounding above the top: scale those one by one.
+        for i in np.flatnonzero(spd > speed).tolist():
+            f = speed / spd.item(i)
+            cmd[2 * i], cmd[2 * i + 1] = cmd.item(2 * i) * f, cmd.item(2 * i + 1) * f
 
     def _read_state(self) -> None:
         self._state_buf.clear()

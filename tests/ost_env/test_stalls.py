@@ -1,7 +1,7 @@
 """The stall detector on hand-made position sequences whose progress ticks are known exactly.
 
-Every case runs on both of the detector's paths: Python floats (one robot) and arrays (40 robots,
-past the scalar limit), where the 39 extra robots have no goal and so never make progress.
+Every case runs with one robot and with 40, where the 39 extra robots have no goal and so never
+make progress.
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ class Scene:
         return self.detector.update(self.robots, self.goals, self.active, self.objects)
 
 
-@pytest.fixture(params=[1, 40], ids=["scalar", "array"])
+@pytest.fixture(params=[1, 40], ids=["one", "forty"])
 def n(request: pytest.FixtureRequest) -> int:
     return int(request.param)
 

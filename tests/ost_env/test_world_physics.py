@@ -13,10 +13,8 @@ from ost_env.world import (
     ObjectSpec,
     PhysicsParams,
     World,
-    carrying,
     generate_objects,
     partition,
-    physics,
     robot_starts,
 )
 
@@ -240,22 +238,21 @@ def test_invariants_hold_in_busy_scene() -> None:
     assert d.min() >= 2 * P.robot_radius - 1e-2
 
 
-def test_finite_check_sees_nan_anywhere_and_accepts_huge_finite_commands(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    for scalar in (True, False):
-        # Both the Python-float check (few robots) and the array check (many robots).
-        monkeypatch.setattr(physics, "_SCALAR_ROBOTS", 10**9 if scalar else -1)
-        w = _two_helpers()
-        before = w.robot_positions.copy()
-        with pytest.raises(ValueError, match="finite"):
-            w.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
-        with pytest.raises(ValueError, match="finite"):
-            w.step(np.array([[0.0, 0.0], [0.0, -np.inf]]))
-        np.testing.assert_array_equal(w.robot_positions, before)
-        # Speeds whose sum overflows are still finite: clipped to top speed, not rejected.
-        w.step(np.array([[-1e308, 0.0], [0.0, 1e308]]))
-        np.testing.assert_allclose(w.robot_positions - before, [[-0.1, 0.0], [0.0, 0.1]])
+def test_finite_check_sees_nan_anywhere_and_accepts_huge_finite_commands() -> None:
+    w = _two_helpers()
+    before = w.robot_positions.copy()
+    with pytest.raises(ValueError, match="finite"):
+        w.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
+    with pytest.raises(ValueError, match="finite"):
+        w.step(np.array([[np.nan, 0.0], [0.0, 0.0]]))
+    with pytest.raises(ValueError, match="finite"):
+        w.step(np.array([[0.0, 0.0], [0.0, -np.inf]]))
+    with pytest.raises(ValueError, match="finite"):
+        w.step(np.array([[np.inf, np.nan], [0.0, 0.0]]))
+    np.testing.assert_array_equal(w.robot_positions, before)
+    # Speeds whose sum overflows are still finite: clipped to top speed, not rejected.
+    w.step(np.array([[-1e308, 0.0], [0.0, 1e308]]))
+    np.testing.assert_allclose(w.robot_positions - before, [[-0.1, 0.0], [0.0, 0.1]])
 
 
 def _scripted_run(n: int, m: int, seed: int, ticks: int, replan: bool) -> list[tuple[object, ...]]:
@@ -298,16 +295,9 @@ def _scripted_run(n: int, m: int, seed: int, ticks: int, replan: bool) -> list[t
 
 
 @pytest.mark.parametrize(("n", "m", "ticks"), [(8, 16, 800), (40, 80, 400)])
-def test_cached_plan_and_both_carry_paths_agree_bit_for_bit(
-    monkeypatch: pytest.MonkeyPatch, n: int, m: int, ticks: int
-) -> None:
+def test_the_cached_carry_plan_changes_nothing(n: int, m: int, ticks: int) -> None:
     ref = _scripted_run(n, m, 0, ticks, replan=True)
     assert _scripted_run(n, m, 0, ticks, replan=False) == ref
-    # The Python-float and the array implementations of carrying, clipping and delivery.
-    for limit in (-1, 10**9):
-        monkeypatch.setattr(carrying, "_SCALAR_HOLDERS", limit)
-        monkeypatch.setattr(physics, "_SCALAR_ROBOTS", limit)
-        assert _scripted_run(n, m, 0, ticks, replan=False) == ref
 
 
 def test_plan_follows_grasp_release_and_delivery() -> None:
