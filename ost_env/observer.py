@@ -1,24 +1,35 @@
 """Builds the observation vectors and the global state from the world and the robots' FSAs.
 
-A robot's row is filled on Python floats (each robot costs the same whatever N is, and on
-teams of a few robots this is several times cheaper than numpy's per-call overhead), then the
-rows become one array, clipped into the layout's bounds, in two numpy calls. Sensed objects
-come from the env's one sensing query of the tick.
+What each robot's FSA says (state, time in it, job, partners, deferred messages) is gathered
+in Python, a few values per robot; one compiled kernel (:mod:`ost_env.capabilities.jit`) fills
+the rows from them and from the world (position, velocity, the nearest sensed objects, holding,
+subarea progress), and two numpy calls round them to float32 and clip them into the layout's
+bounds. Sensed objects come from the env's one sensing query of the tick.
 """
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ost_env.capabilities.jit import kernel
 from ost_env.capabilities.sensing import Neighbours
 from ost_env.modules.search import SearchModule
 from ost_env.observation import SENSED_SLOTS, Layout, object_fields
 from ost_env.world.physics import World
 from protocols.agent import Agent
 from protocols.model import State
+
+_COLUMNS = ("time_in_state", "sensed", "job", "partners", "replies", "help_requests",
+            "holding", "subarea_progress")  # fmt: skip
+"""The row's columns the kernel fills, in the order of its ``cols`` argument."""
+
+_AGENT_VALUES = 12
+"""Per robot, what its FSA says (gathered in Python): state column, time in state, job flag,
+job x, y and n, partners, deferred flag, replies, help requests, nearest request dx, dy."""
 
 
 class Observer:
@@ -31,6 +42,9 @@ class Observer:
         self.wait_ticks = max(wait_ticks, 1)
         self.n_robots = n_robots
         self.cols = {name: sl.start for name, sl in layout.slices.items()}
+        self._col_array = np.array([self.cols[name] for name in _COLUMNS], dtype=np.int64)
+        self._low = np.ascontiguousarray(layout.low, dtype=np.float32)
+        self._high = np.ascontiguousarray(layout.high, dtype=np.float32)
         self.object_size = sum(f.size for f in object_fields())
         self._summaries: dict[
             int, tuple[tuple[int, ...], tuple[tuple[float, float], ...], int]
@@ -45,68 +59,53 @@ class Observer:
         seen: Neighbours,
     ) -> NDArray[np.float32]:
         """One row per robot, float32, clipped into the layout's bounds (a fresh array)."""
-        p = world.params
         c = self.cols
-        width, height, speed, sense = p.area_width, p.area_height, p.speed, p.sensing_radius
-        c_state, c_time, c_sensed, c_job = c["state"], c["time_in_state"], c["sensed"], c["job"]
-        c_partners, c_progress, c_holding = c["partners"], c["subarea_progress"], c["holding"]
-        n_max, partner_scale = self.n_max, max(1, self.n_max - 1)
-        wait, index, size = self.wait_ticks, self.state_index, self.layout.size
-        positions = world.robot_positions.tolist()
-        velocities = world.robot_velocities.tolist()
-        holding = world.robot_holding.tolist()
-        progress = search.progress().tolist()
-        indptr = seen.indptr.tolist()
-        sensed_ids = seen.indices.tolist()
-        object_xy = world.object_positions.tolist() if sensed_ids else []
-        object_n = world.object_n.tolist() if sensed_ids else []
-        flat: list[float] = []
-        for r, agent in enumerate(agents):
-            row = [0.0] * size
-            x, y = positions[r]
-            row[0], row[1] = x / width, y / height
-            vx, vy = velocities[r]
-            row[2], row[3] = vx / speed, vy / speed
-            row[c_state + index.get(agent.state, 0)] = 1.0
-            row[c_time] = (tick - agent.entered_tick) / wait
-            lo, hi = indptr[r], indptr[r + 1]
-            if hi > lo:
-                near = []
-                for obj in sensed_ids[lo:hi]:
-                    ox, oy = object_xy[obj]
-                    dx, dy = ox - x, oy - y
-                    near.append((dx * dx + dy * dy, obj, dx, dy))
-                near.sort()
-                for k, (_, obj, dx, dy) in enumerate(near[:SENSED_SLOTS]):
-                    base = c_sensed + 4 * k
-                    row[base] = 1.0
-                    row[base + 1], row[base + 2] = dx / sense, dy / sense
-                    row[base + 3] = object_n[obj] / n_max
+        c_state, wait, index = c["state"], self.wait_ticks, self.state_index
+        positions = world.robot_positions
+        vals: list[float] = []
+        for agent in agents:
             memory = agent.memory
             job = memory.job
-            if job is not None:
-                row[c_job] = 1.0
-                row[c_job + 1] = (job.location[0] - x) / width
-                row[c_job + 2] = (job.location[1] - y) / height
-                row[c_job + 3] = job.n_required / n_max
-            if memory.partners:
-                row[c_partners] = len(memory.partners) / partner_scale
+            vals += (c_state + index.get(agent.state, 0), (tick - agent.entered_tick) / wait)
+            if job is None:
+                vals += (0.0, 0.0, 0.0, 0.0)
+            else:
+                vals += (1.0, job.location[0], job.location[1], job.n_required)
+            vals.append(len(memory.partners))
             if agent.deferred:
-                self._deferred(row, agent, x, y, width, height)
-            row[c_holding] = 1.0 if holding[r] >= 0 else 0.0
-            row[c_progress] = progress[r]
-            flat.extend(row)
-        # Rounding to float32 first and clipping after gives the same values as clipping in
-        # float64 first: the bounds are exact in float32 and rounding is monotonic.
-        out = np.array(flat, dtype=np.float32).reshape(len(agents), size)
-        return np.clip(out, self.layout.low, self.layout.high, out=out)
+                r = agent.robot
+                x, y = positions.item(r, 0), positions.item(r, 1)
+                vals += (1.0, *self._deferred(agent, x, y))
+            else:
+                vals += (0.0, 0.0, 0.0, 0.0, 0.0)
+        p = world.params
+        consts = np.array(
+            (p.area_width, p.area_height, p.speed, p.sensing_radius, self.n_max,
+             max(1, self.n_max - 1), self.n_robots)
+        )  # fmt: skip
+        out = np.empty((len(agents), self.layout.size), dtype=np.float32)
+        _rows(
+            positions,
+            world.robot_velocities,
+            world.robot_holding,
+            search.progress(),
+            seen.indptr,
+            seen.indices,
+            world.object_positions,
+            world.object_n,
+            np.frombuffer(array("d", vals)).reshape(len(agents), _AGENT_VALUES),
+            consts,
+            self._col_array,
+            self._low,
+            self._high,
+            out,
+        )
+        return out
 
-    def _deferred(
-        self, row: list[float], agent: Agent, x: float, y: float, width: float, height: float
-    ) -> None:
-        c = self.cols
-        # What the deferred messages say changes only when the list does; the nearest request
-        # depends on where the robot is now.
+    def _deferred(self, agent: Agent, x: float, y: float) -> tuple[float, float, float, float]:
+        """Replies, help requests and the offset to the nearest request, of the deferred
+        messages. What they say changes only when the list does; the nearest request depends
+        on where the robot is now."""
         key = tuple([m.id for m in agent.deferred])  # ids are unique within an episode
         cached = self._summaries.get(agent.robot)
         if cached is None or cached[0] != key:
@@ -116,17 +115,13 @@ class Observer:
             replies = sum(1 for m in agent.deferred if m.kind == "reply")
             cached = self._summaries[agent.robot] = (key, helps, replies)
         _, helps, replies = cached
-        row[c["replies"]] = replies / self.n_robots
-        if helps:
-            best_d = best_dx = best_dy = 0.0
-            for i, (hx, hy) in enumerate(helps):
-                dx, dy = hx - x, hy - y
-                d = dx * dx + dy * dy
-                if not i or d < best_d:  # the first of the nearest, as argmin picks it
-                    best_d, best_dx, best_dy = d, dx, dy
-            row[c["help_requests"]] = len(helps) / self.n_robots
-            row[c["help_requests"] + 1] = best_dx / width
-            row[c["help_requests"] + 2] = best_dy / height
+        best_d = best_dx = best_dy = 0.0
+        for i, (hx, hy) in enumerate(helps):
+            dx, dy = hx - x, hy - y
+            d = dx * dx + dy * dy
+            if not i or d < best_d:  # the first of the nearest, as argmin picks it
+                best_d, best_dx, best_dy = d, dx, dy
+        return replies, len(helps), best_dx, best_dy
 
     def objects(self, world: World) -> NDArray[np.float32]:
         """One row per object: location, destination, n_i / n_max, status one-hot."""
@@ -141,3 +136,85 @@ class Observer:
             out[np.arange(m), 5 + world.object_status.astype(np.int64)] = 1.0
         np.clip(out, 0.0, 1.0, out=out)
         return out.astype(np.float32)
+
+
+@kernel
+def _rows(
+    pos: NDArray[np.float64],
+    vel: NDArray[np.float64],
+    held: NDArray[np.int64],
+    progress: NDArray[np.float64],
+    indptr: NDArray[np.int64],
+    indices: NDArray[np.int64],
+    obj: NDArray[np.float64],
+    obj_n: NDArray[np.int64],
+    vals: NDArray[np.float64],
+    consts: NDArray[np.float64],
+    cols: NDArray[np.int64],
+    low: NDArray[np.float32],
+    high: NDArray[np.float32],
+    out: NDArray[np.float32],
+) -> None:
+    """Fill the robots' rows of ``out``: each is built in float64, then rounded to float32 and
+    clipped into [low, high] (rounding first and clipping after gives the same values as
+    clipping in float64 first: the bounds are exact in float32 and rounding is monotonic)."""
+    width, height, speed, sense, n_max, partner_scale, n_robots = (
+        consts[0], consts[1], consts[2], consts[3], consts[4], consts[5], consts[6]
+    )  # fmt: skip
+    c_time, c_sensed, c_job, c_partners, c_replies, c_help, c_holding, c_progress = (
+        cols[0], cols[1], cols[2], cols[3], cols[4], cols[5], cols[6], cols[7]
+    )  # fmt: skip
+    near_d = np.empty(max(1, indices.shape[0]))
+    near_k = np.empty(max(1, indices.shape[0]), dtype=np.int64)
+    row = np.empty(out.shape[1])
+    for r in range(pos.shape[0]):
+        row[:] = 0.0
+        x = pos[r, 0]
+        y = pos[r, 1]
+        row[0] = x / width
+        row[1] = y / height
+        row[2] = vel[r, 0] / speed
+        row[3] = vel[r, 1] / speed
+        v = vals[r]
+        row[np.int64(v[0])] = 1.0
+        row[c_time] = v[1]
+        # The SENSED_SLOTS nearest sensed objects, nearest first (ties: the lower id first).
+        c = 0
+        for s in range(indptr[r], indptr[r + 1]):
+            k = indices[s]
+            dx = obj[k, 0] - x
+            dy = obj[k, 1] - y
+            d = dx * dx + dy * dy
+            t = c
+            while t > 0 and near_d[t - 1] > d:  # insertion sort, stable: ids come ascending
+                near_d[t] = near_d[t - 1]
+                near_k[t] = near_k[t - 1]
+                t -= 1
+            near_d[t] = d
+            near_k[t] = k
+            c += 1
+        for t in range(min(c, SENSED_SLOTS)):
+            k = near_k[t]
+            base = c_sensed + 4 * t
+            row[base] = 1.0
+            row[base + 1] = (obj[k, 0] - x) / sense
+            row[base + 2] = (obj[k, 1] - y) / sense
+            row[base + 3] = obj_n[k] / n_max
+        if v[2] != 0.0:
+            row[c_job] = 1.0
+            row[c_job + 1] = (v[3] - x) / width
+            row[c_job + 2] = (v[4] - y) / height
+            row[c_job + 3] = v[5] / n_max
+        if v[6] != 0.0:
+            row[c_partners] = v[6] / partner_scale
+        if v[7] != 0.0:
+            row[c_replies] = v[8] / n_robots
+            if v[9] != 0.0:
+                row[c_help] = v[9] / n_robots
+                row[c_help + 1] = v[10] / width
+                row[c_help + 2] = v[11] / height
+        row[c_holding] = 1.0 if held[r] >= 0 else 0.0
+        row[c_progress] = progress[r]
+        for c in range(row.shape[0]):
+            f = np.float32(row[c])
+            out[r, c] = low[c] if f < low[c] else (high[c] if f > high[c] else f)

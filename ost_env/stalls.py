@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ost_env.capabilities.jit import kernel
 from ost_env.config import OSTConfig
 
 MIN_STALL_TICKS = 200
@@ -121,8 +122,10 @@ class StallDetector:
         self._last = positions.copy()  # the object positions of the last tick
         gap = positions - destinations
         self._object_best = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])
-        self._goal_list: list[list[float] | None] = [None] * n_robots
-        self._best_list = [math.inf] * n_robots
+        self._goal = np.zeros((n_robots, 2), dtype=np.float64)  # the goal each best is for
+        self._has_goal = np.zeros(n_robots, dtype=np.bool_)
+        self._best = np.full(n_robots, np.inf, dtype=np.float64)
+        self._eps = np.array((self.robot_eps, self.object_eps))
         self.run = 0  # ticks since the last progress
         self.count = 0  # stalls: runs that reached the threshold
         self.ticks = 0  # ticks inside stalls
@@ -142,42 +145,20 @@ class StallDetector:
         object_positions: NDArray[np.float64],
     ) -> bool:
         """Account one tick; returns whether it made progress."""
-        progress = self._robots(robot_positions, goals, active)
-        # Resting and delivered objects never change a bit: on a tick where no object moved,
-        # none can have got closer, and the distances are not computed.
-        if not np.array_equal(object_positions, self._last):
-            self._last[:] = object_positions
-            gap = object_positions - self._destinations
-            dist = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])
-            closer = dist < self._object_best - self.object_eps
-            if closer.any():
-                self._object_best[closer] = dist[closer]
-                progress = True
+        progress = _progress(
+            np.ascontiguousarray(robot_positions, dtype=np.float64),
+            np.ascontiguousarray(goals, dtype=np.float64),
+            np.ascontiguousarray(active, dtype=np.bool_),
+            np.ascontiguousarray(object_positions, dtype=np.float64),
+            self._goal,
+            self._has_goal,
+            self._best,
+            self._last,
+            self._object_best,
+            self._destinations,
+            self._eps,
+        )
         self._account(progress)
-        return progress
-
-    def _robots(
-        self,
-        robot_positions: NDArray[np.float64],
-        goals: NDArray[np.float64],
-        active: NDArray[np.bool_],
-    ) -> bool:
-        """Whether some active robot got closer to its goal; a new goal starts a new best."""
-        best, goal_of, eps = self._best_list, self._goal_list, self.robot_eps
-        progress = False
-        for robot, (on, (x, y), g) in enumerate(
-            zip(active.tolist(), robot_positions.tolist(), goals.tolist(), strict=True)
-        ):
-            if not on:
-                goal_of[robot] = None
-                continue
-            dist = math.hypot(x - g[0], y - g[1])
-            if goal_of[robot] != g:  # a new goal starts a new best, without progress
-                goal_of[robot] = g
-                best[robot] = dist
-            elif dist < best[robot] - eps:
-                best[robot] = dist
-                progress = True
         return progress
 
     def _account(self, progress: bool) -> None:
@@ -200,3 +181,54 @@ class StallDetector:
             "stalled_ticks": self.ticks,
             "longest_no_progress_ticks": self.longest,
         }
+
+
+@kernel
+def _progress(
+    robots: NDArray[np.float64],
+    goals: NDArray[np.float64],
+    active: NDArray[np.bool_],
+    objects: NDArray[np.float64],
+    goal_of: NDArray[np.float64],
+    has_goal: NDArray[np.bool_],
+    best: NDArray[np.float64],
+    last: NDArray[np.float64],
+    object_best: NDArray[np.float64],
+    destinations: NDArray[np.float64],
+    eps: NDArray[np.float64],
+) -> bool:
+    """One tick's progress, updating the bests in place: an active robot closer to the goal it
+    had last tick by more than ``eps[0]`` (a new goal, or none, starts a new best without
+    progress), or an object closer to its destination than ever by more than ``eps[1]``."""
+    progress = False
+    for i in range(robots.shape[0]):
+        if not active[i]:
+            has_goal[i] = False
+            continue
+        gx = goals[i, 0]
+        gy = goals[i, 1]
+        dist = math.hypot(robots[i, 0] - gx, robots[i, 1] - gy)
+        if not (has_goal[i] and goal_of[i, 0] == gx and goal_of[i, 1] == gy):
+            has_goal[i] = True
+            goal_of[i, 0] = gx
+            goal_of[i, 1] = gy
+            best[i] = dist
+        elif dist < best[i] - eps[0]:
+            best[i] = dist
+            progress = True
+    # Resting and delivered objects never change a bit: on a tick where none moved, none can
+    # have got closer.
+    for j in range(objects.shape[0]):
+        x = objects[j, 0]
+        y = objects[j, 1]
+        if x == last[j, 0] and y == last[j, 1]:
+            continue
+        last[j, 0] = x
+        last[j, 1] = y
+        dx = x - destinations[j, 0]
+        dy = y - destinations[j, 1]
+        dist = math.sqrt(dx * dx + dy * dy)
+        if dist < object_best[j] - eps[1]:
+            object_best[j] = dist
+            progress = True
+    return progress

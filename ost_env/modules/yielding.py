@@ -16,7 +16,8 @@ robot_radius + YIELD_CLEARANCE`` along the group's heading (taken from its holde
 the group's rear (``extent`` behind its centre) to :data:`YIELD_AHEAD` ahead of its front. The new
 goal is the nearest point on the band's edge, on the goal's side of the centre line, or on the
 other side where that lies outside the area. Once the group has passed, the goal is the robot's own
-again. Deterministic: a function of positions, velocities and indices only.
+again. Deterministic: a function of positions, velocities and indices only, computed by one
+compiled kernel (:mod:`ost_env.capabilities.jit`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ost_env.capabilities.jit import kernel
 from ost_env.world.physics import CARRIED, World
 
 __all__ = ["YIELD_AHEAD", "YIELD_CLEARANCE", "make_way"]
@@ -50,45 +52,100 @@ def make_way(
     in which the goals of free active robots (holding nothing) that lie in a carried group's
     path are moved to the edge of that path (see the module docstring). ``goal_objects`` is
     accepted for the caller's symmetry with navigation and not used."""
-    status = world.object_status
-    if not (status == CARRIED).any():
-        return goals
     p = world.params
-    r = p.robot_radius
-    w, h = p.area_width, p.area_height
-    rob, vel = world.robot_positions, world.robot_velocities
-    held = world.robot_holding.tolist()
-    groups: list[tuple[float, float, float, float, float]] = []  # centre, heading, extent
-    for j in np.flatnonzero(status == CARRIED).tolist():
-        holders = sorted(world.holders(j))
-        cx, cy = (float(v) for v in world.object_positions[j])
-        vx, vy = (float(v) for v in vel[holders[0]])
+    out = np.array(goals, dtype=np.float64)
+    consts = np.array(
+        (p.robot_radius, p.area_width, p.area_height, YIELD_CLEARANCE, YIELD_AHEAD, _STILL)
+    )
+    moved = _make_way(
+        world.robot_positions,
+        world.robot_velocities,
+        world.robot_holding,
+        world.object_status,
+        world.object_positions,
+        world.object_radii,
+        np.ascontiguousarray(active, dtype=np.bool_),
+        consts,
+        out,
+    )
+    return out if moved else goals
+
+
+@kernel
+def _make_way(
+    rob: NDArray[np.float64],
+    vel: NDArray[np.float64],
+    held: NDArray[np.int64],
+    status: NDArray[np.int8],
+    obj: NDArray[np.float64],
+    radii: NDArray[np.float64],
+    active: NDArray[np.bool_],
+    consts: NDArray[np.float64],
+    goals: NDArray[np.float64],
+) -> bool:
+    """Moves the goals in ``goals`` in place; whether a carried group was under way."""
+    r, w, h, clearance, ahead, still = (
+        consts[0], consts[1], consts[2], consts[3], consts[4], consts[5]
+    )  # fmt: skip
+    n = rob.shape[0]
+    m = obj.shape[0]
+    groups = np.empty((m, 5))  # centre, unit heading, extent; in object order
+    g = 0
+    for j in range(m):
+        if status[j] != CARRIED:
+            continue
+        first = -1  # the lowest-index holder gives the heading
+        for i in range(n):
+            if held[i] == j:
+                first = i
+                break
+        if first < 0:
+            continue
+        cx = obj[j, 0]
+        cy = obj[j, 1]
+        vx = vel[first, 0]
+        vy = vel[first, 1]
         speed = math.hypot(vx, vy)
-        if speed < _STILL:
+        if speed < still:
             continue
-        extent = float(world.object_radii[j])
-        for i in holders:
-            extent = max(extent, math.hypot(rob[i, 0] - cx, rob[i, 1] - cy) + r)
-        groups.append((cx, cy, vx / speed, vy / speed, extent))
-    if not groups:
-        return goals
-    goals = goals.copy()
-    for i, j in enumerate(held):
-        if j >= 0 or not active[i]:
+        extent = radii[j]
+        for i in range(first, n):
+            if held[i] == j:
+                e = math.hypot(rob[i, 0] - cx, rob[i, 1] - cy) + r
+                if e > extent:
+                    extent = e
+        groups[g, 0] = cx
+        groups[g, 1] = cy
+        groups[g, 2] = vx / speed
+        groups[g, 3] = vy / speed
+        groups[g, 4] = extent
+        g += 1
+    if g == 0:
+        return False
+    for i in range(n):
+        if held[i] >= 0 or not active[i]:
             continue
-        gx, gy = float(goals[i, 0]), float(goals[i, 1])
-        for cx, cy, ux, uy, extent in groups:
+        gx = goals[i, 0]
+        gy = goals[i, 1]
+        for k in range(g):
+            cx = groups[k, 0]
+            cy = groups[k, 1]
+            ux = groups[k, 2]
+            uy = groups[k, 3]
+            extent = groups[k, 4]
             along = (gx - cx) * ux + (gy - cy) * uy
             side = -(gx - cx) * uy + (gy - cy) * ux  # left of the heading is positive
-            half = extent + r + YIELD_CLEARANCE
-            if not (-extent <= along <= extent + YIELD_AHEAD and abs(side) < half):
+            half = extent + r + clearance
+            if not (-extent <= along <= extent + ahead and abs(side) < half):
                 continue
             sign = 1.0 if side >= 0 else -1.0
-            for s in (sign, -sign):
-                nx = cx + along * ux - s * half * uy
-                ny = cy + along * uy + s * half * ux
-                if r <= nx <= w - r and r <= ny <= h - r:
-                    break
-            gx, gy = min(max(nx, r), w - r), min(max(ny, r), h - r)
-        goals[i, 0], goals[i, 1] = gx, gy
-    return goals
+            nx = cx + along * ux - sign * half * uy
+            ny = cy + along * uy + sign * half * ux
+            if not (r <= nx <= w - r and r <= ny <= h - r):  # that side is outside: the other
+                nx = cx + along * ux + sign * half * uy
+                ny = cy + along * uy - sign * half * ux
+            gx = min(max(nx, r), w - r)
+            gy = min(max(ny, r), h - r)
+        goals[i, 0] = gx
+        goals[i, 1] = gy
+    return True
