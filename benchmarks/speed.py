@@ -8,6 +8,8 @@
   a null PettingZoo step that only builds the five result dicts and N observation arrays;
 - the cost split of a step by phase (protocol modules, navigation, physics, observation, rest);
 - reset cost in steps, memory per instance, whole episodes per second with one process per core;
+- the first episode in a fresh process against a warm one, with the compiled kernels loaded
+  from numba's on-disk cache and compiled afresh;
 - with ``--peers``, the peer environments that are installed (lbforaging, rware, mpe2), in the
   same run.
 
@@ -19,9 +21,14 @@ from __future__ import annotations
 
 import argparse
 import gc
+import json
 import math
+import os
 import platform
 import resource
+import subprocess
+import sys
+import tempfile
 import time
 import tracemalloc
 from collections.abc import Callable, Sequence
@@ -215,6 +222,42 @@ def _episode(seed: int) -> int:
     return env.tick
 
 
+_FIRST_EPISODE = """
+import json, time
+start = time.perf_counter()
+from ost_env import ost_v0
+imported = time.perf_counter()
+def episode():
+    env = ost_v0.parallel_env()
+    env.reset(seed=0)
+    noop = {a: 0 for a in env.possible_agents}
+    while env.agents:
+        env.step(noop)
+    return env.tick
+t0 = time.perf_counter(); ticks = episode(); t1 = time.perf_counter(); episode()
+t2 = time.perf_counter()
+print(json.dumps([imported - start, t1 - t0, t2 - t1, ticks]))
+"""
+
+
+def first_episode(cold: bool) -> tuple[float, float, float, int]:
+    """In a fresh Python process: seconds to import ``ost_env``, to play the default episode
+    (seed 0) first, to play it again (warm), and its ticks. The first includes loading the
+    compiled kernels from numba's on-disk cache, or with ``cold`` compiling them (an empty
+    cache directory)."""
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory() as cache:
+        if cold:
+            env["NUMBA_CACHE_DIR"] = cache
+        out = subprocess.run(
+            [sys.executable, "-c", _FIRST_EPISODE], env=env, capture_output=True, text=True
+        )
+    if out.returncode:
+        raise RuntimeError(f"the first-episode process failed:\n{out.stderr}")
+    imported, first, warm, ticks = json.loads(out.stdout.strip().splitlines()[-1])
+    return imported, first, warm, int(ticks)
+
+
 def episodes_per_second(episodes: int, workers: int) -> float:
     start = time.perf_counter()
     with ProcessPoolExecutor(workers) as pool:
@@ -343,6 +386,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"(phases / untimed step = {step / untimed:.2f})"
     )
     print(f"reset of the default scenario costs {reset_cost_in_steps({}):.1f} steps")
+    first_episode(cold=False)  # fills the on-disk cache if this checkout has none yet
+    for cold in (False, True):
+        imported, first, warm, ticks = first_episode(cold)
+        how = "compiling the kernels" if cold else "kernels from the cache"
+        print(
+            f"first episode in a fresh process ({how}): "
+            f"{first:.2f} s against {warm:.2f} s warm ({first / warm:.2f}x; default scenario, "
+            f"seed 0, {ticks:,} ticks); import ost_env {imported:.2f} s"
+        )
     count = 8 if args.quick else 64
     with ProcessPoolExecutor(1) as pool:
         heap, rss = pool.submit(_memory_job, count).result()
