@@ -387,7 +387,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     print(f"reset of the default scenario costs {reset_cost_in_steps({}):.1f} steps")
     first_episode(cold=False)  # fills the on-disk cache if this checkout has none yet
-    for cold in (False, True):
+    for cold in (False,) if args.quick else (False, True):  # compiling takes ~30 s
         imported, first, warm, ticks = first_episode(cold)
         how = "compiling the kernels" if cold else "kernels from the cache"
         print(

@@ -26,6 +26,13 @@ def test_quick_benchmark_prints_every_figure(capsys):
     assert re.search(r"reset of the default scenario costs [\d.]+ steps", out)
     assert re.search(r"memory: [\d.]+ MB Python heap and [\d.]+ MB resident", out)
     assert re.search(r"sweep: [\d.]+ default episodes/s", out)
+    first = re.search(
+        r"first episode in a fresh process \(kernels from the cache\): ([\d.]+) s against "
+        r"([\d.]+) s warm \(([\d.]+)x; default scenario, seed 0, ([\d,]+) ticks\)",
+        out,
+    )
+    assert first, out
+    assert float(first[1]) > 0 and float(first[2]) > 0 and int(first[4].replace(",", "")) > 100
     assert re.search(r"^\| N = 4 \| [\d,]+ \| [\d,]+ \| \d+ \| [\d,]+ \|$", out, re.M)
 
 
