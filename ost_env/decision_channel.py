@@ -143,8 +143,8 @@ class DecisionChannel:
 
     def observe(self, rows: NDArray[np.float32], env: OSTParallelEnv) -> dict[str, Any]:
         names = env.possible_agents
-        if not self.active:
-            return {a: rows[i].copy() for i, a in enumerate(names)}
+        if not self.active:  # rows is this step's own array: each agent gets a row of it
+            return dict(zip(names, rows, strict=True))
         p = env.world.params
         size = (p.area_width, p.area_height)
         n_max = max(env.config.largest_n, 1)
