@@ -27,9 +27,10 @@ _COLUMNS = ("time_in_state", "sensed", "job", "partners", "replies", "help_reque
             "holding", "subarea_progress")  # fmt: skip
 """The row's columns the kernel fills, in the order of its ``cols`` argument."""
 
-_AGENT_VALUES = 12
-"""Per robot, what its FSA says (gathered in Python): state column, time in state, job flag,
-job x, y and n, partners, deferred flag, replies, help requests, nearest request dx, dy."""
+_AGENT_VALUES = 13
+"""Per robot, what its FSA and search module say (gathered in Python): state column, time in
+state, job flag, job x, y and n, partners, deferred flag, replies, help requests, nearest request
+dx, dy, subarea progress."""
 
 
 class Observer:
@@ -43,6 +44,7 @@ class Observer:
         self.n_robots = n_robots
         self.cols = {name: sl.start for name, sl in layout.slices.items()}
         self._col_array = np.array([self.cols[name] for name in _COLUMNS], dtype=np.int64)
+        self._consts: NDArray[np.float64] | None = None  # set by the first observe()
         self._low = np.ascontiguousarray(layout.low, dtype=np.float32)
         self._high = np.ascontiguousarray(layout.high, dtype=np.float32)
         self.object_size = sum(f.size for f in object_fields())
@@ -59,11 +61,11 @@ class Observer:
         seen: Neighbours,
     ) -> NDArray[np.float32]:
         """One row per robot, float32, clipped into the layout's bounds (a fresh array)."""
-        c = self.cols
-        c_state, wait, index = c["state"], self.wait_ticks, self.state_index
+        c_state, wait, index = self.cols["state"], self.wait_ticks, self.state_index
         positions = world.robot_positions
+        progress = search.progress_of
         vals: list[float] = []
-        for agent in agents:
+        for r, agent in enumerate(agents):
             memory = agent.memory
             job = memory.job
             vals += (c_state + index.get(agent.state, 0), (tick - agent.entered_tick) / wait)
@@ -73,34 +75,32 @@ class Observer:
                 vals += (1.0, job.location[0], job.location[1], job.n_required)
             vals.append(len(memory.partners))
             if agent.deferred:
-                r = agent.robot
                 x, y = positions.item(r, 0), positions.item(r, 1)
                 vals += (1.0, *self._deferred(agent, x, y))
             else:
                 vals += (0.0, 0.0, 0.0, 0.0, 0.0)
-        p = world.params
-        consts = np.array(
-            (p.area_width, p.area_height, p.speed, p.sensing_radius, self.n_max,
-             max(1, self.n_max - 1), self.n_robots)
-        )  # fmt: skip
-        out = np.empty((len(agents), self.layout.size), dtype=np.float32)
-        _rows(
+            vals.append(progress(r))
+        consts = self._consts
+        if consts is None:
+            p = world.params
+            consts = self._consts = np.array(
+                (p.area_width, p.area_height, p.speed, p.sensing_radius, self.n_max,
+                 max(1, self.n_max - 1), self.n_robots)
+            )  # fmt: skip
+        return _rows(
             positions,
             world.robot_velocities,
             world.robot_holding,
-            search.progress(),
             seen.indptr,
             seen.indices,
             world.object_positions,
             world.object_n,
-            np.frombuffer(array("d", vals)).reshape(len(agents), _AGENT_VALUES),
+            np.frombuffer(array("d", vals)),
             consts,
             self._col_array,
             self._low,
             self._high,
-            out,
         )
-        return out
 
     def _deferred(self, agent: Agent, x: float, y: float) -> tuple[float, float, float, float]:
         """Replies, help requests and the offset to the nearest request, of the deferred
@@ -143,7 +143,6 @@ def _rows(
     pos: NDArray[np.float64],
     vel: NDArray[np.float64],
     held: NDArray[np.int64],
-    progress: NDArray[np.float64],
     indptr: NDArray[np.int64],
     indices: NDArray[np.int64],
     obj: NDArray[np.float64],
@@ -153,9 +152,9 @@ def _rows(
     cols: NDArray[np.int64],
     low: NDArray[np.float32],
     high: NDArray[np.float32],
-    out: NDArray[np.float32],
-) -> None:
-    """Fill the robots' rows of ``out``: each is built in float64, then rounded to float32 and
+) -> NDArray[np.float32]:
+    """The robots' rows (``vals``: _AGENT_VALUES per robot, flat): each is built in float64,
+    then rounded to float32 and
     clipped into [low, high] (rounding first and clipping after gives the same values as
     clipping in float64 first: the bounds are exact in float32 and rounding is monotonic)."""
     width, height, speed, sense, n_max, partner_scale, n_robots = (
@@ -166,7 +165,8 @@ def _rows(
     )  # fmt: skip
     near_d = np.empty(max(1, indices.shape[0]))
     near_k = np.empty(max(1, indices.shape[0]), dtype=np.int64)
-    row = np.empty(out.shape[1])
+    out = np.empty((pos.shape[0], low.shape[0]), dtype=np.float32)
+    row = np.empty(low.shape[0])
     for r in range(pos.shape[0]):
         row[:] = 0.0
         x = pos[r, 0]
@@ -175,7 +175,7 @@ def _rows(
         row[1] = y / height
         row[2] = vel[r, 0] / speed
         row[3] = vel[r, 1] / speed
-        v = vals[r]
+        v = vals[r * _AGENT_VALUES : (r + 1) * _AGENT_VALUES]
         row[np.int64(v[0])] = 1.0
         row[c_time] = v[1]
         # The SENSED_SLOTS nearest sensed objects, nearest first (ties: the lower id first).
@@ -214,7 +214,8 @@ def _rows(
                 row[c_help + 1] = v[10] / width
                 row[c_help + 2] = v[11] / height
         row[c_holding] = 1.0 if held[r] >= 0 else 0.0
-        row[c_progress] = progress[r]
+        row[c_progress] = v[12]
         for c in range(row.shape[0]):
             f = np.float32(row[c])
             out[r, c] = low[c] if f < low[c] else (high[c] if f > high[c] else f)
+    return out

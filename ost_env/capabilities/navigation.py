@@ -83,19 +83,30 @@ def navigate(
             if keep.shape != (len(obj),):
                 raise ValueError(f"object_mask must have shape ({len(obj)},), got {keep.shape}")
     if goal_objects is None:
-        own = np.full(n, -1, dtype=np.int64)
+        own = np.full(n, -1, dtype=np.int64)  # no goal objects
     else:
         own = np.ascontiguousarray(goal_objects, dtype=np.int64).reshape(-1)
         if own.shape != (n,):
             raise ValueError(f"goal_objects must have shape ({n},), got {own.shape}")
-    p = params
+    return _schema(pos, goal, act, obj, rad, keep, own, _constants(params, float(swirl)))
+
+
+_CONSTANTS: dict[tuple[int, float], tuple[PhysicsParams, NDArray[np.float64]]] = {}
+
+
+def _constants(p: PhysicsParams, swirl: float) -> NDArray[np.float64]:
+    """The kernel's scalars for ``p`` and ``swirl``, built once per params object."""
+    found = _CONSTANTS.get((id(p), swirl))
+    if found is not None and found[0] is p:
+        return found[1]
+    if len(_CONSTANTS) > 64:
+        _CONSTANTS.clear()
     consts = np.array(
-        (p.robot_radius, p.avoid_range, p.speed, 3.0 * p.step_length, p.avoid_gain,
-         float(swirl), p.area_width, p.area_height)
+        (p.robot_radius, p.avoid_range, p.speed, 3.0 * p.step_length, p.avoid_gain, swirl,
+         p.area_width, p.area_height)
     )  # fmt: skip
-    out = np.zeros((n, 2), dtype=np.float64)
-    _schema(pos, goal, act, obj, rad, keep, own, consts, out)
-    return out
+    _CONSTANTS[(id(p), swirl)] = (p, consts)
+    return consts
 
 
 def approach_point(
@@ -137,9 +148,8 @@ def _schema(
     keep: NDArray[np.bool_],
     own: NDArray[np.int64],
     consts: NDArray[np.float64],
-    out: NDArray[np.float64],
-) -> None:
-    """The schema for every robot, written into ``out`` (zeros on entry). ``consts``: robot
+) -> NDArray[np.float64]:
+    """The schema for every robot (zeros for inactive ones). ``consts``: robot
     radius, avoid range, top speed, slow-down distance, avoid gain, swirl, area width, height
     (one array: numba's dispatch costs per argument)."""
     r, cap, speed, slow, gain_avoid, swirl, width, height = (
@@ -147,6 +157,7 @@ def _schema(
     )  # fmt: skip
     n = pos.shape[0]
     m = obj.shape[0]
+    out = np.zeros((n, 2))
     # Discs: robots 0..n-1 (touch distance 2r), then the kept objects as n + k (touch r_k + r).
     size = n
     for k in range(m):
@@ -238,6 +249,7 @@ def _schema(
             vy *= f
         out[i, 0] = vx
         out[i, 1] = vy
+    return out
 
 
 @kernel

@@ -80,11 +80,11 @@ class Approach:
         self._base: dict[int, float] = {}  # object -> ring orientation (radians)
         self._claims: dict[int, dict[int, int]] = {}  # object -> robot -> slot
         self._tried: dict[tuple[int, int], set[int]] = {}  # (robot, object) -> slots given up
-        self._sense = np.zeros(n, dtype=np.int64)  # 0: round the short way, +-1: that sense
+        self._sense = [0] * n  # 0: round the short way, +-1: that sense
         self._of: dict[int, int] = {}  # robot -> the object of its claim
-        self._best = np.full(n, math.inf)
-        self._since = np.zeros(n, dtype=np.int64)
-        self._repicks = np.zeros(n, dtype=np.int64)
+        self._best = [math.inf] * n
+        self._since = [0] * n
+        self._repicks = [0] * n
         self.failed = np.zeros(n, dtype=bool)
 
     # -- claims ----------------------------------------------------------------------------
@@ -115,12 +115,11 @@ class Approach:
         if self._of.get(robot) != obj:
             self.release(robot)
         world = self.world
-        pos = world.robot_positions[robot]
-        px, py = float(pos[0]), float(pos[1])
-        centre = world.object_positions[obj]
-        ox, oy = float(centre[0]), float(centre[1])
+        rob, centre = world.robot_positions, world.object_positions
+        px, py = rob.item(robot, 0), rob.item(robot, 1)
+        ox, oy = centre.item(obj, 0), centre.item(obj, 1)
         r = world.params.robot_radius
-        ring = float(world.object_radii[obj]) + r + 0.05
+        ring = world.object_radii.item(obj) + r + 0.05
         bearing = math.atan2(py - oy, px - ox)
         if obj not in self._base:
             self._base[obj] = self._orient(obj, self._facing(obj, bearing, n_slots), ring, n_slots)
@@ -135,7 +134,7 @@ class Approach:
         orbit = ring + 2.0 * r + ORBIT_CLEARANCE
         off = _wrap(angle - bearing)
         short = 1 if off >= 0 else -1
-        sense = int(self._sense[robot]) or short
+        sense = self._sense[robot] or short
         arc = (off * sense) % (2.0 * math.pi)  # still to go round, in the robot's sense
         radial = math.hypot(px - ox, py - oy)
         rounding = arc > ALIGNED and radial <= orbit + 1.0

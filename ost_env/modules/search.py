@@ -107,6 +107,10 @@ class SearchModule:
         """(N,) float64: the fraction of its own cells each robot has covered."""
         return np.array(self._count, dtype=np.float64) / self.cells_per_robot
 
+    def progress_of(self, robot: int) -> float:
+        """The fraction of its own cells ``robot`` has covered (an entry of :meth:`progress`)."""
+        return self._count[robot] / self.cells_per_robot
+
     def cell_centres(self, robot: int) -> NDArray[np.float64]:
         """(cells_per_robot, 2) float64: the centres of ``robot``'s cells, by local index."""
         return self.grids[self._robot(robot)].centres()

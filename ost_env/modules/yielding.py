@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ost_env.capabilities.jit import kernel
+from ost_env.world.params import PhysicsParams
 from ost_env.world.physics import CARRIED, World
 
 __all__ = ["YIELD_AHEAD", "YIELD_CLEARANCE", "make_way"]
@@ -53,11 +54,17 @@ def make_way(
     path are moved to the edge of that path (see the module docstring). ``goal_objects`` is
     accepted for the caller's symmetry with navigation and not used."""
     p = world.params
-    out = np.array(goals, dtype=np.float64)
-    consts = np.array(
-        (p.robot_radius, p.area_width, p.area_height, YIELD_CLEARANCE, YIELD_AHEAD, _STILL)
-    )
-    moved = _make_way(
+    consts = _CONSTANTS.get(id(p))
+    if consts is None or consts[0] is not p:
+        if len(_CONSTANTS) > 64:
+            _CONSTANTS.clear()
+        consts = _CONSTANTS[id(p)] = (
+            p,
+            np.array(
+                (p.robot_radius, p.area_width, p.area_height, YIELD_CLEARANCE, YIELD_AHEAD, _STILL)
+            ),
+        )
+    out = _make_way(
         world.robot_positions,
         world.robot_velocities,
         world.robot_holding,
@@ -65,10 +72,14 @@ def make_way(
         world.object_positions,
         world.object_radii,
         np.ascontiguousarray(active, dtype=np.bool_),
-        consts,
-        out,
+        consts[1],
+        np.ascontiguousarray(goals, dtype=np.float64),
     )
-    return out if moved else goals
+    return goals if out is None else out
+
+
+_CONSTANTS: dict[int, tuple[PhysicsParams, NDArray[np.float64]]] = {}
+"""The kernel's scalars per params object (by id, checked by identity)."""
 
 
 @kernel
@@ -82,8 +93,9 @@ def _make_way(
     active: NDArray[np.bool_],
     consts: NDArray[np.float64],
     goals: NDArray[np.float64],
-) -> bool:
-    """Moves the goals in ``goals`` in place; whether a carried group was under way."""
+) -> NDArray[np.float64] | None:
+    """A copy of ``goals`` with the goals in a group's path moved, or None when no carried
+    group is under way."""
     r, w, h, clearance, ahead, still = (
         consts[0], consts[1], consts[2], consts[3], consts[4], consts[5]
     )  # fmt: skip
@@ -121,7 +133,8 @@ def _make_way(
         groups[g, 4] = extent
         g += 1
     if g == 0:
-        return False
+        return None
+    goals = goals.copy()
     for i in range(n):
         if held[i] >= 0 or not active[i]:
             continue
@@ -148,4 +161,4 @@ def _make_way(
             gy = min(max(ny, r), h - r)
         goals[i, 0] = gx
         goals[i, 1] = gy
-    return True
+    return goals
