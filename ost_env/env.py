@@ -204,7 +204,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
             self._behaviour,
             clock=lambda: self.tick,
         )
-        self._cond_cache: dict[tuple[int, State], tuple[tuple[Event, ConditionFn], ...]] = {}
+        self._cond_cache: dict[tuple[int, str], tuple[tuple[Event, ConditionFn], ...]] = {}
         self.delivered = 0
         self.state_ticks: Counter[str] = Counter()
         self.agents = self.possible_agents[:]
@@ -557,7 +557,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
 
     # -- events ----------------------------------------------------------------------------
     def _conditions_of(self, agent: Agent) -> tuple[tuple[Event, ConditionFn], ...]:
-        key = (id(agent.protocol), agent.state)
+        key = (id(agent.protocol), agent.state.name)  # a str's hash is cached, a State's is not
         found = self._cond_cache.get(key)
         if found is None:
             found = tuple((e, self._conditions[e]) for e in CONDITIONS if e in agent.row)
