@@ -11,7 +11,7 @@
 - the first episode in a fresh process against a warm one, with the compiled kernels loaded
   from numba's on-disk cache and compiled afresh;
 - with ``--peers``, the peer environments that are installed (lbforaging, rware, mpe2), in the
-  same run.
+  same run; with ``--profile``, the costliest functions at N = 8 (cProfile).
 
 Figures move 30-40 % with machine load: compare rows of one run only. ``--quick`` runs a tiny
 version (for CI: it checks the harness, not the machine).
@@ -240,6 +240,48 @@ print(json.dumps([imported - start, t1 - t0, t2 - t1, ticks]))
 """
 
 
+def profile_table(config: dict[str, Any], steps: int, top: int = 15) -> str:
+    """The functions that cost most (own time, cProfile) over ``steps`` no-op steps, as a
+    Markdown table in microseconds per step. cProfile slows Python calls several times more than
+    C calls (numpy, pymunk, the compiled kernels), so read the ranking, not the sums."""
+    import cProfile
+    import pstats
+
+    env = ost_v0.parallel_env(**config)
+    seed = 0
+    env.reset(seed=seed)
+    noop = {a: 0 for a in env.possible_agents}
+    for _ in range(steps // 2):
+        if not env.agents:
+            seed += 1
+            env.reset(seed=seed)
+        env.step(noop)
+    profiler = cProfile.Profile()
+    profiler.enable()
+    for _ in range(steps):
+        if not env.agents:
+            seed += 1
+            env.reset(seed=seed)
+        env.step(noop)
+    profiler.disable()
+    stats = pstats.Stats(profiler).stats  # type: ignore[attr-defined]
+    rows = sorted(stats.items(), key=lambda kv: -kv[1][2])[:top]
+    lines = [
+        "| function | calls per step | own us/step | with callees us/step |",
+        "|---|---|---|---|",
+    ]
+    for (file, line, name), (_, calls, own, cum, _) in rows:
+        root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        where = os.path.relpath(file, root) if file.startswith(root) else file
+        where = where.split("site-packages/")[-1] if file != "~" else ""
+        label = f"{where}:{line} {name}" if where else name
+        lines.append(
+            f"| `{label}` | {calls / steps:.1f} | {own / steps * 1e6:.1f} | "
+            f"{cum / steps * 1e6:.1f} |"
+        )
+    return "\n".join(lines)
+
+
 def first_episode(cold: bool) -> tuple[float, float, float, int]:
     """In a fresh Python process: seconds to import ``ost_env``, to play the default episode
     (seed 0) first, to play it again (warm), and its ticks. The first includes loading the
@@ -323,6 +365,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=8, help="episodes for the sweep figure")
     parser.add_argument("--quick", action="store_true", help="a tiny run that checks the harness")
     parser.add_argument("--plot", help="write the scaling plot (PNG) here (needs matplotlib)")
+    parser.add_argument(
+        "--profile", action="store_true", help="also print the costliest functions at N = 8"
+    )
     args = parser.parse_args(argv)
     if args.quick:
         args.robots, args.steps, args.repeats, args.episodes = [4, 8], 50, 1, 2
@@ -385,6 +430,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         + f"; sum {step:.0f} us, the same steps untimed {untimed:.0f} us "
         f"(phases / untimed step = {step / untimed:.2f})"
     )
+    if args.profile:
+        print(f"\nCostliest functions at N = {split_n} (cProfile, own time):\n")
+        print(profile_table(scenario(split_n), args.steps))
+        print()
     print(f"reset of the default scenario costs {reset_cost_in_steps({}):.1f} steps")
     first_episode(cold=False)  # fills the on-disk cache if this checkout has none yet
     for cold in (False,) if args.quick else (False, True):  # compiling takes ~30 s
