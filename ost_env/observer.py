@@ -21,16 +21,19 @@ from ost_env.modules.search import SearchModule
 from ost_env.observation import SENSED_SLOTS, Layout, object_fields
 from ost_env.world.physics import World
 from protocols.agent import Agent
+from protocols.messages import Message
 from protocols.model import State
 
 _COLUMNS = ("time_in_state", "sensed", "job", "partners", "replies", "help_requests",
             "holding", "subarea_progress")  # fmt: skip
 """The row's columns the kernel fills, in the order of its ``cols`` argument."""
 
-_AGENT_VALUES = 13
+_AGENT_VALUES = 11
 """Per robot, what its FSA and search module say (gathered in Python): state column, time in
-state, job flag, job x, y and n, partners, deferred flag, replies, help requests, nearest request
-dx, dy, subarea progress."""
+state, job flag, job x, y and n, partners, deferred flag, replies, help requests, subarea
+progress."""
+
+_NO_HELPS = array("d", (0.0, 0.0))  # a buffer numpy can view when no robot has a help request
 
 
 class Observer:
@@ -48,9 +51,7 @@ class Observer:
         self._low = np.ascontiguousarray(layout.low, dtype=np.float32)
         self._high = np.ascontiguousarray(layout.high, dtype=np.float32)
         self.object_size = sum(f.size for f in object_fields())
-        self._summaries: dict[
-            int, tuple[tuple[int, ...], tuple[tuple[float, float], ...], int]
-        ] = {}
+        self._summaries: dict[int, tuple[list[Message], int, array[float]]] = {}
 
     def observe(
         self,
@@ -65,6 +66,8 @@ class Observer:
         positions = world.robot_positions
         progress = search.progress_of
         vals: list[float] = []
+        helps = array("d")  # every robot's deferred help requests' objects: x, y, ...
+        bounds = [0]  # robot r's are helps[2 * bounds[r] : 2 * bounds[r + 1]]
         for r, agent in enumerate(agents):
             memory = agent.memory
             job = memory.job
@@ -75,11 +78,13 @@ class Observer:
                 vals += (1.0, job.location[0], job.location[1], job.n_required)
             vals.append(len(memory.partners))
             if agent.deferred:
-                x, y = positions.item(r, 0), positions.item(r, 1)
-                vals += (1.0, *self._deferred(agent, x, y))
+                replies, where = self._deferred(agent)
+                vals += (1.0, replies, len(where) // 2)
+                helps += where
             else:
-                vals += (0.0, 0.0, 0.0, 0.0, 0.0)
+                vals += (0.0, 0.0, 0.0)
             vals.append(progress(r))
+            bounds.append(len(helps) // 2)
         consts = self._consts
         if consts is None:
             p = world.params
@@ -96,32 +101,27 @@ class Observer:
             world.object_positions,
             world.object_n,
             np.frombuffer(array("d", vals)),
+            np.frombuffer(helps or _NO_HELPS),
+            np.frombuffer(array("q", bounds), dtype=np.int64),
             consts,
             self._col_array,
             self._low,
             self._high,
         )
 
-    def _deferred(self, agent: Agent, x: float, y: float) -> tuple[float, float, float, float]:
-        """Replies, help requests and the offset to the nearest request, of the deferred
-        messages. What they say changes only when the list does; the nearest request depends
-        on where the robot is now."""
-        key = tuple([m.id for m in agent.deferred])  # ids are unique within an episode
+    def _deferred(self, agent: Agent) -> tuple[int, array[float]]:
+        """The replies among the deferred messages, and the objects of the help requests (x, y,
+        ...). Recomputed only when the list changes (compared element by element, by identity
+        first: a C loop)."""
         cached = self._summaries.get(agent.robot)
-        if cached is None or cached[0] != key:
-            helps = tuple(
-                m.job.location for m in agent.deferred if m.kind == "help" and m.job is not None
-            )
+        if cached is None or cached[0] != agent.deferred:
+            where = array("d")
+            for m in agent.deferred:
+                if m.kind == "help" and m.job is not None:
+                    where.extend(m.job.location)
             replies = sum(1 for m in agent.deferred if m.kind == "reply")
-            cached = self._summaries[agent.robot] = (key, helps, replies)
-        _, helps, replies = cached
-        best_d = best_dx = best_dy = 0.0
-        for i, (hx, hy) in enumerate(helps):
-            dx, dy = hx - x, hy - y
-            d = dx * dx + dy * dy
-            if not i or d < best_d:  # the first of the nearest, as argmin picks it
-                best_d, best_dx, best_dy = d, dx, dy
-        return replies, len(helps), best_dx, best_dy
+            cached = self._summaries[agent.robot] = (list(agent.deferred), replies, where)
+        return cached[1], cached[2]
 
     def objects(self, world: World) -> NDArray[np.float32]:
         """One row per object: location, destination, n_i / n_max, status one-hot."""
@@ -148,6 +148,8 @@ def _rows(
     obj: NDArray[np.float64],
     obj_n: NDArray[np.int64],
     vals: NDArray[np.float64],
+    helps: NDArray[np.float64],
+    bounds: NDArray[np.int64],
     consts: NDArray[np.float64],
     cols: NDArray[np.int64],
     low: NDArray[np.float32],
@@ -209,12 +211,19 @@ def _rows(
             row[c_partners] = v[6] / partner_scale
         if v[7] != 0.0:
             row[c_replies] = v[8] / n_robots
-            if v[9] != 0.0:
+            if v[9] != 0.0:  # the first of the nearest requests' objects, as argmin picks it
+                best_d = best_dx = best_dy = 0.0
+                for h in range(bounds[r], bounds[r + 1]):
+                    dx = helps[2 * h] - x
+                    dy = helps[2 * h + 1] - y
+                    d = dx * dx + dy * dy
+                    if h == bounds[r] or d < best_d:
+                        best_d, best_dx, best_dy = d, dx, dy
                 row[c_help] = v[9] / n_robots
-                row[c_help + 1] = v[10] / width
-                row[c_help + 2] = v[11] / height
+                row[c_help + 1] = best_dx / width
+                row[c_help + 2] = best_dy / height
         row[c_holding] = 1.0 if held[r] >= 0 else 0.0
-        row[c_progress] = v[12]
+        row[c_progress] = v[10]
         for c in range(row.shape[0]):
             f = np.float32(row[c])
             out[r, c] = low[c] if f < low[c] else (high[c] if f > high[c] else f)
