@@ -39,7 +39,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
+from ost_env.capabilities.jit import kernel
 from ost_env.world.physics import DELIVERED, World
 
 __all__ = ["HEADWAY_EPS", "MAX_REPICKS", "PATIENCE", "Approach"]
@@ -262,14 +264,32 @@ class Approach:
         world = self.world
         p = world.params
         r = p.robot_radius
-        ox, oy = (float(v) for v in world.object_positions[obj])
+        ox, oy = world.object_positions.item(obj, 0), world.object_positions.item(obj, 1)
         x, y = ox + ring * math.cos(angle), oy + ring * math.sin(angle)
         if not (r <= x <= p.area_width - r and r <= y <= p.area_height - r):
             return 1
-        pos, rad, status = world.object_positions, world.object_radii, world.object_status
-        for j in range(len(pos)):
-            if j == obj or status[j] == DELIVERED:
-                continue
-            if math.hypot(x - pos[j, 0], y - pos[j, 1]) < rad[j] + r:
-                return 1
-        return 0
+        return int(
+            _overlaps(x, y, r, obj, world.object_positions, world.object_radii, world.object_status)
+        )
+
+
+@kernel
+def _overlaps(
+    x: float,
+    y: float,
+    r: float,
+    obj: int,
+    pos: NDArray[np.float64],
+    rad: NDArray[np.float64],
+    status: NDArray[np.int8],
+) -> bool:
+    """Whether a robot of radius ``r`` at (x, y) overlaps an object other than ``obj`` that
+    is not delivered."""
+    for j in range(pos.shape[0]):
+        if (
+            j != obj
+            and status[j] != DELIVERED
+            and math.hypot(x - pos[j, 0], y - pos[j, 1]) < rad[j] + r
+        ):
+            return True
+    return False
