@@ -12,7 +12,7 @@ from ost_env import ost_v0
 from ost_env.config import OSTConfig
 from ost_env.modules.approach import ARC, MAX_REPICKS, PATIENCE, Approach
 from ost_env.world.generator import ObjectSpec
-from ost_env.world.physics import World
+from ost_env.world.physics import DELIVERED, World
 
 CENTRE = (10.0, 10.0)
 
@@ -227,3 +227,30 @@ def test_without_headway_going_round_turns_to_the_long_way_first():
     assert slot == 1 and a._claims[0][1] == slot  # the same place, the other way round
     side = bearing(w.robot_positions[1])
     assert math.sin(bearing(first) - side) * math.sin(bearing(turned) - side) < 0
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_place_is_blocked_exactly_where_a_wall_or_another_live_object_overlaps_it(seed):
+    """Approach._blocked against the geometry itself, over every object: random places round
+    object 0 among 30 others, a third of them delivered (no longer in the way)."""
+    rng = np.random.default_rng(seed)
+    places, sizes = rng.uniform(1.5, 18.5, (30, 2)).tolist(), rng.integers(1, 4, 30).tolist()
+    objects = [(CENTRE, 3)] + [(tuple(xy), n) for xy, n in zip(places, sizes, strict=True)]
+    w = world([(1.0, 1.0), (19.0, 1.0), (1.0, 19.0)], objects)
+    for j in rng.choice(np.arange(1, 31), 10, replace=False).tolist():
+        w._status[j] = DELIVERED  # white-box: delivered, as if carried home
+    approach = Approach(w)
+    r, p = w.params.robot_radius, w.params
+    blocked = 0
+    angles, reaches = rng.uniform(-math.pi, math.pi, 400), rng.uniform(0.5, 9.0, 400)
+    for angle, reach in zip(angles.tolist(), reaches.tolist(), strict=True):
+        x, y = CENTRE[0] + reach * math.cos(angle), CENTRE[1] + reach * math.sin(angle)
+        want = not (r <= x <= p.area_width - r and r <= y <= p.area_height - r) or any(
+            w.object_status[j] != DELIVERED
+            and math.hypot(x - w.object_positions[j, 0], y - w.object_positions[j, 1])
+            < w.object_radii[j] + r
+            for j in range(1, len(objects))
+        )
+        assert approach._blocked(0, float(angle), float(reach)) == int(want)
+        blocked += want
+    assert 20 < blocked < 380  # both answers are exercised
