@@ -60,19 +60,22 @@ def steps_per_second(config: dict[str, Any], steps: int, seed: int = 0) -> float
     home points, messages start to flow), resetting whenever an episode ends."""
     env = ost_v0.parallel_env(**config)
     env.reset(seed=seed)
-    noop = {a: 0 for a in env.possible_agents}
-    for _ in range(steps // 2):
-        if not env.agents:
-            seed += 1
-            env.reset(seed=seed)
-        env.step(noop)
+    seed = play(env, steps // 2, seed)
     start = time.perf_counter()
+    play(env, steps, seed)
+    return steps / (time.perf_counter() - start)
+
+
+def play(env: Any, steps: int, seed: int) -> int:
+    """``steps`` no-op steps of a reset ``env``, resetting with the next seed whenever an
+    episode ends; returns the seed of the episode in progress."""
+    noop = {a: 0 for a in env.possible_agents}
     for _ in range(steps):
         if not env.agents:
             seed += 1
             env.reset(seed=seed)
         env.step(noop)
-    return steps / (time.perf_counter() - start)
+    return seed
 
 
 def cost_split(config: dict[str, Any], steps: int) -> dict[str, float]:
@@ -80,21 +83,11 @@ def cost_split(config: dict[str, Any], steps: int) -> dict[str, float]:
     ``step`` (validation, observations and infos), and the whole timed step (their sum), over
     the same steps as :func:`steps_per_second` (half as many untimed first)."""
     env = ost_v0.parallel_env(**config)
-    seed = 0
-    env.reset(seed=seed)
-    noop = {a: 0 for a in env.possible_agents}
-    for _ in range(steps // 2):
-        if not env.agents:
-            seed += 1
-            env.reset(seed=seed)
-        env.step(noop)
+    env.reset(seed=0)
+    seed = play(env, steps // 2, 0)
     env.time_phases = True
     start = time.perf_counter()
-    for _ in range(steps):
-        if not env.agents:
-            seed += 1
-            env.reset(seed=seed)
-        env.step(noop)
+    play(env, steps, seed)
     total = time.perf_counter() - start
     out = {k: v / steps * 1e6 for k, v in env.phase_seconds.items()}
     out["rest"] = total / steps * 1e6 - sum(out.values())
@@ -248,21 +241,11 @@ def profile_table(config: dict[str, Any], steps: int, top: int = 15) -> str:
     import pstats
 
     env = ost_v0.parallel_env(**config)
-    seed = 0
-    env.reset(seed=seed)
-    noop = {a: 0 for a in env.possible_agents}
-    for _ in range(steps // 2):
-        if not env.agents:
-            seed += 1
-            env.reset(seed=seed)
-        env.step(noop)
+    env.reset(seed=0)
+    seed = play(env, steps // 2, 0)
     profiler = cProfile.Profile()
     profiler.enable()
-    for _ in range(steps):
-        if not env.agents:
-            seed += 1
-            env.reset(seed=seed)
-        env.step(noop)
+    play(env, steps, seed)
     profiler.disable()
     stats = pstats.Stats(profiler).stats  # type: ignore[attr-defined]
     rows = sorted(stats.items(), key=lambda kv: -kv[1][2])[:top]

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ost_env.capabilities.jit import kernel
+from ost_env.capabilities.jit import kernel, scalars
 from ost_env.capabilities.sensing import Neighbours
 from ost_env.modules.search import SearchModule
 from ost_env.observation import SENSED_SLOTS, Layout, object_fields
@@ -47,7 +47,6 @@ class Observer:
         self.n_robots = n_robots
         self.cols = {name: sl.start for name, sl in layout.slices.items()}
         self._col_array = np.array([self.cols[name] for name in _COLUMNS], dtype=np.int64)
-        self._consts: NDArray[np.float64] | None = None  # set by the first observe()
         self._low = np.ascontiguousarray(layout.low, dtype=np.float32)
         self._high = np.ascontiguousarray(layout.high, dtype=np.float32)
         self.object_size = sum(f.size for f in object_fields())
@@ -85,13 +84,10 @@ class Observer:
                 vals += (0.0, 0.0, 0.0)
             vals.append(progress(r))
             bounds.append(len(helps) // 2)
-        consts = self._consts
-        if consts is None:
-            p = world.params
-            consts = self._consts = np.array(
-                (p.area_width, p.area_height, p.speed, p.sensing_radius, self.n_max,
-                 max(1, self.n_max - 1), self.n_robots)
-            )  # fmt: skip
+        p, n_max, n = world.params, self.n_max, self.n_robots
+        consts = scalars(p, ("observer", n_max, n), lambda: (
+            p.area_width, p.area_height, p.speed, p.sensing_radius, n_max, max(1, n_max - 1), n,
+        ))  # fmt: skip
         return _rows(
             positions,
             world.robot_velocities,

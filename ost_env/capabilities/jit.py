@@ -11,12 +11,14 @@ kernel gives the same bits in every process on a machine, which the env's determ
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Hashable, Sequence
 from typing import TypeVar, cast
 
 import numba
+import numpy as np
+from numpy.typing import NDArray
 
-__all__ = ["kernel"]
+__all__ = ["kernel", "scalars"]
 
 F = TypeVar("F", bound=Callable[..., object])
 
@@ -41,3 +43,21 @@ def kernel(function: F) -> F:
             )
         compiled = numba.njit(nogil=True, error_model="numpy")(function)
     return cast(F, compiled)
+
+
+_SCALARS: dict[tuple[int, Hashable], tuple[object, NDArray[np.float64]]] = {}
+
+
+def scalars(
+    owner: object, key: Hashable, values: Callable[[], Sequence[float]]
+) -> NDArray[np.float64]:
+    """A kernel's scalar arguments as one float64 array (numba's dispatch costs per argument),
+    built by ``values()`` once per ``owner`` (e.g. a PhysicsParams) and ``key``. The cache holds
+    the owner, so its id cannot be reused by another object while the entry lives."""
+    slot = (id(owner), key)
+    found = _SCALARS.get(slot)
+    if found is None:
+        if len(_SCALARS) > 256:
+            _SCALARS.clear()
+        found = _SCALARS[slot] = (owner, np.array(values(), dtype=np.float64))
+    return found[1]

@@ -29,7 +29,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ost_env.capabilities.jit import kernel
+from ost_env.capabilities.jit import kernel, scalars
+from ost_env.capabilities.sensing import object_arrays
 from ost_env.world.params import PhysicsParams
 
 __all__ = ["SWIRL", "approach_point", "navigate"]
@@ -69,44 +70,22 @@ def navigate(
         )
     if object_positions is None:
         obj, rad, keep = _NO_OBJECTS, np.zeros(0), np.zeros(0, dtype=np.bool_)
+    elif object_radii is None:
+        raise ValueError("object_radii is required with object_positions")
     else:
-        if object_radii is None:
-            raise ValueError("object_radii is required with object_positions")
-        obj = np.ascontiguousarray(object_positions, dtype=np.float64).reshape(-1, 2)
-        rad = np.ascontiguousarray(object_radii, dtype=np.float64).reshape(-1)
-        if rad.shape != (len(obj),):
-            raise ValueError(f"object_radii has {rad.shape} entries for {len(obj)} objects")
-        if object_mask is None:
-            keep = np.ones(len(obj), dtype=np.bool_)
-        else:
-            keep = np.ascontiguousarray(object_mask, dtype=np.bool_).reshape(-1)
-            if keep.shape != (len(obj),):
-                raise ValueError(f"object_mask must have shape ({len(obj)},), got {keep.shape}")
+        obj, rad, keep = object_arrays(object_positions, object_radii, object_mask, "object_mask")
     if goal_objects is None:
         own = np.full(n, -1, dtype=np.int64)  # no goal objects
     else:
         own = np.ascontiguousarray(goal_objects, dtype=np.int64).reshape(-1)
         if own.shape != (n,):
             raise ValueError(f"goal_objects must have shape ({n},), got {own.shape}")
-    return _schema(pos, goal, act, obj, rad, keep, own, _constants(params, float(swirl)))
-
-
-_CONSTANTS: dict[tuple[int, float], tuple[PhysicsParams, NDArray[np.float64]]] = {}
-
-
-def _constants(p: PhysicsParams, swirl: float) -> NDArray[np.float64]:
-    """The kernel's scalars for ``p`` and ``swirl``, built once per params object."""
-    found = _CONSTANTS.get((id(p), swirl))
-    if found is not None and found[0] is p:
-        return found[1]
-    if len(_CONSTANTS) > 64:
-        _CONSTANTS.clear()
-    consts = np.array(
-        (p.robot_radius, p.avoid_range, p.speed, 3.0 * p.step_length, p.avoid_gain, swirl,
-         p.area_width, p.area_height)
-    )  # fmt: skip
-    _CONSTANTS[(id(p), swirl)] = (p, consts)
-    return consts
+    p, turn = params, float(swirl)
+    consts = scalars(p, ("navigation", turn), lambda: (
+        p.robot_radius, p.avoid_range, p.speed, 3.0 * p.step_length, p.avoid_gain, turn,
+        p.area_width, p.area_height,
+    ))  # fmt: skip
+    return _schema(pos, goal, act, obj, rad, keep, own, consts)
 
 
 def approach_point(

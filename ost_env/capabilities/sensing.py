@@ -61,18 +61,29 @@ def objects_within(
     with one row per robot.
     """
     pos = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 2)
-    obj = np.ascontiguousarray(object_positions, dtype=np.float64).reshape(-1, 2)
-    rad = np.ascontiguousarray(object_radii, dtype=np.float64).reshape(-1)
+    obj, rad, keep = object_arrays(object_positions, object_radii, mask, "mask")
+    indptr, indices = _within(pos, obj, rad, float(radius), keep)
+    return Neighbours(indptr=indptr, indices=indices)
+
+
+def object_arrays(
+    positions: NDArray[np.float64],
+    radii: NDArray[np.float64],
+    mask: NDArray[np.bool_] | None,
+    mask_name: str,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """Objects' centres (M, 2), radii (M,) and mask (M,; all True for None) as the contiguous
+    arrays a kernel takes; ValueError (naming ``mask_name`` for the mask) if they disagree."""
+    obj = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 2)
+    rad = np.ascontiguousarray(radii, dtype=np.float64).reshape(-1)
     if len(rad) != len(obj):
         raise ValueError(f"object_radii has {len(rad)} entries for {len(obj)} objects")
     if mask is None:
-        keep = np.ones(len(obj), dtype=np.bool_)
-    else:
-        keep = np.ascontiguousarray(mask, dtype=np.bool_).reshape(-1)
-        if keep.shape != (len(obj),):
-            raise ValueError(f"mask must have shape ({len(obj)},), got {keep.shape}")
-    indptr, indices = _within(pos, obj, rad, float(radius), keep)
-    return Neighbours(indptr=indptr, indices=indices)
+        return obj, rad, np.ones(len(obj), dtype=np.bool_)
+    keep = np.ascontiguousarray(mask, dtype=np.bool_).reshape(-1)
+    if keep.shape != (len(obj),):
+        raise ValueError(f"{mask_name} must have shape ({len(obj)},), got {keep.shape}")
+    return obj, rad, keep
 
 
 @kernel

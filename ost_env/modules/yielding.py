@@ -27,8 +27,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ost_env.capabilities.jit import kernel
-from ost_env.world.params import PhysicsParams
+from ost_env.capabilities.jit import kernel, scalars
 from ost_env.world.physics import CARRIED, World
 
 __all__ = ["YIELD_AHEAD", "YIELD_CLEARANCE", "make_way"]
@@ -54,16 +53,9 @@ def make_way(
     path are moved to the edge of that path (see the module docstring). ``goal_objects`` is
     accepted for the caller's symmetry with navigation and not used."""
     p = world.params
-    consts = _CONSTANTS.get(id(p))
-    if consts is None or consts[0] is not p:
-        if len(_CONSTANTS) > 64:
-            _CONSTANTS.clear()
-        consts = _CONSTANTS[id(p)] = (
-            p,
-            np.array(
-                (p.robot_radius, p.area_width, p.area_height, YIELD_CLEARANCE, YIELD_AHEAD, _STILL)
-            ),
-        )
+    consts = scalars(p, "yielding", lambda: (
+        p.robot_radius, p.area_width, p.area_height, YIELD_CLEARANCE, YIELD_AHEAD, _STILL,
+    ))  # fmt: skip
     out = _make_way(
         world.robot_positions,
         world.robot_velocities,
@@ -72,14 +64,10 @@ def make_way(
         world.object_positions,
         world.object_radii,
         np.ascontiguousarray(active, dtype=np.bool_),
-        consts[1],
+        consts,
         np.ascontiguousarray(goals, dtype=np.float64),
     )
     return goals if out is None else out
-
-
-_CONSTANTS: dict[int, tuple[PhysicsParams, NDArray[np.float64]]] = {}
-"""The kernel's scalars per params object (by id, checked by identity)."""
 
 
 @kernel
