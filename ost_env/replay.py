@@ -1,9 +1,10 @@
 """A verifier counterexample's scene played in the real env, and recorded as a GIF.
 
 ``protocols verify`` reports a scene (which subarea holds each object, and its n_i) and the
-shortest trace in its abstract world. ``scene_objects`` places those objects in the env: each
-beside the start of the robot whose subarea holds it (several in one subarea side by side), so
-that robot finds it first, as in the trace; ``replay`` plays the script on that scene with the
+shortest trace in its abstract world, whose header names the robot that finds each object
+(``finders``). ``scene_objects`` places those objects in the env: each beside the start of the
+robot that finds it (several beside one robot side by side), so that robot finds it first, as
+in the trace; ``replay`` plays the script on that scene with the
 scripted deciders and writes the episode as a GIF. The env's timing is its own, so the episode
 realises the counterexample's scene and start, not its every interleaving; the env's record
 (completed or not, the states at the end) says whether the defect shows there too.
@@ -22,18 +23,18 @@ from ost_env.world.generator import ObjectSpec, robot_starts
 from ost_env.world.layout import partition
 
 
-def scene_objects(n_robots: int, homes: Sequence[int], needs: Sequence[int]) -> list[ObjectSpec]:
+def scene_objects(n_robots: int, finders: Sequence[int], needs: Sequence[int]) -> list[ObjectSpec]:
     """The objects of a verifier scene as env object specs (see the module docstring)."""
-    if len(homes) != len(needs):
-        raise ValueError(f"homes and needs differ in length: {len(homes)} and {len(needs)}")
-    for h in homes:
+    if len(finders) != len(needs):
+        raise ValueError(f"finders and needs differ in length: {len(finders)} and {len(needs)}")
+    for h in finders:
         if isinstance(h, bool) or not isinstance(h, int) or not 0 <= h < n_robots:
-            raise ValueError(f"each home must be a robot 0..{n_robots - 1}, got {h!r}")
+            raise ValueError(f"each finder must be a robot 0..{n_robots - 1}, got {h!r}")
     params = OSTConfig(n_robots=n_robots, n_max=max(needs, default=1)).physics
     starts = robot_starts(params, partition(n_robots, params.area_width, params.area_height))
     out = []
     placed = [0] * n_robots
-    for h, n in zip(homes, needs, strict=True):
+    for h, n in zip(finders, needs, strict=True):
         x, y = (float(v) for v in starts[h])
         k = placed[h]
         placed[h] += 1
@@ -46,7 +47,7 @@ def scene_objects(n_robots: int, homes: Sequence[int], needs: Sequence[int]) -> 
 def replay(
     script: str,
     n_robots: int,
-    homes: Sequence[int],
+    finders: Sequence[int],
     needs: Sequence[int],
     gif: str | os.PathLike[str],
     max_cycles: int = 3000,
@@ -54,7 +55,7 @@ def replay(
 ) -> dict[str, Any]:
     """Play ``script`` on the scene and write the GIF; returns the env's episode record with
     the robots' states at the end under ``"final_states"``."""
-    objects = scene_objects(n_robots, homes, needs)
+    objects = scene_objects(n_robots, finders, needs)
     env = OSTParallelEnv(
         script=script,
         n_robots=n_robots,

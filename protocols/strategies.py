@@ -9,6 +9,7 @@ from the same options, and ``apply`` validates it.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -75,7 +76,13 @@ class DecisionContext:
 class Decision(Protocol):
     """``options`` are ranked by the rule's own preference; ``choose`` is the rule's choice,
     ``shape`` says what a choice is (checked by the decision point before ``apply``),
-    ``describe`` gives the options as typed values for a decider."""
+    ``describe`` gives the options as typed values for a decider.
+
+    A decision whose choice depends on where things are (it ranks by distance) also defines
+    ``alternatives(ctx, options)``: every choice ``choose`` makes for some placement of the
+    robots and objects. ``protocols verify``, whose world has no geometry, branches over them;
+    without it, ``choose`` must depend on the protocol's state alone.
+    """
 
     shape: ChoiceShape
 
@@ -123,6 +130,15 @@ class OfferHelp:
 
     def choose(self, ctx: DecisionContext, options: tuple[object, ...]) -> object:
         return 0 if options else None
+
+    def alternatives(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[object, ...]:
+        """The first request about each object: any object may be the nearest one."""
+        if not options:
+            return (None,)
+        first: dict[int, int] = {}
+        for i, o in enumerate(options):
+            first.setdefault(_job(_msg(o)).object_id, i)
+        return tuple(first.values())
 
     def needed(self, ctx: DecisionContext) -> int:
         return 0
@@ -181,6 +197,14 @@ class SelectPartner:
         if ctx.agent.memory.job is None:
             return ()
         return tuple(range(min(self.needed(ctx), len(options))))
+
+    def alternatives(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[object, ...]:
+        """Every set of as many replies as ``choose`` takes: each sender (one reply each) may be
+        among the nearest."""
+        if ctx.agent.memory.job is None:
+            return ((),)
+        k = min(self.needed(ctx), len(options))
+        return tuple(itertools.combinations(range(len(options)), k))
 
     def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]:
         return _about_jobs(Reply, options)

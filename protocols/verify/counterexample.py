@@ -93,6 +93,19 @@ def table(scene: Scene, steps: list[Step], cycle_from: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+def finders(scene: Scene, steps: list[Step]) -> list[int]:
+    """Per object, the robot that first senses it in the trace (its subarea's robot if none
+    does): where a replay in the env places it."""
+    out = list(scene.homes)
+    seen: set[int] = set()
+    for s in steps:
+        what = s.transition.what
+        if what[0] == "sense" and what[2] not in seen:
+            seen.add(what[2])
+            out[what[2]] = s.names[what[1]]
+    return out
+
+
 def records(script: str, scene: Scene, steps: list[Step]) -> list[dict[str, Any]]:
     """The trace in the env's JSON Lines record format."""
     header = {
@@ -100,6 +113,7 @@ def records(script: str, scene: Scene, steps: list[Step]) -> list[dict[str, Any]
         "config": {
             "n_robots": scene.n_robots,
             "objects": list(zip(scene.homes, scene.needs, strict=True)),
+            "finders": finders(scene, steps),
         },
         "seed": None,
         "script": script,

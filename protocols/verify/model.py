@@ -236,6 +236,8 @@ class System:
             if job is None:
                 return False
             obj = job[0]
+            if key[3][obj]:
+                return False  # a delivered object has no group to form (nothing to grasp)
             count = sum(1 for x in infos if x.arrived and x.committed == obj)
             return count >= key[1][obj]
         if name == "delivered":
@@ -249,9 +251,7 @@ class System:
     # -- transitions ---------------------------------------------------------------------------
     def successors(self, key: Key) -> Iterator[Transition]:
         for op in self.enabled(key):
-            t = self.run(key, op)
-            if t is not None:
-                yield t
+            yield from self.run(key, op)
 
     def enabled(self, key: Key) -> list[Op]:
         """What may happen next in ``key``, in a fixed order: deliveries (by channel),
@@ -290,22 +290,21 @@ class System:
             if inf.sweeping:
                 if claimed is None:
                     claimed = {x.committed for x in infos if x.committed is not None}
-                found = [
-                    o
-                    for o, h in enumerate(homes)
-                    if h == r and not delivered[o] and o not in claimed
-                ]
-                for o in found:
+                # it may sense any object left lying (one across its subarea's border too),
+                # and finishes its sweep once none is left in its own subarea
+                lying = [o for o in range(len(homes)) if not delivered[o] and o not in claimed]
+                for o in lying:
                     ops.append((("sweep", r), r, ("sense", r, o)))
-                if not found:
+                if not any(homes[o] == r for o in lying):
                     ops.append((("sweep", r), r, ("swept", r)))
         for o, n in enumerate(needs):
             if not delivered[o] and sum(1 for x in infos if x.arrived and x.carrying == o) >= n:
                 ops.append((("transport", o), -1, ("deliver-o", o)))
         return ops
 
-    def run(self, key: Key, op: Op) -> Transition | None:
-        """The transition ``op`` makes from ``key`` (None: a condition no rule took)."""
+    def run(self, key: Key, op: Op) -> list[Transition]:
+        """The transitions ``op`` makes from ``key``: one, or one per way the robot's decisions
+        can go (none: a condition no rule took)."""
         cls, robot, what = op
         homes, needs, robots, delivered, channels = key[:5]
         kind = what[0]
@@ -314,11 +313,11 @@ class System:
             slot = R_ARRIVED if kind == "arrive" else R_SWEPT
             new = self.stepper.intern((*rk[:slot], True, *rk[slot + 1 :]))
             nxt = (homes, needs, _replace(robots, robot, new), delivered, channels)
-            return Transition(cls, robot, what, nxt)
+            return [Transition(cls, robot, what, nxt)]
         if kind == "deliver-o":
             o = what[1]
             done = (*delivered[:o], True, *delivered[o + 1 :])
-            return Transition(cls, robot, what, (homes, needs, robots, done, channels))
+            return [Transition(cls, robot, what, (homes, needs, robots, done, channels))]
         ranks = tuple(rk[R_RANK] for rk in robots)
         pop: tuple[int, int] | None = None
         if kind == "msg":
@@ -328,17 +327,19 @@ class System:
             ev = ("cond", what[2])
         else:
             ev = ("sense", what[2])
-        out = self.stepper.step(needs, ranks, robot, robots[robot], ev)
-        if kind == "cond" and not out.firings:
-            return None
-        nxt = (
-            homes,
-            needs,
-            _replace(robots, robot, out.robot_key),
-            delivered,
-            _channels(channels, pop, out.sent),
-        )
-        return Transition(cls, robot, what, nxt, out.firings, out.sent, out.undeclared, out.fate)
+        out = []
+        for o in self.stepper.step(needs, ranks, robot, robots[robot], ev):
+            if kind == "cond" and not o.firings:
+                continue
+            nxt = (
+                homes,
+                needs,
+                _replace(robots, robot, o.robot_key),
+                delivered,
+                _channels(channels, pop, o.sent),
+            )
+            out.append(Transition(cls, robot, what, nxt, o.firings, o.sent, o.undeclared, o.fate))
+        return out
 
 
 def _replace(robots: tuple[RobotKey, ...], r: int, rk: RobotKey) -> tuple[RobotKey, ...]:

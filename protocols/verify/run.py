@@ -215,7 +215,7 @@ def replay_gifs(verdict: Verdict, script: str, folder: Path) -> list[str]:
     out = []
     for f, recs in zip(verdict.findings, verdict.traces, strict=True):
         objects = recs[0]["config"]["objects"]  # type: ignore[index]
-        homes = [int(h) for h, _ in objects]
+        homes = [int(h) for h in recs[0]["config"]["finders"]]  # type: ignore[index]
         needs = [int(n) for _, n in objects]
         path = folder / f"{verdict.script}-{f.prop}.gif"
         rec = replay(script, verdict.robots, homes, needs, path)

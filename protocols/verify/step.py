@@ -13,15 +13,20 @@ a miss restores an agent from the key and lets the engine fire.
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from protocols.agent import Agent
 from protocols.catalog import default_catalog
+from protocols.decisions import Option
 from protocols.engine import Engine, Firing
 from protocols.messages import Job
 from protocols.model import COMMITTED_BEHAVIOURS, CONDITION_ORDER, Event, EventKind
 from protocols.protocol_set import ProtocolSet
+from protocols.strategies import Decision, DecisionContext
+from protocols.strategies import Outcome as Chosen
 from protocols.verify.world import AbstractHost, Codec, JobKey, MsgKey, RobotKey, Scene, receivers
 
 SENSED = ("large-object", "small-object")
@@ -56,7 +61,15 @@ class Stepper:
         self.host = AbstractHost(self.scene)
         self.codec = Codec(self.scene, protocol)
         self.ranks = list(range(n_robots))
-        self.engine = Engine(default_catalog(), self.host, self._priority, record=True)
+        catalog = default_catalog()
+        branching = {n: _branching(f, self) for n, f in catalog.decisions.items()}
+        self.engine = Engine(
+            dataclasses.replace(catalog, decisions=branching), self.host, self._priority, True
+        )
+        # the choices of the step being run: taken from ``_script`` while it lasts, then the
+        # first alternative, noting how many there were (``_widths``)
+        self._script: list[int] = []
+        self._widths: list[int] = []
         self.agents = [Agent(r, protocol) for r in range(n_robots)]
         self._rules = {r.label: r for r in protocol.rules}
         self._cond_events = {n: Event(EventKind.CONDITION, n) for n in CONDITION_ORDER}
@@ -113,13 +126,44 @@ class Stepper:
 
     def step(
         self, needs: tuple[int, ...], ranks: tuple[int, ...], r: int, rk: RobotKey, ev: EventKey
-    ) -> Outcome:
-        """Robot r, whose key is ``rk``, handles ``ev`` (the engine runs on a miss)."""
+    ) -> tuple[Outcome, ...]:
+        """Robot r, whose key is ``rk``, handles ``ev``: one outcome per way its decisions can
+        go (a decision that ranks by distance may pick any of its ``alternatives``; the
+        engine runs on a miss, once per combination)."""
         memo_key = (needs, ranks, r, rk, ev)
         found = self._memo.get(memo_key) if self.memo else None
         if found is not None:
             return found
+        outcomes: dict[tuple[RobotKey, tuple[MsgKey, ...]], Outcome] = {}
+        todo: list[list[int]] = [[]]
+        while todo:
+            script = todo.pop()
+            out, widths = self._run(needs, ranks, r, rk, ev, script)
+            outcomes.setdefault((out.robot_key, out.sent), out)
+            for i in range(len(script), len(widths)):
+                for j in range(1, widths[i]):
+                    todo.append(script + [0] * (i - len(script)) + [j])
+        result = tuple(outcomes.values())
+        self._memo[memo_key] = result
+        return result
+
+    def choice(self, alternatives: tuple[object, ...]) -> object:
+        """The alternative the step being run takes at its next decision."""
+        i = len(self._widths)
+        self._widths.append(len(alternatives))
+        return alternatives[self._script[i] if i < len(self._script) else 0]
+
+    def _run(
+        self,
+        needs: tuple[int, ...],
+        ranks: tuple[int, ...],
+        r: int,
+        rk: RobotKey,
+        ev: EventKey,
+        script: list[int],
+    ) -> tuple[Outcome, list[int]]:
         self.misses += 1
+        self._script, self._widths = script, []
         agent = self._load(needs, ranks, r, rk)
         engine, host = self.engine, self.host
         start = len(engine.firings)
@@ -132,7 +176,7 @@ class Stepper:
             engine.deliver(agent, [self.codec.message(head)])
         elif ev[0] == "cond":
             engine.raise_event(agent, self._cond_events[ev[1]])
-        else:  # "sense": robot r senses object ev[1] of its subarea
+        else:  # "sense": robot r senses object ev[1]
             job = self.codec.found(ev[1], r)
             name = SENSED[0] if job.n_required > 1 else SENSED[1]
             engine.raise_event(agent, Event(EventKind.SENSED, name), job)
@@ -154,5 +198,35 @@ class Stepper:
         undeclared = tuple(sorted({m[0] for m in sent} - allowed))
         fate = fate if not firings else ""
         out = Outcome(self.intern(key), tuple(sent), firings, undeclared, fate)
-        self._memo[memo_key] = out
-        return out
+        return out, self._widths
+
+
+class _Branching:
+    """A decision whose ``choose`` is the stepper's pick among its ``alternatives``."""
+
+    def __init__(self, inner: Decision, stepper: Stepper) -> None:
+        self.inner = inner
+        self.stepper = stepper
+        self.shape = inner.shape
+
+    def options(self, ctx: DecisionContext) -> tuple[object, ...]:
+        return self.inner.options(ctx)
+
+    def choose(self, ctx: DecisionContext, options: tuple[object, ...]) -> object:
+        alternatives = getattr(self.inner, "alternatives", None)
+        if alternatives is None:
+            return self.inner.choose(ctx, options)
+        return self.stepper.choice(tuple(alternatives(ctx, options)))
+
+    def describe(self, ctx: DecisionContext, options: tuple[object, ...]) -> tuple[Option, ...]:
+        return self.inner.describe(ctx, options)
+
+    def needed(self, ctx: DecisionContext) -> int:
+        return self.inner.needed(ctx)
+
+    def apply(self, ctx: DecisionContext, options: tuple[object, ...], choice: object) -> Chosen:
+        return self.inner.apply(ctx, options, choice)
+
+
+def _branching(factory: Callable[[], Decision], stepper: Stepper) -> Callable[[], Decision]:
+    return lambda: _Branching(factory(), stepper)

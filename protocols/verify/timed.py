@@ -130,8 +130,8 @@ class TimedSystem(System):
         urgent = False
         infos = self.infos(key)
         for op in self.enabled(key):
-            t = self.run(key, op)
-            if t is None:
+            ts = self.run(key, op)
+            if not ts:
                 continue
             kind = op[2][0]
             if (
@@ -140,7 +140,7 @@ class TimedSystem(System):
                 or (kind == "arrive" and key[5][3][op[1]] >= self.travel)
             ):
                 urgent = True
-            yield t
+            yield from ts
         if not urgent:
             yield self._tick(key)
 
@@ -162,10 +162,11 @@ class TimedSystem(System):
     def _travelling(self, rk: Any) -> bool:
         return not rk[R_ARRIVED] and self.stepper.dest(rk) is not None
 
-    def run(self, key: Key, op: Op) -> Transition | None:
-        t = super().run(key[:5], op)
-        if t is None:
-            return None
+    def run(self, key: Key, op: Op) -> list[Transition]:
+        return [self._timed(key, op, t) for t in super().run(key[:5], op)]
+
+    def _timed(self, key: Key, op: Op, t: Transition) -> Transition:
+        """``t``, a step of the untimed system from ``key``'s untimed part, with its clocks."""
         clocks, raised, ages, journeys = key[5]
         queues = {(s, r): list(a) for (s, r, _), a in zip(key[4], ages, strict=True)}
         what = op[2]

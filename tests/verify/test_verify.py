@@ -147,8 +147,9 @@ def test_the_deadlock_counterexample_replays_in_the_env(tmp_path):
     from ost_env.replay import replay
 
     verdict = verify(load("hcp-no-deadlock-handling"), robots=2, objects=2, n_max=2)
-    scene = verdict.traces[0][0]["config"]["objects"]
-    assert scene == [(0, 2), (1, 2)]
+    config = verdict.traces[0][0]["config"]
+    # two n = 2 objects, each found by another robot (one across its subarea's border)
+    assert [n for _, n in config["objects"]] == [2, 2] and config["finders"] == [0, 1]
     gif = tmp_path / "deadlock.gif"
     record = replay("hcp-no-deadlock-handling", 2, [0, 1], [2, 2], gif, max_cycles=400)
     # the env, with its own timing, ends where the trace ends: both WAITING, nothing delivered

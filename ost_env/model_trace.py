@@ -1,0 +1,265 @@
+"""An env episode checked step by step against the model ``protocols verify`` explores.
+
+The verifier's claims hold for the env only if every step the env takes is a step of the
+abstract system (``protocols.verify.model.System``). :class:`ModelTrace` watches a real
+episode: it reads the env's state as an abstract state key (each robot's FSA state, deferred
+messages and memory as the verifier encodes them, whether it has swept its subarea and reached
+where its behaviour takes it, which objects are delivered, the messages in flight per
+(sender, receiver) pair) before and after every engine call of the modules phase (a robot's
+messages of the tick, a condition that fired, a sensed object) and between ticks (the world:
+arrivals, finished sweeps, deliveries). Each change must be what the model's transitions of
+that kind can do:
+
+- a robot's messages: a sequence of ``deliver s r`` steps of that robot, one per message;
+- a condition or a sensed object: one ``cond r`` or ``sense r`` step;
+- the world: a sequence of ``arrive``, ``swept`` and ``transport`` steps.
+
+Anything else is a :class:`Departure`, with the tick, the robot and the two abstract states:
+a behaviour of the env the model leaves out, which would make a verdict say nothing about it.
+Only the default ``index`` priority is modelled (a fixed order; the verifier covers every fixed
+order).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections import deque
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ost_env.world.physics import DELIVERED
+from protocols.agent import Agent
+from protocols.engine import Steps
+from protocols.messages import Message
+from protocols.model import Event
+from protocols.verify.model import Key, System
+from protocols.verify.step import R_ARRIVED, R_DEFERRED, R_STATE
+from protocols.verify.world import MsgKey, Scene, job_key, receivers
+
+if TYPE_CHECKING:
+    from ost_env.env import OSTParallelEnv
+
+WORLD_OPS = frozenset({"arrive", "swept", "deliver-o"})
+ROBOT_OPS = frozenset({"arrive"})
+"""With a robot's step: a robot whose new destination is where it stands arrives at once."""
+
+
+@dataclass(frozen=True)
+class Departure:
+    """A step of the env that no sequence of the model's transitions of its kind makes."""
+
+    tick: int
+    robot: int  # -1: the world's step between ticks
+    what: str  # "messages", "C-<name>", "sensed o<k>" or "world"
+    before: Key
+    after: Key
+
+    def describe(self, system: System) -> str:
+        lines = [f"tick {self.tick}, robot {self.robot}, {self.what}: no model step matches"]
+        b, a = self.before, self.after
+        for r, (x, y) in enumerate(zip(b[2], a[2], strict=True)):
+            if x != y:
+                lines.append(f"  robot {r}: {x}\n        -> {y}")
+        if b[3] != a[3]:
+            lines.append(f"  delivered: {b[3]} -> {a[3]}")
+        if b[4] != a[4]:
+            lines.append(f"  in flight: {b[4]}\n        -> {a[4]}")
+        return "\n".join(lines)
+
+
+@dataclass
+class Conformance:
+    """What :class:`ModelTrace` saw: how many env steps of each kind it checked, and the
+    departures (at most ``keep`` of them are stored; ``count`` has them all)."""
+
+    checked: dict[str, int] = field(default_factory=dict)
+    departures: list[Departure] = field(default_factory=list)
+    count: int = 0
+
+
+class ModelTrace:
+    """Attach to an env after ``reset`` (``ModelTrace(env)``); every later tick is checked.
+
+    The env must run the scripted protocol with the ``index`` priority and one protocol set
+    for all robots (what the verifier explores)."""
+
+    def __init__(self, env: OSTParallelEnv, keep: int = 20) -> None:
+        if env.config.priority != "index":
+            raise ValueError(
+                f"ModelTrace models the 'index' priority only, got {env.config.priority!r}"
+            )
+        self.env = env
+        self.system = System(env.script, env.config.n_robots, approach_failures=True)
+        self.keep = keep
+        self.result = Conformance()
+        self._n = env.config.n_robots
+        world = env.world
+        origins = np.asarray(world.object_positions, dtype=np.float64)
+        self._homes = tuple(_subarea(env.rects, x, y) for x, y in origins.tolist())
+        self._needs = tuple(int(n) for n in world.object_n.tolist())
+        self.scene = Scene(self._n, self._homes, self._needs)
+        self._done_inbox: set[int] = set()  # robots whose messages of this tick were handled
+        self._inboxes: list[list[Message]] = [[] for _ in range(self._n)]
+        self._last: Key | None = None
+        self._arrivals: list[tuple[object, bool]] = [(None, False)] * self._n
+        engine = env.manager.engine
+        engine.deliver_steps = self._wrap_deliver(engine.deliver_steps)  # type: ignore[method-assign]
+        engine.raise_steps = self._wrap_raise(engine.raise_steps)  # type: ignore[method-assign]
+        channel = env.channel
+        channel.deliver = self._wrap_tick(channel.deliver)  # type: ignore[method-assign]
+
+    # -- the env as an abstract state -----------------------------------------------------
+    def key(self) -> Key:
+        """The env's state now, as the model's state key."""
+        env = self.env
+        stepper = self.system.stepper
+        robots = []
+        for r, agent in enumerate(env.robots):
+            rk = self.system.codec.robot_key(agent, r, env.search.finished(r), False)
+            # a deferred broadcast keeps its address (to others / to all); the model's copy is
+            # addressed to the robot that holds it
+            deferred = tuple((m[0], m[1], r, m[3], m[4]) for m in rk[R_DEFERRED])
+            dest = stepper.dest(rk)
+            # arrived once since its destination was set (the model's fact): a robot pushed off
+            # the spot it reached has still arrived, and comes back
+            was = self._arrivals[r]
+            arrived = (was[0] == dest and was[1]) or self._arrived(r, dest)
+            self._arrivals[r] = (dest, arrived)
+            robots.append((rk[R_STATE], deferred, *rk[R_DEFERRED + 1 : R_ARRIVED], arrived))
+        status = env.world.object_status
+        delivered = tuple(bool(s == DELIVERED) for s in status.tolist())
+        queues: dict[tuple[int, int], list[MsgKey]] = {}
+        for to, box in enumerate(self._inboxes):  # due this tick, not handled yet: sent first
+            if to not in self._done_inbox:
+                for m in box:
+                    queues.setdefault((m.sender, to), []).append(_key(m, to))
+        for m in env.channel.in_flight:
+            for to in receivers(m.sender, m.receiver, self._n):
+                queues.setdefault((m.sender, to), []).append(_key(m, to))
+        channels = tuple(sorted((s, r, tuple(q)) for (s, r), q in queues.items()))
+        return (self._homes, self._needs, tuple(robots), delivered, channels)
+
+    def _arrived(self, robot: int, dest: tuple[object, ...] | None) -> bool:
+        env = self.env
+        if dest is None:
+            return False
+        if dest[0] == "job":
+            obj = int(dest[1])  # type: ignore[call-overload]
+            return env.world.holding(robot) == obj or env.world.can_grasp(robot, obj)
+        point = env.search.home[robot] if dest[0] == "home" else env.search.resume[robot]
+        return env.motion.at(robot, point)
+
+    # -- checking -------------------------------------------------------------------------
+    def _check(self, robot: int, what: str, kinds: frozenset[str], before: Key, after: Key) -> None:
+        self.result.checked[what.split(" ")[0]] = self.result.checked.get(what.split(" ")[0], 0) + 1
+        if before == after:
+            return
+        if not self._reaches(before, after, robot, kinds):
+            self.result.count += 1
+            if len(self.result.departures) < self.keep:
+                self.result.departures.append(
+                    Departure(self.env.tick, robot, what, before, after)
+                )
+
+    def _reaches(self, start: Key, goal: Key, robot: int, kinds: frozenset[str]) -> bool:
+        """Whether a sequence of the model's steps of these kinds (of ``robot``, unless it is
+        -1) leads from ``start`` to ``goal`` (breadth first, at most 64 states)."""
+        seen = {start}
+        queue = deque([start])
+        while queue and len(seen) <= 64:
+            key = queue.popleft()
+            for op in self.system.enabled(key):
+                if op[2][0] not in kinds or (robot >= 0 and op[1] != robot):
+                    continue
+                for t in self.system.run(key, op):
+                    if t.key == goal:
+                        return True
+                    if t.key not in seen:
+                        seen.add(t.key)
+                        queue.append(t.key)
+        return False
+
+    # -- the hooks ------------------------------------------------------------------------
+    def _world(self) -> Key:
+        """The state now, after checking what changed since the last engine call as a step
+        of the world."""
+        now = self.key()
+        if self._last is not None:
+            self._check(-1, "world", WORLD_OPS, self._last, now)
+        self._last = now
+        return now
+
+    def _wrap_tick(self, deliver: Callable[[int], list[list[Message]]]) -> Callable[..., Any]:
+        @functools.wraps(deliver)
+        def tick(now: int) -> list[list[Message]]:
+            self._done_inbox = set(range(self._n))
+            self._world()
+            inboxes = deliver(now)
+            self._inboxes = inboxes  # the same messages, now due: the abstract state is equal
+            self._done_inbox = set()
+            return inboxes
+
+        return tick
+
+    def _wrap_deliver(self, deliver_steps: Callable[..., Steps]) -> Callable[..., Steps]:
+        @functools.wraps(deliver_steps)
+        def steps(agent: Agent, messages: Iterable[Message]) -> Steps:
+            batch = list(messages)
+            before = self._world()
+            result = yield from deliver_steps(agent, batch)
+            self._done_inbox.add(agent.robot)
+            after = self._last = self.key()
+            self._check(agent.robot, "messages", ROBOT_OPS | {"msg"}, before, after)
+            return result
+
+        return steps
+
+    def _wrap_raise(self, raise_steps: Callable[..., Steps]) -> Callable[..., Steps]:
+        @functools.wraps(raise_steps)
+        def steps(agent: Agent, event: Event, job: Any = None) -> Steps:
+            self._done_inbox.add(agent.robot)
+            before = self._world()
+            result = yield from raise_steps(agent, event, job)
+            after = self._last = self.key()
+            if job is None:
+                self._check(agent.robot, f"C-{event.name}", ROBOT_OPS | {"cond"}, before, after)
+            else:
+                what = f"sensed o{job.object_id}"
+                self._check(agent.robot, what, ROBOT_OPS | {"sense"}, before, after)
+            return result
+
+        return steps
+
+    def finish(self) -> Conformance:
+        """Check the world's last step (after the last engine call) and return the result."""
+        self._done_inbox = set(range(self._n))
+        self._world()
+        return self.result
+
+
+def _subarea(rects: Any, x: float, y: float) -> int:
+    for i, (x0, y0, x1, y1) in enumerate(np.asarray(rects).tolist()):
+        if x0 <= x <= x1 and y0 <= y <= y1:
+            return i
+    raise ValueError(f"point ({x}, {y}) lies in no subarea")
+
+
+def _key(m: Message, to: int) -> MsgKey:
+    """The model's key of ``m`` as received by ``to`` (a broadcast is one message per
+    receiver)."""
+    return (m.kind, m.sender, to, job_key(m.job), m.slot)
+
+
+def play(env: OSTParallelEnv, seed: int) -> Conformance:
+    """One scripted episode of ``env`` from ``reset(seed=seed)``, checked by :class:`ModelTrace`."""
+    env.reset(seed=seed)
+    trace = ModelTrace(env)
+    while env.agents:
+        env.step({a: 0 for a in env.agents})
+    return trace.finish()
+
+
+__all__ = ["Conformance", "Departure", "ModelTrace", "play"]
