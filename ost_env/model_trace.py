@@ -86,13 +86,15 @@ class ModelTrace:
     The env must run the scripted protocol with the ``index`` priority and one protocol set
     for all robots (what the verifier explores)."""
 
-    def __init__(self, env: OSTParallelEnv, keep: int = 20) -> None:
+    def __init__(self, env: OSTParallelEnv, keep: int = 20, system: System | None = None) -> None:
         if env.config.priority != "index":
             raise ValueError(
                 f"ModelTrace models the 'index' priority only, got {env.config.priority!r}"
             )
+        if env.tick != 0:
+            raise ValueError(f"attach ModelTrace right after reset (the env is at tick {env.tick})")
         self.env = env
-        self.system = System(env.script, env.config.n_robots, approach_failures=True)
+        self.system = system or System(env.script, env.config.n_robots, approach_failures=True)
         self.keep = keep
         self.result = Conformance()
         self._n = env.config.n_robots
@@ -104,7 +106,9 @@ class ModelTrace:
         self._done_inbox: set[int] = set()  # robots whose messages of this tick were handled
         self._inboxes: list[list[Message]] = [[] for _ in range(self._n)]
         self._last: Key | None = None
+        self._frontier: set[Key] = set()
         self._arrivals: list[tuple[object, bool]] = [(None, False)] * self._n
+        self._frontier = {(*self.key(), ((),) * self._n)}
         engine = env.manager.engine
         engine.deliver_steps = self._wrap_deliver(engine.deliver_steps)  # type: ignore[method-assign]
         engine.raise_steps = self._wrap_raise(engine.raise_steps)  # type: ignore[method-assign]
@@ -113,7 +117,8 @@ class ModelTrace:
 
     # -- the env as an abstract state -----------------------------------------------------
     def key(self) -> Key:
-        """The env's state now, as the model's state key."""
+        """The env's state now, as the first five parts of the model's state key (the sixth,
+        the model's timers, is not a fact of the env)."""
         env = self.env
         stepper = self.system.stepper
         robots = []
@@ -154,33 +159,45 @@ class ModelTrace:
 
     # -- checking -------------------------------------------------------------------------
     def _check(self, robot: int, what: str, kinds: frozenset[str], before: Key, after: Key) -> None:
-        self.result.checked[what.split(" ")[0]] = self.result.checked.get(what.split(" ")[0], 0) + 1
+        """Whether the model's steps of these kinds (of ``robot``, unless it is -1) lead from
+        ``before`` to ``after``. The model's timers (which messages each robot's timeout waits
+        for: key[5]) are its own; they are carried along every model path that matches the env
+        so far (``_frontier``), and a timeout the env fires must be one the model allows."""
+        name = what.split(" ")[0]
+        self.result.checked[name] = self.result.checked.get(name, 0) + 1
         if before == after:
             return
-        if not self._reaches(before, after, robot, kinds):
-            self.result.count += 1
-            if len(self.result.departures) < self.keep:
-                self.result.departures.append(
-                    Departure(self.env.tick, robot, what, before, after)
-                )
+        reached: set[Key] = set()
+        for start in self._frontier:
+            reached |= self._reaches(start, after, robot, kinds)
+        if reached:
+            self._frontier = reached
+            return
+        self.result.count += 1
+        if len(self.result.departures) < self.keep:
+            self.result.departures.append(Departure(self.env.tick, robot, what, before, after))
+        self._frontier = {(*after, ((),) * self._n)}  # go on from the env's state, timers free
 
-    def _reaches(self, start: Key, goal: Key, robot: int, kinds: frozenset[str]) -> bool:
-        """Whether a sequence of the model's steps of these kinds (of ``robot``, unless it is
-        -1) leads from ``start`` to ``goal`` (breadth first, at most 64 states)."""
+    def _reaches(self, start: Key, goal: Key, robot: int, kinds: frozenset[str]) -> set[Key]:
+        """The model's states whose first five parts are ``goal``, reached from ``start`` by
+        steps of these kinds (breadth first, over at most 256 states)."""
         seen = {start}
         queue = deque([start])
-        while queue and len(seen) <= 64:
+        found: set[Key] = set()
+        while queue and len(seen) <= 256:
             key = queue.popleft()
             for op in self.system.enabled(key):
                 if op[2][0] not in kinds or (robot >= 0 and op[1] != robot):
                     continue
                 for t in self.system.run(key, op):
-                    if t.key == goal:
-                        return True
-                    if t.key not in seen:
-                        seen.add(t.key)
+                    if t.key in seen:
+                        continue
+                    seen.add(t.key)
+                    if t.key[:5] == goal:
+                        found.add(t.key)
+                    else:
                         queue.append(t.key)
-        return False
+        return found
 
     # -- the hooks ------------------------------------------------------------------------
     def _world(self) -> Key:
@@ -253,10 +270,11 @@ def _key(m: Message, to: int) -> MsgKey:
     return (m.kind, m.sender, to, job_key(m.job), m.slot)
 
 
-def play(env: OSTParallelEnv, seed: int) -> Conformance:
-    """One scripted episode of ``env`` from ``reset(seed=seed)``, checked by :class:`ModelTrace`."""
+def play(env: OSTParallelEnv, seed: int, system: System | None = None) -> Conformance:
+    """One scripted episode of ``env`` from ``reset(seed=seed)``, checked by :class:`ModelTrace`
+    (against ``system``, by default the script's model with approach failures)."""
     env.reset(seed=seed)
-    trace = ModelTrace(env)
+    trace = ModelTrace(env, system=system)
     while env.agents:
         env.step({a: 0 for a in env.agents})
     return trace.finish()

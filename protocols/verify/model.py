@@ -48,7 +48,7 @@ CONDITIONS = CONDITION_ORDER
 """The condition events the abstract world raises, in the env's order within a tick."""
 TIMEOUTS = frozenset({"wait-timeout", "blocked-timeout"})
 
-Key = tuple[Any, ...]  # (homes, needs, robots, delivered, channels)
+Key = tuple[Any, ...]  # (homes, needs, robots, delivered, channels, timers)
 __all__ = ["R_JOB", "R_OFFERED", "R_PARTNERS", "R_STATE", "System", "permute"]
 
 
@@ -141,6 +141,10 @@ class System:
         self.steps_canonical = symmetry == "rank"
         self.perms = list(itertools.permutations(identity)) if symmetry == "min" else [identity]
         self._info: dict[int, Info] = {}
+        table = self.protocol.table
+        self.timed_states = frozenset(
+            st.name for st, row in table.items() if any(e.name in TIMEOUTS for e in row)
+        )
 
     def _check(self, ps: ProtocolSet) -> None:
         problems: list[tuple[Location | None, str]] = []
@@ -163,7 +167,8 @@ class System:
             self.stepper.intern(make(Agent(r, self.protocol), ranks[r], False, False))
             for r in range(self.n)
         ]
-        return (scene.homes, scene.needs, tuple(robots), (False,) * len(scene.homes), ())
+        nothing = ((),) * self.n
+        return (scene.homes, scene.needs, tuple(robots), (False,) * len(scene.homes), (), nothing)
 
     def initial_canonical(self, scene: Scene, ranks: tuple[int, ...]) -> Key:
         """The canonical initial state; with a symmetry reduction its objects are also listed
@@ -244,9 +249,9 @@ class System:
             return job is not None and bool(key[3][job[0]])
         if name == "approach-failed":
             return None if self.approach_failures and me.approaching and not me.arrived else False
-        # the timeouts: they exceed the message latency, so one expires only when every
-        # message sent has been delivered (an assumption, stated in the README)
-        return None if not key[4] else False
+        # the timeouts exceed the message latency: one expires only once every message that
+        # was in flight when the robot's timer started has been delivered
+        return None if not key[5][r] else False
 
     # -- transitions ---------------------------------------------------------------------------
     def successors(self, key: Key) -> Iterator[Transition]:
@@ -305,6 +310,34 @@ class System:
     def run(self, key: Key, op: Op) -> list[Transition]:
         """The transitions ``op`` makes from ``key``: one, or one per way the robot's decisions
         can go (none: a condition no rule took)."""
+        return [self._barrier(key, op, t) for t in self.step(key, op)]
+
+    def _barrier(self, key: Key, op: Op, t: Transition) -> Transition:
+        """``t`` with the messages each robot's timer waits for (key[5]): per robot, how many
+        messages at the head of each (sender, receiver) queue were in flight when its timer
+        started (its state has a timeout rule, and it entered that state or fired a timeout).
+        A delivery takes one off its queue for everyone; a robot whose timer starts waits for
+        everything in flight after its step."""
+        barrier = key[5]
+        what = t.what
+        if what[0] == "msg":
+            pair = (what[1], what[2])
+            barrier = tuple(_pop(b, pair) for b in barrier)
+        r = t.robot
+        if r >= 0 and t.firings:
+            state = t.key[2][r][R_STATE]
+            if state not in self.timed_states:
+                mine: tuple[tuple[int, int, int], ...] = ()
+            elif state != key[2][r][R_STATE] or any(f.event[2:] in TIMEOUTS for f in t.firings):
+                mine = tuple((s, q, len(queue)) for s, q, queue in t.key[4])
+            else:
+                mine = barrier[r]
+            barrier = (*barrier[:r], mine, *barrier[r + 1 :])
+        t.key = (*t.key[:5], barrier)
+        return t
+
+    def step(self, key: Key, op: Op) -> list[Transition]:
+        """:meth:`run` without the timers' part of the key (the next keys have five parts)."""
         cls, robot, what = op
         homes, needs, robots, delivered, channels = key[:5]
         kind = what[0]
@@ -340,6 +373,15 @@ class System:
             )
             out.append(Transition(cls, robot, what, nxt, o.firings, o.sent, o.undeclared, o.fate))
         return out
+
+
+def _pop(barrier: tuple[tuple[int, int, int], ...], pair: tuple[int, int]) -> Any:
+    """A robot's barrier after the head of ``pair``'s queue is delivered."""
+    if not any((s, r) == pair for s, r, _ in barrier):
+        return barrier
+    return tuple(
+        (s, r, n - 1 if (s, r) == pair else n) for s, r, n in barrier if (s, r) != pair or n > 1
+    )
 
 
 def _replace(robots: tuple[RobotKey, ...], r: int, rk: RobotKey) -> tuple[RobotKey, ...]:

@@ -92,7 +92,7 @@ class TimedSystem(System):
 
     # -- states ------------------------------------------------------------------------------
     def initial_canonical(self, scene: Scene, ranks: tuple[int, ...]) -> Key:
-        base = super().initial_canonical(scene, ranks)
+        base = super().initial_canonical(scene, ranks)[:5]  # clocks stand for the barriers
         zeros = (0,) * self.n
         return (*base, (zeros, (False,) * self.n, (), zeros))
 
@@ -163,7 +163,7 @@ class TimedSystem(System):
         return not rk[R_ARRIVED] and self.stepper.dest(rk) is not None
 
     def run(self, key: Key, op: Op) -> list[Transition]:
-        return [self._timed(key, op, t) for t in super().run(key[:5], op)]
+        return [self._timed(key, op, t) for t in self.step(key, op)]
 
     def _timed(self, key: Key, op: Op, t: Transition) -> Transition:
         """``t``, a step of the untimed system from ``key``'s untimed part, with its clocks."""

@@ -193,10 +193,17 @@ def _pr(p: tuple[int, ...], k: RobotKey) -> RobotKey:
 
 
 def permute(key: tuple[Any, ...], p: tuple[int, ...]) -> tuple[Any, ...]:
-    """``key`` with robot r renamed p[r] everywhere."""
-    homes, needs, robots, delivered, channels = key
+    """``key`` (five parts, or six with the untimed model's barriers) with robot r renamed
+    p[r] everywhere."""
+    homes, needs, robots, delivered, channels = key[:5]
     new: list[RobotKey] = [()] * len(p)
     for r, rk in enumerate(robots):
         new[p[r]] = _pr(p, rk)
     chans = tuple(sorted((p[s], p[r], tuple(_pm(p, m) for m in q)) for s, r, q in channels))
-    return (tuple(p[h] for h in homes), needs, tuple(new), delivered, chans)
+    out = (tuple(p[h] for h in homes), needs, tuple(new), delivered, chans)
+    if len(key) == 5:
+        return out
+    timers: list[tuple[tuple[int, int, int], ...]] = [()] * len(p)
+    for r, b in enumerate(key[5]):  # each robot's barrier (the untimed model's sixth part)
+        timers[p[r]] = tuple(sorted((p[s], p[q], n) for s, q, n in b))
+    return (*out, tuple(timers))

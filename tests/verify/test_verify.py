@@ -16,6 +16,7 @@ from protocols.verify.explore import explore, scenes
 from protocols.verify.model import R_JOB, R_OFFERED, R_STATE, System
 from protocols.verify.properties import check
 from protocols.verify.run import verify, write_traces
+from protocols.verify.world import Scene
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 NO_LATE_REJECT = FIXTURES / "hcp-no-late-reject.ost"
@@ -43,9 +44,13 @@ def test_no_deadlock_handling_deadlocks_with_two_robots_and_two_n2_objects():
 def test_literal_h14_lets_two_blocked_robots_free_each_other_forever():
     script = load("hcp-literal")
     system = System(script, 2)
-    graph = explore(system, scenes(2, 2, 2))
+    # the twin deadlock's scene: two n = 2 objects, one in each subarea
+    graph = explore(system, [Scene(2, (0, 1), (2, 2))])
     findings = check(graph, system.behaviour)
-    assert [f.prop for f in findings] == ["progress"]
+    # both robots can time out in one tick and then answer each other's isblocked forever:
+    # completion is lost (the cycle is all that remains), not just postponed
+    assert [f.prop for f in findings] == ["completion", "progress"]
+    findings = findings[1:]
     _, steps, cycle_from = trace(system, graph, findings[0])
     cycle = [f for s in steps[cycle_from:] for f in s.transition.firings]
     # defect 1: inside the cycle a BLOCKED robot answers isblocked (literal H14) and a

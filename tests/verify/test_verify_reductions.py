@@ -39,7 +39,7 @@ def test_remembered_steps_are_the_engine_run_afresh(approach_failures, objects):
 
 def _objects(key, sigma):
     """``key`` with object o renamed sigma[o] everywhere (jobs are (object, owner))."""
-    homes, needs, robots, delivered, channels = key
+    homes, needs, robots, delivered, channels = key[:5]  # the timers (key[5]) name no object
 
     def job(j):
         return None if j is None else (sigma[j[0]], j[1])
@@ -59,7 +59,8 @@ def _objects(key, sigma):
         return tuple(out)
 
     chans = tuple((s, r, tuple(map(msg, q))) for s, r, q in channels)
-    return (moved(homes), moved(needs), tuple(map(robot, robots)), moved(delivered), chans)
+    return (moved(homes), moved(needs), tuple(map(robot, robots)), moved(delivered), chans,
+            *key[5:])  # fmt: skip
 
 
 def _orbit(key):

@@ -1,0 +1,123 @@
+"""Issue 12 item 6: every step of real env episodes is a step of the verifier's model
+(``ost_env.model_trace``): each robot's messages, conditions and sensed objects, and the
+world's arrivals, finished sweeps and deliveries between them. A departure would be a behaviour
+of the env that a verdict says nothing about; the narrower models below show the check finds
+one."""
+
+from __future__ import annotations
+
+import pytest
+from scenes import twin_deadlock, two_incomplete_groups
+
+from ost_env.env import OSTParallelEnv
+from ost_env.model_trace import Conformance, ModelTrace, play
+from protocols import load
+from protocols.strategies import OfferHelp
+from protocols.verify.model import System
+
+
+def _checked_all(result: Conformance, *kinds: str) -> None:
+    for kind in kinds:
+        assert result.checked.get(kind, 0) > 0, (kind, result.checked)
+
+
+def _report(result: Conformance, system: System | None = None) -> str:
+    return "\n".join(d.describe(system) for d in result.departures)  # type: ignore[arg-type]
+
+
+def test_a_default_episode_is_a_run_of_the_model():
+    result = play(OSTParallelEnv(), seed=0)
+    assert result.count == 0, _report(result)
+    _checked_all(result, "world", "messages", "sensed", "C-delivered", "C-partners-arrived")
+
+
+def test_the_twin_deadlock_and_its_resolution_are_a_run_of_the_model():
+    env = OSTParallelEnv(n_robots=2, objects=twin_deadlock(), max_cycles=4000)
+    result = play(env, seed=0)
+    assert env.delivered == 2  # resolved: both timeouts fired, then both objects carried
+    assert result.count == 0, _report(result)
+    assert result.checked["C-wait-timeout"] == 2 and result.checked["C-blocked-timeout"] == 2
+
+
+class _NothingInFlight(System):
+    """The model as it was: a timeout only when no message at all is in flight."""
+
+    def _holds(self, key, infos, r, name):  # type: ignore[no-untyped-def]
+        if name in ("wait-timeout", "blocked-timeout"):
+            return None if not key[4] else False
+        return super()._holds(key, infos, r, name)
+
+
+def test_timeouts_with_messages_in_flight_are_needed():
+    # both robots time out in one tick: robot 1's timeout fires with robot 0's isblocked on its
+    # way, which a model allowing timeouts only when nothing is in flight leaves out
+    env = OSTParallelEnv(n_robots=2, objects=twin_deadlock(), max_cycles=4000)
+    result = play(env, 0, _NothingInFlight(load("hcp"), 2, approach_failures=True))
+    assert result.count >= 1
+    first = result.departures[0]
+    assert first.what == "C-wait-timeout" and first.robot == 1 and first.tick == 850
+
+
+class _OwnSubareaOnly(System):
+    """A sweeping robot senses only the objects of its own subarea."""
+
+    def world_ops(self, key, infos):  # type: ignore[no-untyped-def]
+        ops = super().world_ops(key, infos)
+        return [op for op in ops if op[2][0] != "sense" or key[0][op[2][2]] == op[1]]
+
+
+def test_sensing_across_a_subarea_border_is_needed():
+    env = OSTParallelEnv()
+    result = play(env, 0, _OwnSubareaOnly(load("hcp"), 4, approach_failures=True))
+    assert [(d.tick, d.robot, d.what) for d in result.departures][:1] == [(509, 2, "sensed o2")]
+
+
+def test_a_nearest_first_choice_is_needed(monkeypatch):
+    # without the alternatives of M-offer-help the model breaks distance ties by robot index:
+    # robot 1 answers robot 0's request, the env's robot 1 answers the nearer one, robot 2's
+    monkeypatch.delattr(OfferHelp, "alternatives")
+    result = play(OSTParallelEnv(), seed=5)
+    assert (322, 1, "C-delivered") in [(d.tick, d.robot, d.what) for d in result.departures]
+
+
+def test_model_trace_refuses_what_it_does_not_model():
+    env = OSTParallelEnv(priority="object-size")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="'index' priority only"):
+        ModelTrace(env)
+    env = OSTParallelEnv()
+    env.reset(seed=0)
+    env.step({a: 0 for a in env.agents})
+    with pytest.raises(ValueError, match="right after reset"):
+        ModelTrace(env)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("script", "robots", "objects", "n_max", "seeds"),
+    [
+        ("hcp", 4, 8, 3, range(40)),
+        ("hcp", 3, 3, 3, range(20)),
+        ("hcp", 2, 2, 2, range(20)),
+        ("hcp", 4, 4, 4, range(10)),
+        ("hcp-literal", 4, 8, 3, range(10)),
+    ],
+)
+def test_recorded_episodes_are_runs_of_the_model(script, robots, objects, n_max, seeds):
+    total: dict[str, int] = {}
+    for seed in seeds:
+        env = OSTParallelEnv(script=script, n_robots=robots, n_objects=objects, n_max=n_max)
+        result = play(env, seed)
+        assert result.count == 0, f"seed {seed}:\n" + _report(result)
+        for k, v in result.checked.items():
+            total[k] = total.get(k, 0) + v
+    _checked_all(Conformance(total), "world", "messages", "sensed")
+
+
+@pytest.mark.slow
+def test_deadlock_scenes_are_runs_of_the_model():
+    for script in ("hcp", "hcp-literal", "hcp-no-deadlock-handling"):
+        for robots, objects in ((2, twin_deadlock()), (3, two_incomplete_groups())):
+            env = OSTParallelEnv(script=script, n_robots=robots, objects=objects, max_cycles=4000)
+            result = play(env, 0)
+            assert result.count == 0, f"{script} N={robots}:\n" + _report(result)
