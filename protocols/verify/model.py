@@ -1,21 +1,23 @@
 """The transitions of the abstract system: one robot handling one event through the real engine,
 or one step of the abstract world.
 
-A state key is ``(homes, needs, robots, delivered, channels)``: the scene, each robot's
-:meth:`~protocols.verify.world.Codec.robot_key`, which objects are delivered, and the in-flight
-messages as sorted ``(sender, receiver, queue)`` triples (the timed variant adds a sixth part,
-its clocks: see ``timed``). Transitions (each has a *class*, the
+A state key is ``(homes, needs, robots, delivered, channels, timers)``: the scene, each robot's
+:meth:`~protocols.verify.world.Codec.robot_key`, which objects are delivered, the in-flight
+messages as sorted ``(sender, receiver, queue)`` triples, and each robot's timer barrier (see
+:meth:`System._barrier`; the timed variant has its clocks in that sixth place: see ``timed``). Transitions (each has a *class*, the
 unit of the fairness assumption, see ``properties``):
 
 - ``deliver s r``: robot r receives the oldest message from s still in flight (channels are
-  FIFO per pair, as the env's fixed latency makes them; different pairs interleave freely);
+  FIFO per pair, as the env's fixed latency makes them; different pairs interleave freely, which
+  also covers a robot handling several messages of one tick together: a decision that picks
+  among them picks what one of these orders gives);
 - ``cond r``: robot r raises its conditions in the env's order (``CONDITIONS``); the first that
-  holds and fires a rule wins, as in a tick of the env. A timeout may hold at any moment when
-  no message is in flight (untimed: its length is not modelled beyond exceeding the message
-  latency), so it branches;
+  holds and fires a rule wins, as in a tick of the env. A timeout may hold once every message
+  that was in flight when r's timer started has been delivered (untimed: its length is not
+  modelled beyond exceeding the message latency), so it branches;
 - ``arrive r``: r reaches where its behaviour takes it (job, home, resume point);
-- ``sweep r``: a sweeping r senses an unclaimed object of its own subarea (D-large-object if
-  n > 1 else D-small-object), or, with none left, finishes its sweep;
+- ``sweep r``: a sweeping r senses an object left lying, of any subarea (D-large-object if
+  n > 1 else D-small-object), or, with none left in its own subarea, finishes its sweep;
 - ``transport o``: n_o carrying robots have reached o: it arrives at its destination.
 """
 
@@ -320,7 +322,7 @@ class System:
         everything in flight after its step."""
         barrier = key[5]
         what = t.what
-        if what[0] == "msg":
+        if what[0] == "msg" and any(barrier):
             pair = (what[1], what[2])
             barrier = tuple(_pop(b, pair) for b in barrier)
         r = t.robot

@@ -2,12 +2,13 @@
 
 A system state is a tuple (hashable, so explored states are a set): per robot its FSA state,
 deferred messages, memory, priority rank and world facts (sweep finished, arrived where its
-behaviour takes it), per object whether it is delivered, and the in-flight messages as one FIFO
-queue per (sender, receiver) pair. There is no geometry: every robot stands at one point, and a
-journey (to a job, home, the resume point, the destination) is one "arrive" step that may come
-at any later moment. Objects lie in the subarea of one robot (the scene); a sweeping robot can
-sense any object of its own subarea that lies unclaimed, and finishes its sweep only when none
-is left.
+behaviour takes it), per object whether it is delivered, the in-flight messages as one FIFO
+queue per (sender, receiver) pair, and each robot's timer barrier. There is no geometry: every
+robot stands at one point, and a journey (to a job, home, the resume point, the destination) is
+one "arrive" step that may come at any later moment. Objects lie in the subarea of one robot
+(the scene); a sweeping robot can sense any object left lying (robots sense across subarea
+borders), and finishes its sweep only when none is left in its own subarea. A decision that
+ranks by distance may take any choice some placement gives (its ``alternatives``).
 
 The rule tables are not copied here: the real :class:`~protocols.engine.Engine`, with the
 default catalog's commands, decisions, guards and effects, fires every rule against

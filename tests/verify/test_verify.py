@@ -64,8 +64,9 @@ def test_literal_h14_lets_two_blocked_robots_free_each_other_forever():
     assert system.canonical(first) == first
 
 
+@pytest.mark.slow
 def test_without_the_late_reply_rejection_a_replier_waits_forever():
-    verdict = verify(load(NO_LATE_REJECT), robots=3, objects=1, n_max=2)
+    verdict = verify(load(NO_LATE_REJECT), robots=3, objects=1, n_max=2)  # ~3 min
     assert [f.prop for f in verdict.findings] == ["unanswered"]
     key = verdict.graph.keys[verdict.findings[0].state]
     standing = [rk for rk in key[2] if rk[R_STATE] in ("S-REPLY", "R-REPLY", "I-REPLY")]
