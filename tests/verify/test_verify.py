@@ -162,3 +162,23 @@ def test_the_deadlock_counterexample_replays_in_the_env(tmp_path):
     assert not record["completed"] and record["delivered"] == 0
     assert record["final_states"] == ["WAITING", "WAITING"]
     assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
+
+
+@pytest.mark.parametrize(("script", "stranded"), [(NO_LATE_REJECT, True), ("hcp", False)])
+def test_a_late_reply_strands_its_sender_in_the_env_without_x10(tmp_path, script, stranded):
+    """The variant's shortest counterexample (N = 3, one object: a reply delivered after the
+    group formed) needs an order of deliveries the env's fixed latency does not make; the
+    defect shows in the env when the late replier was carrying: robot 2 picks up a small
+    object, defers robot 0's help request (H7), replies after its delivery, and that reply
+    reaches robot 0 in CARRYING. Without X10 it is dropped and robot 2 stands in R-REPLY for
+    good (its second object is never found); hcp rejects it and the episode completes."""
+    from ost_env.replay import replay
+
+    gif = tmp_path / "late-reply.gif"
+    record = replay(str(script), 3, [0, 2, 2], [2, 1, 1], gif, max_cycles=1500, every=50)
+    if stranded:
+        assert not record["completed"] and record["delivered"] == 2
+        assert record["final_states"][2] == "R-REPLY"
+    else:
+        assert record["completed"] and record["delivered"] == 3
+    assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
