@@ -4,8 +4,8 @@ or one step of the abstract world.
 A state key is ``(homes, needs, robots, delivered, channels, timers)``: the scene, each robot's
 :meth:`~protocols.verify.world.Codec.robot_key`, which objects are delivered, the in-flight
 messages as sorted ``(sender, receiver, queue)`` triples, and each robot's timer barrier (see
-:meth:`System._barrier`; the timed variant has its clocks in that sixth place: see ``timed``). Transitions (each has a *class*, the
-unit of the fairness assumption, see ``properties``):
+:meth:`System._barrier`; the timed variant has its clocks in that sixth place: see ``timed``).
+Transitions (each has a *class*, the unit of the fairness assumption, see ``properties``):
 
 - ``deliver s r``: robot r receives the oldest message from s still in flight (channels are
   FIFO per pair, as the env's fixed latency makes them; different pairs interleave freely, which

@@ -6,9 +6,13 @@ finished, arrived), the event, the scene's n_i (jobs carry them), and the robots
 ranks (M-resolution compares them). Every other input is fixed in the abstract world: the
 position of everything is one point and the clock stands at 0. So each distinct
 ``(needs, ranks, robot, robot key, event)`` is run through :class:`~protocols.engine.Engine`
-once and its outcome (the robot's next key, the messages it sent, the rules it fired) reused
+once and its outcomes (the robot's next key, the messages it sent, the rules it fired) reused
 wherever the explorer meets that combination again. Nothing here decides what a rule does:
 a miss restores an agent from the key and lets the engine fire.
+
+The one input the abstract world cannot fix is geometry: a decision that ranks by distance
+defines ``alternatives`` (every choice some placement gives), and each step is run once per
+combination of its decisions' alternatives, so one event may have several outcomes.
 """
 
 from __future__ import annotations
@@ -73,7 +77,7 @@ class Stepper:
         self.agents = [Agent(r, protocol) for r in range(n_robots)]
         self._rules = {r.label: r for r in protocol.rules}
         self._cond_events = {n: Event(EventKind.CONDITION, n) for n in CONDITION_ORDER}
-        self._memo: dict[tuple[Any, ...], Outcome] = {}
+        self._memo: dict[tuple[Any, ...], tuple[Outcome, ...]] = {}
         self._conds: dict[tuple[Any, ...], tuple[str, ...]] = {}
         self._interned: dict[RobotKey, RobotKey] = {}
         self.misses = 0
