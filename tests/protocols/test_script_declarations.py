@@ -55,6 +55,36 @@ def test_a_user_script_with_a_new_state_runs_in_the_env(tmp_path):
     assert "RESTING" in entered  # the robots at home went on to the new state
 
 
+def test_a_user_script_with_a_new_state_and_its_own_strategy_runs_in_the_env(tmp_path):
+    """The same script, with a strategy of the user's own for every cooperation decision
+    (offer help to the farthest requester, accept the farthest repliers), bound through the
+    protocol manager: nothing in ost_env changes."""
+    from protocols.decisions import FunctionDecider
+
+    asked: list[str] = []
+
+    def farthest(point):
+        asked.append(point.kind)
+        if point.kind == "offer-help":
+            return len(point.options) - 1 if point.options else None
+        if point.kind == "select-partner":
+            n = min(point.needed, len(point.options))
+            return tuple(range(len(point.options) - n, len(point.options)))
+        return point.scripted
+
+    text = RESTING.replace("states RESTING\n", "states RESTING\nbehaviour to-home for RESTING\n")
+    env = OSTParallelEnv(script=str(_write(tmp_path, text)), n_robots=3, n_objects=3, n_max=2)
+    env.reset(seed=4)
+    for robot in range(3):
+        env.manager.bind(robot, "cooperation", FunctionDecider(farthest))
+    entered = set()
+    while env.agents:
+        env.step({a: 0 for a in env.agents})
+        entered |= {a.state.name for a in env.robots}
+    assert env.delivered == 3 and "RESTING" in entered
+    assert {"offer-help", "select-partner"} <= set(asked)
+
+
 @pytest.mark.parametrize(
     ("old", "new", "message"),
     [
