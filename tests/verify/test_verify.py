@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from protocols import load
-from protocols.verify.counterexample import trace
+from protocols.verify.counterexample import finders, trace
 from protocols.verify.explore import explore, scenes
 from protocols.verify.model import R_JOB, R_OFFERED, R_STATE, System
 from protocols.verify.properties import check
@@ -62,6 +62,22 @@ def test_literal_h14_lets_two_blocked_robots_free_each_other_forever():
     first = graph.keys[findings[0].cycle[0]]
     assert findings[0].cycle[-1] == findings[0].cycle[0] and len(findings[0].cycle) > 2
     assert system.canonical(first) == first
+
+
+def test_the_literal_cycle_replays_in_the_env(tmp_path):
+    from ost_env.replay import replay
+
+    system = System(load("hcp-literal"), 2)
+    graph = explore(system, [Scene(2, (0, 1), (2, 2))])
+    finding = next(f for f in check(graph, system.behaviour) if f.prop == "progress")
+    scene, steps, _ = trace(system, graph, finding)
+    gif = tmp_path / "literal.gif"
+    record = replay("hcp-literal", 2, finders(scene, steps), [2, 2], gif, 2000, every=100)
+    # in the env too: both robots time out, answer each other notblocked, wait again; nothing
+    # is ever delivered
+    assert not record["completed"] and record["delivered"] == 0
+    assert set(record["final_states"]) <= {"WAITING", "BLOCKED"}
+    assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
 
 
 @pytest.mark.slow
@@ -157,7 +173,7 @@ def test_the_deadlock_counterexample_replays_in_the_env(tmp_path):
     # two n = 2 objects, each found by another robot (one across its subarea's border)
     assert [n for _, n in config["objects"]] == [2, 2] and config["finders"] == [0, 1]
     gif = tmp_path / "deadlock.gif"
-    record = replay("hcp-no-deadlock-handling", 2, [0, 1], [2, 2], gif, max_cycles=400)
+    record = replay("hcp-no-deadlock-handling", 2, config["finders"], [2, 2], gif, max_cycles=400)
     # the env, with its own timing, ends where the trace ends: both WAITING, nothing delivered
     assert not record["completed"] and record["delivered"] == 0
     assert record["final_states"] == ["WAITING", "WAITING"]
