@@ -41,12 +41,17 @@ def test_no_deadlock_handling_deadlocks_with_two_robots_and_two_n2_objects():
     assert "| 1 | 0 | SEARCHING | D-large-object" in verdict.reports[props.index("deadlock")]
 
 
-def test_literal_h14_lets_two_blocked_robots_free_each_other_forever():
-    script = load("hcp-literal")
-    system = System(script, 2)
-    # the twin deadlock's scene: two n = 2 objects, one in each subarea
+@pytest.fixture(scope="module")
+def literal_twin():
+    """hcp-literal explored on the twin deadlock's scene: two n = 2 objects, one in each
+    subarea (~10 s)."""
+    system = System(load("hcp-literal"), 2)
     graph = explore(system, [Scene(2, (0, 1), (2, 2))])
-    findings = check(graph, system.behaviour)
+    return system, graph, check(graph, system.behaviour)
+
+
+def test_literal_h14_lets_two_blocked_robots_free_each_other_forever(literal_twin):
+    system, graph, findings = literal_twin
     # both robots can time out in one tick and then answer each other's isblocked forever:
     # completion is lost (the cycle is all that remains), not just postponed
     assert [f.prop for f in findings] == ["completion", "progress"]
@@ -64,12 +69,11 @@ def test_literal_h14_lets_two_blocked_robots_free_each_other_forever():
     assert system.canonical(first) == first
 
 
-def test_the_literal_cycle_replays_in_the_env(tmp_path):
+def test_the_literal_cycle_replays_in_the_env(tmp_path, literal_twin):
     from ost_env.replay import replay
 
-    system = System(load("hcp-literal"), 2)
-    graph = explore(system, [Scene(2, (0, 1), (2, 2))])
-    finding = next(f for f in check(graph, system.behaviour) if f.prop == "progress")
+    system, graph, findings = literal_twin
+    finding = next(f for f in findings if f.prop == "progress")
     scene, steps, _ = trace(system, graph, finding)
     gif = tmp_path / "literal.gif"
     record = replay("hcp-literal", 2, finders(scene, steps), [2, 2], gif, 2000, every=100)
