@@ -19,6 +19,8 @@ FIXTURES = Path(__file__).resolve().parents[1] / "tests" / "verify" / "fixtures"
 
 CASES: list[tuple[str, str, bool, int, int, int]] = [
     # (script, what it is, timed, robots, objects, n_max)
+    ("hcp", "", False, 1, 1, 1),
+    ("hcp", "", False, 1, 2, 1),
     ("hcp", "", False, 1, 3, 1),
     ("hcp", "", False, 2, 1, 2),
     ("hcp", "", False, 2, 2, 2),
