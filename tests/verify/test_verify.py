@@ -103,9 +103,10 @@ def test_hcp_verifies_clean_on_small_scenes(robots, objects, n_max):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("robots", "objects", "n_max"), [(2, 2, 2), (3, 1, 3)])
+@pytest.mark.parametrize(("robots", "objects", "n_max"), [(2, 2, 2), (3, 1, 3), (2, 3, 2)])
 def test_hcp_verifies_clean_on_the_readme_sizes(robots, objects, n_max):
-    verdict = verify(load("hcp"), robots=robots, objects=objects, n_max=n_max)
+    # the largest take ~5 min and ~3 GB each (2.4 and 2.6 million states)
+    verdict = verify(load("hcp"), robots=robots, objects=objects, n_max=n_max, limit=4_000_000)
     assert verdict.ok, verdict.summary()
 
 
