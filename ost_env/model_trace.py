@@ -12,7 +12,9 @@ that kind can do:
 
 - a robot's messages: a sequence of ``deliver s r`` steps of that robot, one per message;
 - a condition or a sensed object: one ``cond r`` or ``sense r`` step;
-- the world: a sequence of ``arrive``, ``swept`` and ``transport`` steps.
+- the world: a sequence of ``arrive``, ``swept`` and ``transport`` steps;
+
+and a robot's step may end with its ``arrive`` (a new destination where it already stands).
 
 Anything else is a :class:`Departure`, with the tick, the robot and the two abstract states:
 a behaviour of the env the model leaves out, which would make a verdict say nothing about it.
@@ -57,7 +59,7 @@ class Departure:
     before: Key
     after: Key
 
-    def describe(self, system: System) -> str:
+    def describe(self) -> str:
         lines = [f"tick {self.tick}, robot {self.robot}, {self.what}: no model step matches"]
         b, a = self.before, self.after
         for r, (x, y) in enumerate(zip(b[2], a[2], strict=True)):

@@ -21,8 +21,8 @@ def _checked_all(result: Conformance, *kinds: str) -> None:
         assert result.checked.get(kind, 0) > 0, (kind, result.checked)
 
 
-def _report(result: Conformance, system: System | None = None) -> str:
-    return "\n".join(d.describe(system) for d in result.departures)  # type: ignore[arg-type]
+def _report(result: Conformance) -> str:
+    return "\n".join(d.describe() for d in result.departures)
 
 
 def test_a_default_episode_is_a_run_of_the_model():
