@@ -40,7 +40,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--gif", help="play each counterexample's scene in the env and write a GIF here"
     )
     verify.add_argument(
-        "--max-states", type=int, default=2_000_000, help="stop (verdict INCOMPLETE) beyond this"
+        "--max-states",
+        type=int,
+        default=5_000_000,
+        help="stop (verdict INCOMPLETE) beyond this many states (default 5,000,000: ~6.5 GB)",
     )
     verify.add_argument(
         "--progress", action="store_true", help="print each scene's states on stderr when done"

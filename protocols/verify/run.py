@@ -93,7 +93,7 @@ def verify(
     objects: int = 2,
     n_max: int = 2,
     approach_failures: bool = False,
-    limit: int = 2_000_000,
+    limit: int = 5_000_000,
     progress: Callable[[str], None] | None = None,
     timed: dict[str, Any] | None = None,
 ) -> Verdict:
