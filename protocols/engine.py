@@ -254,11 +254,15 @@ class Engine:
             m for m in agent.deferred if m.kind == kind and m is not message
         ]
 
+        learn = self.catalog.learn
+
         def consume(m: Message) -> None:
             for holder in (inbox, agent.deferred):
                 for i, held in enumerate(holder):
                     if held is m:
                         del holder[i]
+                        if holder is inbox and learn is not None:
+                            learn(agent, m)  # handled now: delivered like any other
                         break
 
         def defer(m: Message) -> None:

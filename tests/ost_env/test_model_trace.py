@@ -31,6 +31,15 @@ def test_a_default_episode_is_a_run_of_the_model():
     _checked_all(result, "world", "messages", "sensed", "C-delivered", "C-partners-arrived")
 
 
+def test_replies_taken_together_are_a_run_of_the_model():
+    # default seed 76, tick 1519: robot 0 takes three replies of one tick in one decision,
+    # one of them from robot 3, which had said it is blocked. The engine once left such a
+    # message unlearned (robot 0 kept robot 3 as blocked), which no order of single
+    # deliveries does: the check caught it
+    result = play(OSTParallelEnv(), seed=76)
+    assert result.count == 0, _report(result)
+
+
 def test_the_twin_deadlock_and_its_resolution_are_a_run_of_the_model():
     env = OSTParallelEnv(n_robots=2, objects=twin_deadlock(), max_cycles=4000)
     result = play(env, seed=0)

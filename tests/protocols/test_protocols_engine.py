@@ -234,6 +234,19 @@ def test_select_partner_accepts_the_nearest_and_rejects_the_rest(host: FakeHost)
     assert manager.agents[0].memory.partners == [2, 3]
 
 
+def test_a_message_a_decision_takes_from_the_batch_is_learned_as_delivered(host: FakeHost):
+    # robot 3 had said it is blocked; its reply arrives in the same tick as robot 1's and is
+    # taken by robot 1's M-select-partner: it is delivered all the same, so robot 0 forgets
+    # that robot 3 is blocked (as it does when the reply is the trigger)
+    manager = make(host)
+    j0 = job(0, (0.0, 0.0), n_required=3)
+    to_waiting(manager, 0, j0)
+    manager.agents[0].memory.blocked_peers[3] = job(3, (5.0, 5.0))
+    deliver(manager, 0, msg("reply", 1, 0, j0, (9.0, 0.0)), msg("reply", 3, 0, j0, (3.0, 0.0)))
+    assert sorted(manager.agents[0].memory.partners) == [1, 3]
+    assert manager.agents[0].memory.blocked_peers == {}
+
+
 def test_select_partner_accepts_all_when_fewer_replies_than_needed(host: FakeHost):
     manager = make(host)
     j0 = job(0, (0.0, 0.0), n_required=3)
