@@ -226,9 +226,8 @@ class ModelTrace:
     def _wrap_deliver(self, deliver_steps: Callable[..., Steps]) -> Callable[..., Steps]:
         @functools.wraps(deliver_steps)
         def steps(agent: Agent, messages: Iterable[Message]) -> Steps:
-            batch = list(messages)
             before = self._world()
-            result = yield from deliver_steps(agent, batch)
+            result = yield from deliver_steps(agent, messages)
             self._done_inbox.add(agent.robot)
             after = self._last = self.key()
             self._check(agent.robot, "messages", ROBOT_OPS | {"msg"}, before, after)

@@ -290,16 +290,16 @@ class System:
         """Journeys and sweeps (by robot), then transports (by object)."""
         homes, needs, _, delivered = key[:4]
         ops: list[Op] = []
-        claimed: set[int] | None = None
+        lying: list[int] | None = None  # objects neither delivered nor claimed
         for r, inf in enumerate(infos):
             if not inf.arrived and inf.dest is not None:
                 ops.append((("arrive", r), r, ("arrive", r)))
             if inf.sweeping:
-                if claimed is None:
+                if lying is None:
                     claimed = {x.committed for x in infos if x.committed is not None}
+                    lying = [o for o in range(len(homes)) if not delivered[o] and o not in claimed]
                 # it may sense any object left lying (one across its subarea's border too),
                 # and finishes its sweep once none is left in its own subarea
-                lying = [o for o in range(len(homes)) if not delivered[o] and o not in claimed]
                 for o in lying:
                     ops.append((("sweep", r), r, ("sense", r, o)))
                 if not any(homes[o] == r for o in lying):

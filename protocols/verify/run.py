@@ -214,11 +214,11 @@ def replay_gifs(verdict: Verdict, script: str, folder: Path) -> list[str]:
 
     out = []
     for f, recs in zip(verdict.findings, verdict.traces, strict=True):
-        objects = recs[0]["config"]["objects"]  # type: ignore[index]
-        homes = [int(h) for h in recs[0]["config"]["finders"]]  # type: ignore[index]
-        needs = [int(n) for _, n in objects]
+        config = recs[0]["config"]
+        finders = [int(h) for h in config["finders"]]  # type: ignore[index]
+        needs = [int(n) for _, n in config["objects"]]  # type: ignore[index]
         path = folder / f"{verdict.script}-{f.prop}.gif"
-        rec = replay(script, verdict.robots, homes, needs, path)
+        rec = replay(script, verdict.robots, finders, needs, path)
         outcome = "completed" if rec["completed"] else "not completed"
         out.append(
             f"replayed in the env: {path} ({outcome} after {rec['ticks']} ticks; states at "

@@ -85,10 +85,6 @@ class TimedSystem(System):
         self.travel = travel
         self.timeouts = {"wait-timeout": wait_timeout, "blocked-timeout": blocked_timeout}
         self.cap = max(wait_timeout, blocked_timeout)
-        table = self.protocol.table
-        self._timed_states = frozenset(
-            s.name for s, row in table.items() if any(e.name in TIMEOUTS for e in row)
-        )
 
     # -- states ------------------------------------------------------------------------------
     def initial_canonical(self, scene: Scene, ranks: tuple[int, ...]) -> Key:
@@ -148,7 +144,7 @@ class TimedSystem(System):
         clocks, _, ages, journeys = key[5]
         robots = key[2]
         new = tuple(
-            min(c + 1, self.cap) if robots[r][R_STATE] in self._timed_states else 0
+            min(c + 1, self.cap) if robots[r][R_STATE] in self.timed_states else 0
             for r, c in enumerate(clocks)
         )
         aged = tuple(tuple(a + 1 for a in q) for q in ages)
@@ -184,7 +180,7 @@ class TimedSystem(System):
             new_journeys = (*journeys[:robot], j, *journeys[robot + 1 :])
             reset = any(f.state != f.next_state or f.event[2:] in TIMEOUTS for f in t.firings)
             state = t.key[2][robot][R_STATE]
-            c = 0 if reset or state not in self._timed_states else clocks[robot]
+            c = 0 if reset or state not in self.timed_states else clocks[robot]
             new_clocks = (*clocks[:robot], c, *clocks[robot + 1 :])
             if what[0] == "cond":
                 new_raised = (*raised[:robot], True, *raised[robot + 1 :])
