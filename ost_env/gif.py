@@ -41,6 +41,7 @@ def record_episode(
     width: int | None = None,
     hold_last: float = 2.0,
     policy: Policy | None = None,
+    on_reset: Callable[[Any], object] | None = None,
 ) -> dict[str, Any]:
     """Play one episode and write it to ``path`` as an animated GIF: with no-op actions (every
     module scripted), or the actions ``policy(env, observations)`` returns each step (a learned
@@ -51,7 +52,10 @@ def record_episode(
     every ``every`` ticks and at the last tick; when more than ``max_frames`` would be kept, every
     other one is dropped and ``every`` doubles, so the GIF always spans the whole episode. Frames
     wider than ``width`` pixels are scaled down. Each frame shows ``1 / fps`` seconds, the last
-    one ``hold_last`` seconds. Returns the episode record (``game.episode_record()``).
+    one ``hold_last`` seconds. ``on_reset(env)`` is called after the reset, before the first
+    step (to attach a :class:`~ost_env.message_schedule.MessageSchedule` or a
+    :class:`~ost_env.model_trace.ModelTrace`). Returns the episode record
+    (``game.episode_record()``).
     """
     if isinstance(every, bool) or not isinstance(every, int) or every < 1:
         raise ValueError(f"every must be an int >= 1, got {every!r}")
@@ -64,6 +68,8 @@ def record_episode(
     renderer = Renderer("rgb_array", game.config)
     try:
         observations, _ = game.reset(seed=seed)
+        if on_reset is not None:
+            on_reset(game)
         palette: Image.Image | None = None
         frames: list[tuple[int, Image.Image]] = []
 

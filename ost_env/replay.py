@@ -5,9 +5,13 @@ shortest trace in its abstract world, whose header names the robot that finds ea
 (``finders``). ``scene_objects`` places those objects in the env: each beside the start of the
 robot that finds it (several beside one robot side by side), so that robot finds it first, as
 in the trace; ``replay`` plays the script on that scene with the
-scripted deciders and writes the episode as a GIF. The env's timing is its own, so the episode
-realises the counterexample's scene and start, not its every interleaving; the env's record
-(completed or not, the states at the end) says whether the defect shows there too.
+scripted deciders and writes the episode as a GIF. Given the trace's
+:class:`~ost_env.message_schedule.MessageSchedule`, the env's channel also holds each message
+back until its receiver has come as far as the trace has it when that message reaches it (a
+late reply arrives late). The env's travel and sensing keep their own timing, so the episode
+realises the counterexample's scene, start and message order, not its every interleaving; the
+env's record (completed or not, the states at the end, messages still held) says whether the
+defect shows there too.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from typing import Any
 from ost_env.config import OSTConfig
 from ost_env.env import OSTParallelEnv
 from ost_env.gif import record_episode
+from ost_env.message_schedule import MessageSchedule
 from ost_env.world.generator import ObjectSpec, robot_starts
 from ost_env.world.layout import partition
 
@@ -52,9 +57,11 @@ def replay(
     gif: str | os.PathLike[str],
     max_cycles: int = 3000,
     every: int = 20,
+    schedule: MessageSchedule | None = None,
 ) -> dict[str, Any]:
-    """Play ``script`` on the scene and write the GIF; returns the env's episode record with
-    the robots' states at the end under ``"final_states"``."""
+    """Play ``script`` on the scene (with ``schedule``'s message order, if given) and write the
+    GIF; returns the env's episode record with the robots' states at the end under
+    ``"final_states"`` and the message copies still held back under ``"held_messages"``."""
     objects = scene_objects(n_robots, finders, needs)
     env = OSTParallelEnv(
         script=script,
@@ -62,10 +69,13 @@ def replay(
         objects=objects,
         max_cycles=max_cycles,
         render_mode="rgb_array",
+        record_trace=schedule is not None,
     )
     try:
-        record = record_episode(env, gif, seed=0, every=every)
+        on_reset = None if schedule is None else schedule.attach
+        record = record_episode(env, gif, seed=0, every=every, on_reset=on_reset)
         record["final_states"] = [a.state.name for a in env.robots]
+        record["held_messages"] = len(env.channel.held)
     finally:
         env.close()
     return record

@@ -3,11 +3,15 @@ once round it), replayed through the model so that every robot keeps one name th
 
 ``table`` prints it (step, robot, state, event, action, next state, messages sent); ``records``
 gives it in the env's trace format (``ost_env.trace``: a header, then ``rule`` and ``message``
-records, the step standing for the tick).
+records, the step standing for the tick), with a ``delivery`` record for each message reaching
+its receiver (its ``id``, sender, receiver and kind, and ``fate``: ``handled``, or ``kept`` /
+``dropped`` when no rule took it), before the rules that delivery fired: the order
+``ost_env.message_schedule`` replays in the env.
 """
 
 from __future__ import annotations
 
+from collections import defaultdict, deque
 from dataclasses import dataclass
 from typing import Any
 
@@ -122,8 +126,17 @@ def records(script: str, scene: Scene, steps: list[Step]) -> list[dict[str, Any]
     }
     out: list[dict[str, Any]] = [header]
     seq = mid = 0
+    queues: defaultdict[tuple[int, int], deque[int]] = defaultdict(deque)  # ids in flight
     for s in steps:
         n = s.names
+        what = s.transition.what
+        if what[0] == "msg":
+            sender, receiver = n[what[1]], n[what[2]]
+            out.append(
+                {"type": "delivery", "tick": s.tick, "id": queues[(sender, receiver)].popleft(),
+                 "kind": what[3][0], "sender": sender, "receiver": receiver,
+                 "fate": s.transition.fate or "handled"}
+            )  # fmt: skip
         for f in s.transition.firings:
             rule = {"type": "rule", "tick": s.tick, "robot": n[f.robot], "module": f.module}
             rule |= {"state": f.state, "event": f.event, "action": f.action}
@@ -135,5 +148,6 @@ def records(script: str, scene: Scene, steps: list[Step]) -> list[dict[str, Any]
                 {"type": "message", "tick": s.tick, "id": mid, "kind": m[0], "sender": n[m[1]],
                  "receiver": n[m[2]], "job": job, "position": None, "slot": m[4], "seq": mid}
             )  # fmt: skip
+            queues[(n[m[1]], n[m[2]])].append(mid)
             mid += 1
     return out

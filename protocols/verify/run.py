@@ -209,8 +209,10 @@ def _timing(args: argparse.Namespace) -> dict[str, Any] | None:
 
 
 def replay_gifs(verdict: Verdict, script: str, folder: Path) -> list[str]:
-    """Each finding's scene played in the real env (``ost_env.replay``), as a GIF."""
-    from ost_env.replay import replay  # the env is needed for this only
+    """Each finding's scene played in the real env with the trace's message order
+    (``ost_env.replay``), as a GIF."""
+    from ost_env.message_schedule import MessageSchedule  # the env is needed for this only
+    from ost_env.replay import replay
 
     out = []
     for f, recs in zip(verdict.findings, verdict.traces, strict=True):
@@ -218,10 +220,12 @@ def replay_gifs(verdict: Verdict, script: str, folder: Path) -> list[str]:
         finders = [int(h) for h in config["finders"]]  # type: ignore[index]
         needs = [int(n) for _, n in config["objects"]]  # type: ignore[index]
         path = folder / f"{verdict.script}-{f.prop}.gif"
-        rec = replay(script, verdict.robots, finders, needs, path)
+        schedule = MessageSchedule.from_records(recs)
+        rec = replay(script, verdict.robots, finders, needs, path, schedule=schedule)
         outcome = "completed" if rec["completed"] else "not completed"
         out.append(
             f"replayed in the env: {path} ({outcome} after {rec['ticks']} ticks; states at "
-            f"the end: {', '.join(rec['final_states'])})"
+            f"the end: {', '.join(rec['final_states'])}; messages held back at the end: "
+            f"{rec['held_messages']})"
         )
     return out

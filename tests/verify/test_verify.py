@@ -10,8 +10,9 @@ from pathlib import Path
 
 import pytest
 
+from ost_env.message_schedule import MessageSchedule
 from protocols import load
-from protocols.verify.counterexample import finders, trace
+from protocols.verify.counterexample import finders, records, trace
 from protocols.verify.explore import explore, scenes
 from protocols.verify.model import R_JOB, R_OFFERED, R_STATE, System
 from protocols.verify.properties import check
@@ -20,6 +21,7 @@ from protocols.verify.world import Scene
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 NO_LATE_REJECT = FIXTURES / "hcp-no-late-reject.ost"
+LATE_TRACE = FIXTURES / "hcp-no-late-reject-unanswered.jsonl"  # its verify counterexample
 
 
 def test_no_deadlock_handling_deadlocks_with_two_robots_and_two_n2_objects():
@@ -76,7 +78,10 @@ def test_the_literal_cycle_replays_in_the_env(tmp_path, literal_twin):
     finding = next(f for f in findings if f.prop == "progress")
     scene, steps, _ = trace(system, graph, finding)
     gif = tmp_path / "literal.gif"
-    record = replay("hcp-literal", 2, finders(scene, steps), [2, 2], gif, 2000, every=100)
+    schedule = MessageSchedule.from_records(records("hcp-literal", scene, steps))
+    record = replay(
+        "hcp-literal", 2, finders(scene, steps), [2, 2], gif, 2000, every=100, schedule=schedule
+    )
     # in the env too: both robots time out, answer each other notblocked, wait again; nothing
     # is ever delivered
     assert not record["completed"] and record["delivered"] == 0
@@ -88,6 +93,9 @@ def test_the_literal_cycle_replays_in_the_env(tmp_path, literal_twin):
 def test_without_the_late_reply_rejection_a_replier_waits_forever():
     verdict = verify(load(NO_LATE_REJECT), robots=3, objects=1, n_max=2)  # ~3 min
     assert [f.prop for f in verdict.findings] == ["unanswered"]
+    # the trace the fast replay test plays is this counterexample's
+    stored = [json.loads(line) for line in LATE_TRACE.read_text().splitlines()]
+    assert json.loads(json.dumps(verdict.traces[0])) == stored
     key = verdict.graph.keys[verdict.findings[0].state]
     standing = [rk for rk in key[2] if rk[R_STATE] in ("S-REPLY", "R-REPLY", "I-REPLY")]
     assert len(standing) == 1 and standing[0][R_OFFERED] is not None
@@ -143,6 +151,17 @@ def test_counterexample_is_written_in_the_env_trace_format(tmp_path):
     assert {m["kind"] for m in messages} == {"help"}
     ticks = [r["tick"] for r in lines[1:]]
     assert ticks == sorted(ticks)
+    # each delivery names a message sent before it, with its sender, receiver and kind, and
+    # is followed by the rule it fired (both help requests are enqueued: H7)
+    deliveries = [(k, r) for k, r in enumerate(lines) if r["type"] == "delivery"]
+    assert len(deliveries) == 2
+    for k, d in deliveries:
+        sent = next(m for m in lines[:k] if m["type"] == "message" and m["id"] == d["id"])
+        assert (sent["sender"], sent["receiver"], sent["kind"]) == (
+            d["sender"], d["receiver"], d["kind"]
+        )  # fmt: skip
+        assert lines[k + 1]["rule"] == "H7" and lines[k + 1]["robot"] == d["receiver"]
+        assert d["fate"] == "handled"
 
 
 def test_verify_validates_its_sizes():
@@ -178,18 +197,46 @@ def test_the_deadlock_counterexample_replays_in_the_env(tmp_path):
     # two n = 2 objects, each found by another robot (one across its subarea's border)
     assert [n for _, n in config["objects"]] == [2, 2] and config["finders"] == [0, 1]
     gif = tmp_path / "deadlock.gif"
-    record = replay("hcp-no-deadlock-handling", 2, config["finders"], [2, 2], gif, max_cycles=400)
-    # the env, with its own timing, ends where the trace ends: both WAITING, nothing delivered
+    schedule = MessageSchedule.from_records(verdict.traces[0])
+    # each help request reaches a robot that is WAITING on its own object already
+    assert schedule.after == {(0, 1): (1,), (1, 0): (1,)}
+    record = replay(
+        "hcp-no-deadlock-handling", 2, config["finders"], [2, 2], gif, 400, schedule=schedule
+    )
+    # the env ends where the trace ends: both WAITING, nothing delivered, nothing held back
     assert not record["completed"] and record["delivered"] == 0
-    assert record["final_states"] == ["WAITING", "WAITING"]
+    assert record["final_states"] == ["WAITING", "WAITING"] and record["held_messages"] == 0
+    assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
+
+
+@pytest.mark.parametrize(("script", "stranded"), [(NO_LATE_REJECT, True), ("hcp", False)])
+def test_the_late_reply_counterexample_replays_in_the_env(tmp_path, script, stranded):
+    """The verifier's trace (N = 3, one n = 2 object): robot 0 asks for help, robots 1 and 2
+    reply, robot 0 takes robot 2; robot 1's reply reaches robot 0 when it is CARRYING. Played
+    in the env with the trace's message order (robot 1's reply held until robot 0 has changed
+    state twice): without X10 robot 0 drops it and robot 1 is still in S-REPLY when the episode
+    ends, no message on its way to it; hcp rejects it and robot 1 goes back to searching."""
+    from ost_env.replay import replay
+
+    trace_records = [json.loads(line) for line in LATE_TRACE.read_text().splitlines()]
+    config = trace_records[0]["config"]
+    assert config["finders"] == [0] and config["objects"] == [[0, 2]]
+    schedule = MessageSchedule.from_records(trace_records)
+    assert schedule.after[(1, 0)] == (2,)  # robot 1's reply: after WAITING and CARRYING
+    gif = tmp_path / "late.gif"
+    record = replay(str(script), 3, [0], [2], gif, 1500, every=50, schedule=schedule)
+    assert record["completed"] and record["held_messages"] == 0
+    replier = record["final_states"][1]
+    assert (replier == "S-REPLY") is stranded
+    if not stranded:
+        assert replier == "SEARCHING"
     assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
 
 
 @pytest.mark.parametrize(("script", "stranded"), [(NO_LATE_REJECT, True), ("hcp", False)])
 def test_a_late_reply_strands_its_sender_in_the_env_without_x10(tmp_path, script, stranded):
-    """The variant's shortest counterexample (N = 3, one object: a reply delivered after the
-    group formed) needs an order of deliveries the env's fixed latency does not make; the
-    defect shows in the env when the late replier was carrying: robot 2 picks up a small
+    """With the env's own message timing (no schedule) the defect shows when the late
+    replier was carrying: robot 2 picks up a small
     object, defers robot 0's help request (H7), replies after its delivery, and that reply
     reaches robot 0 in CARRYING. Without X10 it is dropped and robot 2 stands in R-REPLY for
     good (its second object is never found); hcp rejects it and the episode completes."""
