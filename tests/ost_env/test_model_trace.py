@@ -48,6 +48,43 @@ def test_the_twin_deadlock_and_its_resolution_are_a_run_of_the_model():
     assert result.checked["C-wait-timeout"] == 2 and result.checked["C-blocked-timeout"] == 2
 
 
+@pytest.mark.parametrize(
+    ("script", "replier"),
+    [("tests/verify/fixtures/hcp-no-late-reject.ost", "S-REPLY"), ("hcp", "SEARCHING")],
+)
+def test_a_replay_in_a_counterexamples_message_order_is_a_run_of_the_model(script, replier):
+    """The late-reply counterexample played with its message schedule (robot 1's reply held
+    back until robot 0 carries): still a run of the model, held copies read as in flight."""
+    import json
+    from pathlib import Path
+
+    from ost_env.message_schedule import MessageSchedule
+    from ost_env.replay import scene_objects
+
+    root = Path(__file__).resolve().parents[2]
+    lines = (root / "tests/verify/fixtures/hcp-no-late-reject-unanswered.jsonl").read_text()
+    records = [json.loads(line) for line in lines.splitlines()]
+    objects = scene_objects(3, [0], [2])
+    env = OSTParallelEnv(
+        script=str(root / script) if script.endswith(".ost") else script,
+        n_robots=3,
+        objects=objects,
+        max_cycles=1500,
+        record_trace=True,
+    )
+    env.reset(seed=0)
+    MessageSchedule.from_records(records).attach(env)
+    watch = ModelTrace(env)
+    held = 0
+    while env.agents:
+        env.step({a: 0 for a in env.agents})
+        held = max(held, len(env.channel.held))
+    assert held == 1  # robot 1's reply waited
+    assert env.robots[1].state.name == replier
+    assert watch.result.count == 0, _report(watch.result)
+    _checked_all(watch.result, "messages", "sensed", "C-partners-arrived", "C-group-complete")
+
+
 class _NothingInFlight(System):
     """The model as it was: a timeout only when no message at all is in flight."""
 
