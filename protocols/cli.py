@@ -37,7 +37,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     verify.add_argument("--trace-dir", help="write each counterexample here as JSON Lines")
     verify.add_argument(
-        "--gif", help="play each counterexample's scene in the env and write a GIF here"
+        "--gif",
+        help="play each counterexample in the env (its scene and message order) and write a "
+        "GIF here",
     )
     verify.add_argument(
         "--max-states",
