@@ -2,8 +2,8 @@
 fixtures' known-bad variants) on each scene size, with states explored, time and verdict.
 
 ``python -m benchmarks.verify_table [--max-states K] [--only SCRIPT]`` runs every case and
-prints the Markdown table; a case that reaches the state limit is reported INCOMPLETE with the
-states it explored.
+prints the Markdown table; a case with scenes past the state limit (per scene) is reported
+INCOMPLETE with how many, and the verdict of the others.
 """
 
 from __future__ import annotations
@@ -56,12 +56,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.only is not None and args.only not in script:
             continue
         v = verify(load(script), n, m, k, limit=args.max_states, timed={} if timed else None)
+        verdict = ", ".join(f.prop for f in v.findings) if v.findings else "ok"
         if v.truncated:
-            verdict = f"INCOMPLETE: stopped at the limit in scene {v.scenes}"
-        elif v.findings:
-            verdict = ", ".join(f.prop for f in v.findings)
-        else:
-            verdict = "ok"
+            verdict = (
+                f"INCOMPLETE: {len(v.incomplete)} of {v.scenes} scenes past the limit; "
+                f"the others {verdict}"
+            )
         print(
             f"| {_name(script, what)} | {'timed' if timed else ''} | {n} | {m} | {k} | "
             f"{v.states:,} | {v.cpu_seconds:.1f} s | {v.seconds:.1f} s | {verdict} |",

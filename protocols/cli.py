@@ -28,8 +28,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     verify.add_argument("script", help=f"a shipped script ({', '.join(shipped_names())}) or a path")
     verify.add_argument("--robots", type=int, default=2, help="N (1..4, default 2)")
-    verify.add_argument("--objects", type=int, default=2, help="M (1..4, default 2)")
-    verify.add_argument("--n-max", type=int, default=2, help="largest n_i (1..N, default 2)")
+    verify.add_argument(
+        "--objects", type=int, help="M (1..4, default 2, or the --scene's number of objects)"
+    )
+    verify.add_argument(
+        "--n-max", type=int, help="largest n_i (1..N, default 2, or the --scene's largest n)"
+    )
+    verify.add_argument(
+        "--scene",
+        help="explore this scene only: per object subarea:n, comma-separated (e.g. 0:2,1:2)",
+    )
     verify.add_argument(
         "--approach-failures",
         action="store_true",
@@ -45,7 +53,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--max-states",
         type=int,
         default=5_000_000,
-        help="stop (verdict INCOMPLETE) beyond this many states (default 5,000,000: ~6.5 GB)",
+        help="leave a scene unfinished (verdict INCOMPLETE) beyond this many states and go on "
+        "with the next (default 5,000,000: ~6.5 GB)",
     )
     verify.add_argument(
         "--progress", action="store_true", help="print each scene's states on stderr when done"

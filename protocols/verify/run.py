@@ -7,7 +7,7 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,6 +19,7 @@ from protocols.verify.explore import Graph, explore, scenes
 from protocols.verify.model import System
 from protocols.verify.properties import Finding, check, depth
 from protocols.verify.timed import TimedSystem
+from protocols.verify.world import Scene
 
 MAX_SIZE = 4
 
@@ -39,7 +40,8 @@ class Verdict:
     """The outcome over every scene. Each scene's states are their own component (the key
     holds the scene), so scenes are explored and checked one at a time; ``graphs[k]`` is the
     graph of the scene that gave ``findings[k]``, the finding of its property with the
-    shortest trace over all scenes."""
+    shortest trace over all scenes. A scene that passes the state limit is left unfinished
+    (``incomplete`` lists it; its findings so far are kept) and the next one is explored."""
 
     script: str
     timed: bool
@@ -51,7 +53,7 @@ class Verdict:
     states: int  # over every scene
     seconds: float  # wall-clock, exploring and checking
     cpu_seconds: float
-    truncated: bool
+    incomplete: list[str]  # the scenes that passed the state limit
     scenes: int
     last: Graph  # the last scene's graph
     reports: list[str] = field(default_factory=list)  # one table per finding
@@ -63,6 +65,11 @@ class Verdict:
         return self.graphs[0] if self.graphs else self.last
 
     @property
+    def truncated(self) -> bool:
+        """Whether some scene passed the state limit (its verdict is not known)."""
+        return bool(self.incomplete)
+
+    @property
     def ok(self) -> bool:
         return not self.findings and not self.truncated
 
@@ -70,16 +77,56 @@ class Verdict:
         size = f"N={self.robots} M={self.objects} n<={self.n_max}" + (
             " timed" if self.timed else ""
         )
+        verdict = "FAIL: " + ", ".join(f.prop for f in self.findings) if self.findings else "ok"
         if self.truncated:
-            verdict = "INCOMPLETE (state limit reached)"
-        elif self.findings:
-            verdict = "FAIL: " + ", ".join(f.prop for f in self.findings)
-        else:
-            verdict = "ok"
+            rest = (
+                ""
+                if len(self.incomplete) == self.scenes and not self.findings
+                else (f"; the others: {verdict}" if not self.findings else f"; found: {verdict}")
+            )
+            verdict = (
+                f"INCOMPLETE ({len(self.incomplete)} of {self.scenes} scenes passed the state "
+                f"limit{rest})"
+            )
         return (
             f"{self.script}: {size}: {self.states} states in {self.scenes} scenes, "
             f"{self.seconds:.1f} s (cpu {self.cpu_seconds:.1f} s): {verdict}"
         )
+
+
+UNFINISHED_UNKNOWN = frozenset({"deadlock", "completion", "progress", "unanswered"})
+"""Properties an unfinished scene cannot decide: a state whose successors were not explored
+looks like a deadlock, and reachability and cycles need the whole graph."""
+
+
+def _scene(objects: Sequence[tuple[int, int]], robots: int, m: int, n_max: int) -> Scene:
+    """One scene, checked: per object its subarea (a robot 0..N-1) and n (1..n_max)."""
+    given = list(objects)
+    if len(given) != m:
+        raise ValueError(f"the scene has {len(given)} objects, but objects={m}")
+    for item in given:
+        ok = isinstance(item, tuple | list) and len(item) == 2
+        ok = ok and all(isinstance(v, int) and not isinstance(v, bool) for v in item)
+        if not ok or not (0 <= item[0] < robots and 1 <= item[1] <= n_max):
+            raise ValueError(
+                f"each object of a scene must be (subarea 0..{robots - 1}, n 1..{n_max}), "
+                f"got {item!r}"
+            )
+    ordered = sorted((int(h), int(n)) for h, n in given)  # the order ``scenes`` lists them in
+    return Scene(robots, tuple(h for h, _ in ordered), tuple(n for _, n in ordered))
+
+
+def parse_scene(text: str) -> list[tuple[int, int]]:
+    """``"0:2,1:2"`` (per object, subarea:n) as [(0, 2), (1, 2)]."""
+    out = []
+    for part in text.split(","):
+        pieces = part.strip().split(":")
+        if len(pieces) != 2 or not all(p.strip().isdigit() for p in pieces):
+            raise ValueError(
+                f"--scene takes subarea:n per object, comma-separated (e.g. 0:2,1:2), got {text!r}"
+            )
+        out.append((int(pieces[0]), int(pieces[1])))
+    return out
 
 
 def _check_size(name: str, value: int, low: int) -> None:
@@ -96,9 +143,11 @@ def verify(
     limit: int = 5_000_000,
     progress: Callable[[str], None] | None = None,
     timed: dict[str, Any] | None = None,
+    scene: Sequence[tuple[int, int]] | None = None,
 ) -> Verdict:
-    """Explore every scene of the given size and check every property (``progress``, if
-    given, is told each scene's size as it is done). ``timed``: the timed variant's keyword
+    """Explore every scene of the given size (or only ``scene``: per object, its subarea and
+    n) and check every property; a scene stops at ``limit`` states (``progress``, if given,
+    is told each scene's size as it is done). ``timed``: the timed variant's keyword
     arguments (``latency``, ``wait_timeout``, ``blocked_timeout``, ``travel``, ``calm``; see
     :class:`~protocols.verify.timed.TimedSystem`)."""
     _check_size("robots", robots, 1)
@@ -106,6 +155,11 @@ def verify(
     _check_size("n_max", n_max, 1)
     if n_max > robots:
         raise ValueError(f"n_max ({n_max}) must not exceed robots ({robots}): unsolvable scenes")
+    if isinstance(limit, bool) or not isinstance(limit, int) or limit < 1:
+        raise ValueError(f"limit must be an int >= 1 (states per scene), got {limit!r}")
+    chosen_scenes = (
+        scenes(robots, objects, n_max) if scene is None else [_scene(scene, robots, objects, n_max)]
+    )
     wall, cpu = time.perf_counter(), time.process_time()
     system = (
         System(script, robots, approach_failures)
@@ -113,21 +167,25 @@ def verify(
         else TimedSystem(script, robots, approach_failures, **timed)
     )
     best: dict[str, tuple[int, Finding, Graph]] = {}
-    states, truncated, last, done = 0, False, Graph(), 0
-    for scene in scenes(robots, objects, n_max):
-        g = explore(system, [scene], limit - states)
+    states, incomplete, last, done = 0, [], Graph(), 0
+    for one in chosen_scenes:
+        g = explore(system, [one], limit)
         states += len(g.keys)
         done += 1
+        # an unfinished scene's findings hold for the states explored, except the ones that
+        # need every successor: deadlocks, completion and bottom components are not known
         for f in check(g, system.behaviour):
+            if g.truncated and f.prop in UNFINISHED_UNKNOWN:
+                continue
             d = depth(g, f.state)
             if f.prop not in best or d < best[f.prop][0]:
                 best[f.prop] = (d, f, g)
         if progress is not None:
-            progress(f"{scene}: {len(g.keys)} states, {g.seconds:.1f} s")
-        last = g
+            mark = " (state limit: unfinished)" if g.truncated else ""
+            progress(f"{one}: {len(g.keys)} states, {g.seconds:.1f} s{mark}")
         if g.truncated:
-            truncated = True
-            break
+            incomplete.append(str(one))
+        last = g
     chosen = [best[p] for p in PROPERTIES if p in best]
     verdict = Verdict(
         script.name,
@@ -140,14 +198,14 @@ def verify(
         states,
         time.perf_counter() - wall,
         time.process_time() - cpu,
-        truncated,
+        incomplete,
         done,
         last,
     )
     for f, g in zip(verdict.findings, verdict.graphs, strict=True):
-        scene, steps, cycle_from = trace(system, g, f)
-        verdict.reports.append(f"{f.prop}: {f.message}\n\n" + table(scene, steps, cycle_from))
-        verdict.traces.append(records(script.name, scene, steps))
+        where, steps, cycle_from = trace(system, g, f)
+        verdict.reports.append(f"{f.prop}: {f.message}\n\n" + table(where, steps, cycle_from))
+        verdict.traces.append(records(script.name, where, steps))
     return verdict
 
 
@@ -168,15 +226,21 @@ def main(args: argparse.Namespace) -> int:
 
     try:
         script = load(args.script)
+        scene = None if args.scene is None else parse_scene(args.scene)
+        objects = args.objects if args.objects is not None else len(scene or ()) or 2
+        n_max = (
+            args.n_max if args.n_max is not None else max((n for _, n in scene or ()), default=2)
+        )
         verdict = verify(
             script,
             args.robots,
-            args.objects,
-            args.n_max,
+            objects,
+            n_max,
             args.approach_failures,
             args.max_states,
             (lambda line: print(line, file=sys.stderr, flush=True)) if args.progress else None,
             _timing(args),
+            scene,
         )
     except (ScriptError, ValueError) as exc:
         print(exc)

@@ -250,3 +250,58 @@ def test_a_late_reply_strands_its_sender_in_the_env_without_x10(tmp_path, script
     else:
         assert record["completed"] and record["delivered"] == 3
     assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
+
+
+def test_a_scene_past_the_state_limit_is_left_unfinished_and_the_others_are_explored():
+    limit = 20_000
+    verdict = verify(load("hcp"), robots=2, objects=2, n_max=2, limit=limit)
+    # the oracle: each scene explored alone without a limit
+    system = System(load("hcp"), 2)
+    sizes = {str(s): len(explore(system, [s], 10**7).keys) for s in scenes(2, 2, 2)}
+    assert verdict.scenes == len(sizes) == 10
+    assert verdict.incomplete == [s for s, n in sizes.items() if n > limit]
+    assert len(verdict.incomplete) == 3 and not verdict.ok
+    # an unfinished scene's frontier has no successors yet: no deadlock, completion or
+    # unanswered finding comes from it
+    assert verdict.findings == []
+    assert "INCOMPLETE (3 of 10 scenes passed the state limit; the others: ok)" in (
+        verdict.summary()
+    )
+    with pytest.raises(ValueError, match="limit must be an int >= 1"):
+        verify(load("hcp"), limit=0)
+
+
+def test_one_scene_can_be_verified_alone():
+    verdict = verify(
+        load("hcp-no-deadlock-handling"), robots=2, objects=2, n_max=2, scene=[(1, 2), (0, 2)]
+    )
+    assert verdict.scenes == 1 and [f.prop for f in verdict.findings] == ["deadlock", "completion"]
+    assert verdict.traces[0][0]["config"]["objects"] == [(0, 2), (1, 2)]  # listed as scenes()
+    clean = verify(load("hcp-no-deadlock-handling"), robots=2, objects=2, scene=[(0, 1), (1, 2)])
+    assert clean.ok and clean.scenes == 1
+    script = load("hcp")
+    for bad, match in [
+        ([(0, 2)], "the scene has 1 objects, but objects=2"),
+        ([(0, 2), (2, 1)], r"subarea 0\.\.1, n 1\.\.2"),
+        ([(0, 2), (1, 3)], r"subarea 0\.\.1, n 1\.\.2"),
+        ([(0, 2), (True, 1)], "got \\(True, 1\\)"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            verify(script, robots=2, objects=2, n_max=2, scene=bad)
+
+
+def test_cli_scene_option():
+    def run(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            [sys.executable, "-m", "protocols", "verify", *args],
+            capture_output=True, text=True, check=False, cwd=Path(__file__).resolve().parents[2],
+        )  # fmt: skip
+
+    one = run("hcp-no-deadlock-handling", "--scene", "0:2,1:2")
+    assert one.returncode == 1, one.stdout + one.stderr
+    assert (
+        one.stdout.strip().splitlines()[-1].startswith("hcp-no-deadlock-handling: N=2 M=2 n<=2: ")
+        and "in 1 scenes" in one.stdout
+    )
+    bad = run("hcp", "--scene", "0-2")
+    assert bad.returncode == 2 and "--scene takes subarea:n per object" in bad.stdout
