@@ -41,7 +41,8 @@ class Verdict:
     holds the scene), so scenes are explored and checked one at a time; ``graphs[k]`` is the
     graph of the scene that gave ``findings[k]``, the finding of its property with the
     shortest trace over all scenes. A scene that passes the state limit is left unfinished
-    (``incomplete`` lists it; its findings so far are kept) and the next one is explored."""
+    (``incomplete`` lists it; of its findings, only those a step or a state shows alone are
+kept: safety, declared sends, early-blocked) and the next one is explored."""
 
     script: str
     timed: bool
