@@ -60,6 +60,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--progress", action="store_true", help="print each scene's states on stderr when done"
     )
     verify.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="explore this many scenes at once, in worker processes (default 1; memory grows "
+        "with it)",
+    )
+    verify.add_argument(
         "--timed",
         action="store_true",
         help="the timed variant: integer clocks, and no blocked broadcast unless every robot "

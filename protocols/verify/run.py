@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import sys
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,11 +40,11 @@ PROPERTIES = (
 @dataclass
 class Verdict:
     """The outcome over every scene. Each scene's states are their own component (the key
-    holds the scene), so scenes are explored and checked one at a time; ``graphs[k]`` is the
-    graph of the scene that gave ``findings[k]``, the finding of its property with the
-    shortest trace over all scenes. A scene that passes the state limit is left unfinished
-    (``incomplete`` lists it; of its findings, only those a step or a state shows alone are
-kept: safety, declared sends, early-blocked) and the next one is explored."""
+        holds the scene), so scenes are explored and checked one at a time; ``graphs[k]`` is the
+        graph of the scene that gave ``findings[k]``, the finding of its property with the
+        shortest trace over all scenes. A scene that passes the state limit is left unfinished
+        (``incomplete`` lists it; of its findings, only those a step or a state shows alone are
+    kept: safety, declared sends, early-blocked) and the next one is explored."""
 
     script: str
     timed: bool
@@ -53,7 +55,7 @@ kept: safety, declared sends, early-blocked) and the next one is explored."""
     graphs: list[Graph]
     states: int  # over every scene
     seconds: float  # wall-clock, exploring and checking
-    cpu_seconds: float
+    cpu_seconds: float  # this process's and its workers'
     incomplete: list[str]  # the scenes that passed the state limit
     scenes: int
     last: Graph  # the last scene's graph
@@ -145,12 +147,15 @@ def verify(
     progress: Callable[[str], None] | None = None,
     timed: dict[str, Any] | None = None,
     scene: Sequence[tuple[int, int]] | None = None,
+    jobs: int = 1,
 ) -> Verdict:
     """Explore every scene of the given size (or only ``scene``: per object, its subarea and
     n) and check every property; a scene stops at ``limit`` states (``progress``, if given,
     is told each scene's size as it is done). ``timed``: the timed variant's keyword
     arguments (``latency``, ``wait_timeout``, ``blocked_timeout``, ``travel``, ``calm``; see
-    :class:`~protocols.verify.timed.TimedSystem`)."""
+    :class:`~protocols.verify.timed.TimedSystem`). ``jobs`` > 1 explores that many scenes at
+    once in spawned worker processes (the verdict is the same; ``graphs`` is then empty: the
+    graphs stay in the workers; call it under ``if __name__ == "__main__":``)."""
     _check_size("robots", robots, 1)
     _check_size("objects", objects, 1)
     _check_size("n_max", n_max, 1)
@@ -161,32 +166,32 @@ def verify(
     chosen_scenes = (
         scenes(robots, objects, n_max) if scene is None else [_scene(scene, robots, objects, n_max)]
     )
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be an int >= 1 (worker processes), got {jobs!r}")
     wall, cpu = time.perf_counter(), time.process_time()
-    system = (
-        System(script, robots, approach_failures)
-        if timed is None
-        else TimedSystem(script, robots, approach_failures, **timed)
-    )
-    best: dict[str, tuple[int, Finding, Graph]] = {}
-    states, incomplete, last, done = 0, [], Graph(), 0
-    for one in chosen_scenes:
-        g = explore(system, [one], limit)
-        states += len(g.keys)
-        done += 1
-        # an unfinished scene's findings hold for the states explored, except the ones that
-        # need every successor: deadlocks, completion and bottom components are not known
-        for f in check(g, system.behaviour):
-            if g.truncated and f.prop in UNFINISHED_UNKNOWN:
-                continue
-            d = depth(g, f.state)
+    system = _system(script, robots, approach_failures, timed)  # checks the script and timing
+    results: list[_SceneResult] = []
+    in_workers = jobs > 1 and len(chosen_scenes) > 1
+    if not in_workers:
+        for k, one in enumerate(chosen_scenes):
+            r = _scene_result(system, script.name, one, limit, keep=True)
+            if not r.found and k < len(chosen_scenes) - 1:
+                r.graph = None  # kept only where a finding refers to it, and the last
+            results.append(r)
+            _tell(progress, r)
+    else:
+        context = multiprocessing.get_context("spawn")  # no state of this process is shared
+        tasks = [(script, robots, approach_failures, timed, limit, one) for one in chosen_scenes]
+        with ProcessPoolExecutor(min(jobs, len(tasks)), mp_context=context) as pool:
+            futures = [pool.submit(_in_worker, task) for task in tasks]
+            for done_future in as_completed(futures):
+                _tell(progress, done_future.result())
+            results = [f.result() for f in futures]  # in scene order, as one process has them
+    best: dict[str, tuple[int, Finding, str, list[dict[str, object]], Graph | None]] = {}
+    for r in results:
+        for d, f, report, recs in r.found:
             if f.prop not in best or d < best[f.prop][0]:
-                best[f.prop] = (d, f, g)
-        if progress is not None:
-            mark = " (state limit: unfinished)" if g.truncated else ""
-            progress(f"{one}: {len(g.keys)} states, {g.seconds:.1f} s{mark}")
-        if g.truncated:
-            incomplete.append(str(one))
-        last = g
+                best[f.prop] = (d, f, report, recs, r.graph)
     chosen = [best[p] for p in PROPERTIES if p in best]
     verdict = Verdict(
         script.name,
@@ -194,20 +199,77 @@ def verify(
         robots,
         objects,
         n_max,
-        [f for _, f, _ in chosen],
-        [g for _, _, g in chosen],
-        states,
+        [f for _, f, _, _, _ in chosen],
+        [g for *_, g in chosen if g is not None],
+        sum(r.states for r in results),
         time.perf_counter() - wall,
-        time.process_time() - cpu,
-        incomplete,
-        done,
-        last,
+        time.process_time() - cpu + (sum(r.cpu for r in results) if in_workers else 0.0),
+        [r.scene for r in results if r.truncated],
+        len(results),
+        results[-1].graph or Graph(),
     )
-    for f, g in zip(verdict.findings, verdict.graphs, strict=True):
-        where, steps, cycle_from = trace(system, g, f)
-        verdict.reports.append(f"{f.prop}: {f.message}\n\n" + table(where, steps, cycle_from))
-        verdict.traces.append(records(script.name, where, steps))
+    verdict.reports = [report for _, _, report, _, _ in chosen]
+    verdict.traces = [recs for _, _, _, recs, _ in chosen]
     return verdict
+
+
+@dataclass
+class _SceneResult:
+    """One scene explored and checked: its best finding of each property (depth, finding,
+    report, trace records) and, in the calling process, its graph."""
+
+    scene: str
+    states: int
+    seconds: float
+    cpu: float
+    truncated: bool
+    found: list[tuple[int, Finding, str, list[dict[str, object]]]]
+    graph: Graph | None
+
+
+def _system(
+    script: Script, robots: int, approach_failures: bool, timed: dict[str, Any] | None
+) -> System:
+    if timed is None:
+        return System(script, robots, approach_failures)
+    return TimedSystem(script, robots, approach_failures, **timed)
+
+
+def _scene_result(system: System, name: str, one: Scene, limit: int, keep: bool) -> _SceneResult:
+    cpu = time.process_time()
+    g = explore(system, [one], limit)
+    best: dict[str, tuple[int, Finding]] = {}
+    # an unfinished scene's findings hold for the states explored, except the ones that need
+    # every successor: deadlocks, completion and bottom components are not known
+    for f in check(g, system.behaviour):
+        if g.truncated and f.prop in UNFINISHED_UNKNOWN:
+            continue
+        d = depth(g, f.state)
+        if f.prop not in best or d < best[f.prop][0]:
+            best[f.prop] = (d, f)
+    found = []
+    for prop in PROPERTIES:
+        if prop in best:
+            d, f = best[prop]
+            where, steps, cycle_from = trace(system, g, f)
+            report = f"{f.prop}: {f.message}\n\n" + table(where, steps, cycle_from)
+            found.append((d, f, report, records(name, where, steps)))
+    graph = g if keep else None
+    return _SceneResult(
+        str(one), len(g.keys), g.seconds, time.process_time() - cpu, g.truncated, found, graph
+    )
+
+
+def _in_worker(task: tuple[Any, ...]) -> _SceneResult:
+    script, robots, approach_failures, timed, limit, one = task
+    system = _system(script, robots, approach_failures, timed)
+    return _scene_result(system, script.name, one, limit, keep=False)
+
+
+def _tell(progress: Callable[[str], None] | None, r: _SceneResult) -> None:
+    if progress is not None:
+        mark = " (state limit: unfinished)" if r.truncated else ""
+        progress(f"{r.scene}: {r.states} states, {r.seconds:.1f} s{mark}")
 
 
 def write_traces(verdict: Verdict, folder: Path) -> list[Path]:
@@ -242,6 +304,7 @@ def main(args: argparse.Namespace) -> int:
             (lambda line: print(line, file=sys.stderr, flush=True)) if args.progress else None,
             _timing(args),
             scene,
+            args.jobs,
         )
     except (ScriptError, ValueError) as exc:
         print(exc)

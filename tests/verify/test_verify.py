@@ -305,3 +305,18 @@ def test_cli_scene_option():
     )
     bad = run("hcp", "--scene", "0-2")
     assert bad.returncode == 2 and "--scene takes subarea:n per object" in bad.stdout
+
+
+def test_worker_processes_give_the_same_verdict():
+    script = load("hcp-no-deadlock-handling")
+    one, two = (verify(script, robots=2, objects=2, n_max=2, jobs=j) for j in (1, 2))
+    assert [f.prop for f in two.findings] == [f.prop for f in one.findings]
+    assert two.findings == one.findings and two.states == one.states == 4384
+    assert two.reports == one.reports and two.traces == one.traces
+    assert one.graphs and not two.graphs  # the graphs stay in the workers
+    hcp = load("hcp")
+    capped = [verify(hcp, robots=2, objects=2, n_max=2, limit=20_000, jobs=j) for j in (1, 2)]
+    assert capped[0].incomplete == capped[1].incomplete and len(capped[0].incomplete) == 3
+    assert capped[0].states == capped[1].states
+    with pytest.raises(ValueError, match="jobs must be an int >= 1"):
+        verify(hcp, jobs=0)
