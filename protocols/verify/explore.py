@@ -12,43 +12,225 @@ from __future__ import annotations
 
 import itertools
 import time
+from array import array
 from collections import deque
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from typing import Any, overload
 
 from protocols.verify.model import Key, System
 from protocols.verify.world import Scene
 
 
-@dataclass
+class _Interned:
+    """Each distinct value once, numbered in order of arrival."""
+
+    __slots__ = ("ids", "values")
+
+    def __init__(self) -> None:
+        self.ids: dict[Any, int] = {}
+        self.values: list[Any] = []
+
+    def id(self, value: Any) -> int:
+        found = self.ids.get(value)
+        if found is None:
+            found = self.ids[value] = len(self.values)
+            self.values.append(value)
+        return found
+
+
+class _Keys(Sequence[Key]):
+    """The graph's states as keys, rebuilt from their parts' numbers on each access."""
+
+    def __init__(self, graph: Graph) -> None:
+        self._g = graph
+
+    def __len__(self) -> int:
+        return self._g.size
+
+    @overload
+    def __getitem__(self, i: int) -> Key: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[Key]: ...
+    def __getitem__(self, i: int | slice) -> Key | list[Key]:
+        if isinstance(i, slice):
+            return [self._g.key(k) for k in range(*i.indices(len(self)))]
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"state {i} of {len(self)}")
+        return self._g.key(i % len(self))
+
+
+class _Edges(Sequence[list[tuple[tuple[object, ...], int]]]):
+    """Per state, ``(class, j)`` for each transition out of it (none yet if not expanded)."""
+
+    def __init__(self, graph: Graph) -> None:
+        self._g = graph
+
+    def __len__(self) -> int:
+        return self._g.size
+
+    @overload
+    def __getitem__(self, i: int) -> list[tuple[tuple[object, ...], int]]: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[list[tuple[tuple[object, ...], int]]]: ...
+    def __getitem__(
+        self, i: int | slice
+    ) -> list[tuple[tuple[object, ...], int]] | list[list[tuple[tuple[object, ...], int]]]:
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        g = self._g
+        if not 0 <= i < g.size:
+            raise IndexError(f"state {i} of {g.size}")
+        if i >= g.expanded:
+            return []
+        a, b = g._start[i], g._start[i + 1]
+        classes = g._classes.values
+        return [(classes[c], j) for c, j in zip(g._cls[a:b], g._to[a:b], strict=True)]
+
+
+class _Parents(Sequence["tuple[int, int] | None"]):
+    def __init__(self, graph: Graph) -> None:
+        self._g = graph
+
+    def __len__(self) -> int:
+        return self._g.size
+
+    @overload
+    def __getitem__(self, i: int) -> tuple[int, int] | None: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[tuple[int, int] | None]: ...
+    def __getitem__(self, i: int | slice) -> tuple[int, int] | list[tuple[int, int] | None] | None:
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        g = self._g
+        if not 0 <= i < g.size:
+            raise IndexError(f"state {i} of {g.size}")
+        p = g._pstate[i]
+        return None if p < 0 else (p, g._pstep[i])
+
+
 class Graph:
     """The explored state graph: state i is ``keys[i]`` (canonical); ``edges[i]`` lists
-    ``(class, j)`` for each transition out of it; ``parent[i]`` is ``(i', transition index)``
-    on a shortest path from an initial state (None for an initial state)."""
+    ``(class, j)`` for each transition out of it (``targets(i)``: the j alone);
+    ``parent[i]`` is ``(i', transition index)`` on a shortest path from an initial state
+    (None for an initial state).
 
-    keys: list[Key] = field(default_factory=list)
-    index: dict[Key, int] = field(default_factory=dict)
-    edges: list[list[tuple[tuple[object, ...], int]]] = field(default_factory=list)
-    parent: list[tuple[int, int] | None] = field(default_factory=list)
-    initial: list[int] = field(default_factory=list)
-    undeclared: list[tuple[int, int, tuple[str, ...]]] = field(default_factory=list)
-    # (state, transition index, what): steps that break the timed property (``timed``)
-    flagged: list[tuple[int, int, str]] = field(default_factory=list)
-    # every rule firing the model makes, as (state, event, rule, next state): what a recorded
-    # env episode is checked against (trace conformance)
-    fired: set[tuple[str, str, str, str]] = field(default_factory=set)
-    seconds: float = 0.0
-    truncated: bool = False
+    Stored compactly (a few hundred bytes a state): each part of a key is numbered once
+    (robot keys, channels and timers repeat across many states), a state is its parts'
+    numbers, and the edges of the states, expanded in order, lie in flat arrays."""
+
+    def __init__(self) -> None:
+        self.initial: list[int] = []
+        self.undeclared: list[tuple[int, int, tuple[str, ...]]] = []
+        # (state, transition index, what): steps that break the timed property (``timed``)
+        self.flagged: list[tuple[int, int, str]] = []
+        # every rule firing the model makes, as (state, event, rule, next state): what a
+        # recorded env episode is checked against (trace conformance)
+        self.fired: set[tuple[str, str, str, str]] = set()
+        self.seconds = 0.0
+        self.truncated = False
+        self.size = 0  # states
+        self.expanded = 0  # states 0..expanded-1 have their edges
+        self._parts: list[_Interned] = []
+        self._rows = array("I")  # per state, its parts' numbers
+        self._index: dict[bytes, int] = {}  # the numbers, as bytes -> state
+        self._pstate = array("q")
+        self._pstep = array("i")
+        self._start = array("q", [0])
+        self._to = array("i")
+        self._cls = array("i")
+        self._classes = _Interned()
+        self._near: tuple[Key | None, array[int]] = (None, array("I"))
+        self.keys = _Keys(self)
+        self.edges = _Edges(self)
+        self.parent = _Parents(self)
+
+    def _code(self, key: Key) -> array[int]:
+        """The numbers of ``key``'s parts (numbering new parts)."""
+        parts = self._parts
+        if not parts:
+            parts.extend(_Interned() for _ in key)
+        elif len(key) != len(parts):
+            raise ValueError(f"a key of {len(key)} parts in a graph of {len(parts)}-part keys")
+        # a successor shares most parts (the same objects) with the state it comes from
+        near, near_ids = self._near
+        ids = array("I", near_ids) if near is not None else array("I", bytes(4 * len(parts)))
+        for k, v in enumerate(key):
+            if near is None or v is not near[k]:
+                part = parts[k]
+                x = part.ids.get(v)
+                if x is None:
+                    x = part.ids[v] = len(part.values)
+                    part.values.append(v)
+                ids[k] = x
+        return ids
+
+    def find(self, key: Key) -> int | None:
+        """The state whose key is ``key``, or None."""
+        if not self._parts or len(key) != len(self._parts):
+            return None
+        ids = array("I")
+        for part, v in zip(self._parts, key, strict=True):
+            x = part.ids.get(v)
+            if x is None:
+                return None
+            ids.append(x)
+        return self._index.get(ids.tobytes())
+
+    def key(self, i: int) -> Key:
+        w = len(self._parts)
+        row = self._rows[w * i : w * (i + 1)]
+        return tuple(part.values[x] for part, x in zip(self._parts, row, strict=True))
+
+    def part(self, i: int, k: int) -> Any:
+        """Part k of state i's key (``key(i)[k]`` without building the rest)."""
+        part = self._parts[k]
+        return part.values[self._rows[len(self._parts) * i + k]]
+
+    def part_id(self, i: int, k: int) -> int:
+        """The number of part k of state i's key: equal numbers, equal parts."""
+        return self._rows[len(self._parts) * i + k]
+
+    def adjacency(self) -> tuple[array[int], array[int]]:
+        """The edges as flat arrays ``(start, to)``: state i's lead to
+        ``to[start[i]:start[i + 1]]`` (i < ``expanded``)."""
+        return self._start, self._to
+
+    def near(self, i: int) -> Key:
+        """State i's key, remembered so that keys sharing its parts are stored faster."""
+        key = self.key(i)
+        w = len(self._parts)
+        self._near = (key, self._rows[w * i : w * (i + 1)])
+        return key
 
     def add(self, key: Key, parent: tuple[int, int] | None) -> tuple[int, bool]:
-        found = self.index.get(key)
+        ids = self._code(key)
+        packed = ids.tobytes()
+        found = self._index.get(packed)
         if found is not None:
             return found, False
-        i = len(self.keys)
-        self.keys.append(key)
-        self.index[key] = i
-        self.edges.append([])
-        self.parent.append(parent)
+        i = self.size
+        self._index[packed] = i
+        self._rows.extend(ids)
+        self._pstate.append(-1 if parent is None else parent[0])
+        self._pstep.append(0 if parent is None else parent[1])
+        self.size += 1
         return i, True
+
+    def expand(self, i: int, edges: list[tuple[tuple[object, ...], int]]) -> None:
+        """Record the edges out of state i; states are expanded in order, each once."""
+        if i != self.expanded:
+            raise ValueError(f"state {i} expanded out of order (next: {self.expanded})")
+        for c, j in edges:
+            self._cls.append(self._classes.id(c))
+            self._to.append(j)
+        self._start.append(len(self._to))
+        self.expanded += 1
+
+    def targets(self, i: int) -> array[int]:
+        """The states the transitions out of state i lead to."""
+        if i >= self.expanded:
+            return array("i")
+        return self._to[self._start[i] : self._start[i + 1]]
 
 
 def scenes(n_robots: int, n_objects: int, n_max: int) -> list[Scene]:
@@ -85,7 +267,8 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
     as_is = system.steps_canonical
     while queue:
         i = queue.popleft()
-        key = g.keys[i]
+        key = g.near(i)
+        out: list[tuple[tuple[object, ...], int]] = []
         for t_index, t in enumerate(system.successors(key)):
             nxt = t.key if as_is else system.canonical(t.key)
             if t.flag:
@@ -93,13 +276,14 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
             if nxt == key:
                 continue  # nothing changed: not a step
             j, new = g.add(nxt, (i, t_index))
-            g.edges[i].append((t.cls, j))
+            out.append((t.cls, j))
             if t.undeclared:
                 g.undeclared.append((i, t_index, t.undeclared))
             for f in t.firings:
                 g.fired.add((f.state, f.event, f.rule, f.next_state))
             if new:
                 queue.append(j)
+        g.expand(i, out)
         if len(g.keys) > limit:
             g.truncated = True
             break

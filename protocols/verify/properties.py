@@ -18,6 +18,7 @@
 
 from __future__ import annotations
 
+from array import array
 from dataclasses import dataclass
 
 from protocols.model import COMMITTED_BEHAVIOURS
@@ -41,11 +42,13 @@ def done(key: Key) -> bool:
 def check(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
     out: list[Finding] = []
     out += _safety(g, behaviour)
-    for i, edges in enumerate(g.edges):
-        if not edges and not done(g.keys[i]):
+    finished = _finished(g)
+    start, _ = g.adjacency()
+    for i in range(len(g.keys)):
+        if (i >= g.expanded or start[i] == start[i + 1]) and not finished[i]:
             out.append(Finding("deadlock", "no transition, and not every object delivered", i))
             break
-    reach = _reaches_done(g)
+    reach = _reaches_done(g, finished)
     stuck = [i for i in range(len(g.keys)) if not reach[i]]
     if stuck:
         out.append(
@@ -53,7 +56,7 @@ def check(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
                 "completion", f"{len(stuck)} states from which completion is unreachable", stuck[0]
             )
         )
-    out += _fair_cycles(g)
+    out += _fair_cycles(g, finished)
     out += _unanswered(g, behaviour)
     for i, t_index, kinds in g.undeclared[:1]:
         out.append(Finding("declared-sends", f"transition {t_index} sends undeclared {kinds}", i))
@@ -62,16 +65,31 @@ def check(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
     return out
 
 
-def _reaches_done(g: Graph) -> list[bool]:
-    back: list[list[int]] = [[] for _ in g.keys]
-    for i, edges in enumerate(g.edges):
-        for _, j in edges:
-            back[j].append(i)
-    reach = [done(k) for k in g.keys]
+def _finished(g: Graph) -> list[bool]:
+    """Per state, whether every object is delivered (``done``)."""
+    return [all(g.part(i, 3)) for i in range(len(g.keys))]
+
+
+def _reaches_done(g: Graph, finished: list[bool]) -> list[bool]:
+    n = len(g.keys)
+    out_start, to = g.adjacency()
+    # the edges reversed, in flat arrays: back[start[j]:start[j + 1]] come into j
+    count = array("q", bytes(8 * (n + 1)))
+    for j in to:
+        count[j + 1] += 1
+    for j in range(n):
+        count[j + 1] += count[j]
+    start = array("q", count)
+    back = array("i", bytes(4 * start[n]))
+    for i in range(g.expanded):
+        for j in to[out_start[i] : out_start[i + 1]]:
+            back[count[j]] = i
+            count[j] += 1
+    reach = list(finished)
     stack = [i for i, r in enumerate(reach) if r]
     while stack:
         j = stack.pop()
-        for i in back[j]:
+        for i in back[start[j] : start[j + 1]]:
             if not reach[i]:
                 reach[i] = True
                 stack.append(i)
@@ -97,7 +115,7 @@ def sccs(g: Graph, nodes: set[int]) -> list[list[int]]:
                 counter += 1
                 stack.append(v)
                 on.add(v)
-            succ = [j for _, j in g.edges[v] if j in nodes]
+            succ = [j for j in g.targets(v) if j in nodes]
             for k in range(pos, len(succ)):
                 w = succ[k]
                 if w not in index:
@@ -122,8 +140,8 @@ def sccs(g: Graph, nodes: set[int]) -> list[list[int]]:
     return out
 
 
-def _fair_cycles(g: Graph) -> list[Finding]:
-    comp = _fair_component(g, {i for i, k in enumerate(g.keys) if not done(k)})
+def _fair_cycles(g: Graph, finished: list[bool]) -> list[Finding]:
+    comp = _fair_component(g, {i for i, f in enumerate(finished) if not f})
     if comp is None:
         return []
     members = set(comp)
@@ -149,7 +167,7 @@ def _fair_component(g: Graph, nodes: set[int]) -> list[int] | None:
         part = work.pop()
         for comp in sccs(g, part):
             members = set(comp)
-            if len(comp) == 1 and not any(j == comp[0] for _, j in g.edges[comp[0]]):
+            if len(comp) == 1 and comp[0] not in g.targets(comp[0]):
                 continue
             enabled = {c for i in comp for c, _ in g.edges[i]}
             taken = {c for i in comp for c, j in g.edges[i] if j in members}
@@ -178,7 +196,7 @@ def _cycle(g: Graph, entry: int, members: set[int]) -> tuple[int, ...]:
     while frontier:
         nxt = []
         for v in frontier:
-            for _, w in g.edges[v]:
+            for w in g.targets(v):
                 if w not in members or w in prev:
                     continue
                 prev[w] = v
@@ -195,9 +213,14 @@ def _cycle(g: Graph, entry: int, members: set[int]) -> tuple[int, ...]:
 
 
 def _safety(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
-    for i, key in enumerate(g.keys):
-        needs = key[1]
-        robots = key[2]
+    seen: set[tuple[int, int]] = set()  # safety reads the needs and the robots only
+    for i in range(len(g.keys)):
+        pair = (g.part_id(i, 1), g.part_id(i, 2))
+        if pair in seen:
+            continue
+        seen.add(pair)
+        needs = g.part(i, 1)
+        robots = g.part(i, 2)
         committed: dict[int, int] = {}
         partner_of: dict[int, int] = {}
         for r, rk in enumerate(robots):
@@ -229,7 +252,7 @@ def _unanswered(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
     found: list[Finding] = []
     for comp in sccs(g, nodes):
         members = set(comp)
-        if any(j not in members for i in comp for _, j in g.edges[i]):
+        if any(j not in members for i in comp for j in g.targets(i)):
             continue  # not a bottom component: the run can still move on
         for i in comp:
             key = g.keys[i]
