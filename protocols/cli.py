@@ -54,7 +54,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         type=int,
         default=5_000_000,
         help="leave a scene unfinished (verdict INCOMPLETE) beyond this many states and go on "
-        "with the next (default 5,000,000: ~6.5 GB)",
+        "with the next (default 5,000,000: ~3 GB)",
     )
     verify.add_argument(
         "--progress", action="store_true", help="print each scene's states on stderr when done"
