@@ -8,7 +8,9 @@
   end, sweeps go on, and a robot whose timeout keeps falling due times out. Delivered objects
   never come back, so every cycle before completion is progress-free;
 - **safety** (every state): no more robots committed to an object than it needs; no owner with
-  more partners than n_i - 1; no robot a partner of two owners at once;
+  more partners than n_i - 1; no robot a partner of two groups at once (a group lives while its
+  owner's object is not delivered: once it is, the owner's list of partners is history, kept
+  until the owner handles C-delivered, while its partners may already have joined others);
 - **early-blocked** (timed variant only, see ``timed``): no ``blocked`` broadcast while some
   robot is neither WAITING nor BLOCKED;
 - **unanswered**: no reply left unanswered forever: in no state from which the run cannot move
@@ -213,14 +215,15 @@ def _cycle(g: Graph, entry: int, members: set[int]) -> tuple[int, ...]:
 
 
 def _safety(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
-    seen: set[tuple[int, int]] = set()  # safety reads the needs and the robots only
+    seen: set[tuple[int, int, int]] = set()  # safety reads needs, robots and delivered only
     for i in range(len(g.keys)):
-        pair = (g.part_id(i, 1), g.part_id(i, 2))
-        if pair in seen:
+        parts = (g.part_id(i, 1), g.part_id(i, 2), g.part_id(i, 3))
+        if parts in seen:
             continue
-        seen.add(pair)
+        seen.add(parts)
         needs = g.part(i, 1)
         robots = g.part(i, 2)
+        delivered = g.part(i, 3)
         committed: dict[int, int] = {}
         partner_of: dict[int, int] = {}
         for r, rk in enumerate(robots):
@@ -231,6 +234,8 @@ def _safety(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
                 return [
                     Finding("safety", f"robot {r} accepted more partners than o{job[0]} needs", i)
                 ]
+            if job is None or job[1] != r or delivered[job[0]]:
+                continue  # a group lives while its owner's object is not delivered
             for p in rk[R_PARTNERS]:
                 if p in partner_of:
                     return [
