@@ -8,7 +8,7 @@ a reply that reaches its receiver after the receiver has moved on, say. A
 the trace has it: the k-th message from robot s to robot r waits until r has changed state as
 many times as it had in the trace when that message reached it. Messages beyond the trace's
 are not held. The env's timing is otherwise its own: where its robots change state in a
-different order than the trace's, a message may wait for good (``held`` says how many do).
+different order than the trace's, a message may wait for good (``Channel.held`` lists those).
 """
 
 from __future__ import annotations
@@ -83,8 +83,3 @@ class MessageSchedule:
             return False
         self._delivered[pair] = k + 1
         return True
-
-    @property
-    def held(self) -> int:
-        """How many message copies the env's channel holds now."""
-        return 0 if self._env is None else len(self._env.channel.held)

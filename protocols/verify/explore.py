@@ -14,11 +14,13 @@ import itertools
 import time
 from array import array
 from collections import deque
-from collections.abc import Sequence
-from typing import Any, overload
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar, overload
 
 from protocols.verify.model import Key, System
 from protocols.verify.world import Scene
+
+T = TypeVar("T")
 
 
 class _Interned:
@@ -38,74 +40,30 @@ class _Interned:
         return found
 
 
-class _Keys(Sequence[Key]):
-    """The graph's states as keys, rebuilt from their parts' numbers on each access."""
+class _View(Sequence[T]):
+    """A read-only sequence over the graph's states: item i is ``_item(i)``."""
 
-    def __init__(self, graph: Graph) -> None:
+    def __init__(self, graph: Graph, item: Callable[[int], T]) -> None:
         self._g = graph
+        self._item = item
 
     def __len__(self) -> int:
         return self._g.size
 
     @overload
-    def __getitem__(self, i: int) -> Key: ...
+    def __getitem__(self, i: int) -> T: ...
     @overload
-    def __getitem__(self, i: slice) -> list[Key]: ...
-    def __getitem__(self, i: int | slice) -> Key | list[Key]:
+    def __getitem__(self, i: slice) -> list[T]: ...
+    def __getitem__(self, i: int | slice) -> T | list[T]:
+        n = self._g.size
         if isinstance(i, slice):
-            return [self._g.key(k) for k in range(*i.indices(len(self)))]
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"state {i} of {len(self)}")
-        return self._g.key(i % len(self))
+            return [self._item(k) for k in range(*i.indices(n))]
+        if not -n <= i < n:
+            raise IndexError(f"state {i} of {n}")
+        return self._item(i % n)
 
 
-class _Edges(Sequence[list[tuple[tuple[object, ...], int]]]):
-    """Per state, ``(class, j)`` for each transition out of it (none yet if not expanded)."""
-
-    def __init__(self, graph: Graph) -> None:
-        self._g = graph
-
-    def __len__(self) -> int:
-        return self._g.size
-
-    @overload
-    def __getitem__(self, i: int) -> list[tuple[tuple[object, ...], int]]: ...
-    @overload
-    def __getitem__(self, i: slice) -> list[list[tuple[tuple[object, ...], int]]]: ...
-    def __getitem__(
-        self, i: int | slice
-    ) -> list[tuple[tuple[object, ...], int]] | list[list[tuple[tuple[object, ...], int]]]:
-        if isinstance(i, slice):
-            return [self[k] for k in range(*i.indices(len(self)))]
-        g = self._g
-        if not 0 <= i < g.size:
-            raise IndexError(f"state {i} of {g.size}")
-        if i >= g.expanded:
-            return []
-        a, b = g._start[i], g._start[i + 1]
-        classes = g._classes.values
-        return [(classes[c], j) for c, j in zip(g._cls[a:b], g._to[a:b], strict=True)]
-
-
-class _Parents(Sequence["tuple[int, int] | None"]):
-    def __init__(self, graph: Graph) -> None:
-        self._g = graph
-
-    def __len__(self) -> int:
-        return self._g.size
-
-    @overload
-    def __getitem__(self, i: int) -> tuple[int, int] | None: ...
-    @overload
-    def __getitem__(self, i: slice) -> list[tuple[int, int] | None]: ...
-    def __getitem__(self, i: int | slice) -> tuple[int, int] | list[tuple[int, int] | None] | None:
-        if isinstance(i, slice):
-            return [self[k] for k in range(*i.indices(len(self)))]
-        g = self._g
-        if not 0 <= i < g.size:
-            raise IndexError(f"state {i} of {g.size}")
-        p = g._pstate[i]
-        return None if p < 0 else (p, g._pstep[i])
+Edge = tuple[tuple[object, ...], int]  # (fairness class, next state)
 
 
 class Graph:
@@ -140,9 +98,9 @@ class Graph:
         self._cls = array("i")
         self._classes = _Interned()
         self._near: tuple[Key | None, array[int]] = (None, array("I"))
-        self.keys = _Keys(self)
-        self.edges = _Edges(self)
-        self.parent = _Parents(self)
+        self.keys: _View[Key] = _View(self, self.key)
+        self.edges: _View[list[Edge]] = _View(self, self._edges)
+        self.parent: _View[tuple[int, int] | None] = _View(self, self._parent)
 
     def _code(self, key: Key) -> array[int]:
         """The numbers of ``key``'s parts (numbering new parts)."""
@@ -216,7 +174,7 @@ class Graph:
         self.size += 1
         return i, True
 
-    def expand(self, i: int, edges: list[tuple[tuple[object, ...], int]]) -> None:
+    def expand(self, i: int, edges: list[Edge]) -> None:
         """Record the edges out of state i; states are expanded in order, each once."""
         if i != self.expanded:
             raise ValueError(f"state {i} expanded out of order (next: {self.expanded})")
@@ -225,6 +183,17 @@ class Graph:
             self._to.append(j)
         self._start.append(len(self._to))
         self.expanded += 1
+
+    def _edges(self, i: int) -> list[Edge]:
+        if i >= self.expanded:
+            return []
+        a, b = self._start[i], self._start[i + 1]
+        classes = self._classes.values
+        return [(classes[c], j) for c, j in zip(self._cls[a:b], self._to[a:b], strict=True)]
+
+    def _parent(self, i: int) -> tuple[int, int] | None:
+        p = self._pstate[i]
+        return None if p < 0 else (p, self._pstep[i])
 
     def targets(self, i: int) -> array[int]:
         """The states the transitions out of state i lead to."""

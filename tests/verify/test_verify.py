@@ -172,13 +172,15 @@ def test_verify_validates_its_sizes():
         verify(script, robots=2, n_max=3)
 
 
-def test_cli_exit_codes():
-    def run(*args: str) -> subprocess.CompletedProcess[str]:
-        return subprocess.run(
-            [sys.executable, "-m", "protocols", "verify", *args],
-            capture_output=True, text=True, check=False, cwd=Path(__file__).resolve().parents[2],
-        )  # fmt: skip
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    """``python -m protocols verify ARGS`` from the repository root."""
+    return subprocess.run(
+        [sys.executable, "-m", "protocols", "verify", *args],
+        capture_output=True, text=True, check=False, cwd=Path(__file__).resolve().parents[2],
+    )  # fmt: skip
 
+
+def test_cli_exit_codes():
     good = run("hcp", "--robots", "2", "--objects", "1", "--n-max", "2")
     assert good.returncode == 0, good.stdout + good.stderr
     assert good.stdout.strip().splitlines()[-1].endswith(": ok")
@@ -291,12 +293,6 @@ def test_one_scene_can_be_verified_alone():
 
 
 def test_cli_scene_option():
-    def run(*args: str) -> subprocess.CompletedProcess[str]:
-        return subprocess.run(
-            [sys.executable, "-m", "protocols", "verify", *args],
-            capture_output=True, text=True, check=False, cwd=Path(__file__).resolve().parents[2],
-        )  # fmt: skip
-
     one = run("hcp-no-deadlock-handling", "--scene", "0:2,1:2")
     assert one.returncode == 1, one.stdout + one.stderr
     assert (
