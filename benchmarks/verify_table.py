@@ -1,9 +1,10 @@
 """The README's table of ``protocols verify`` results: each shipped script (and the test
 fixtures' known-bad variants) on each scene size, with states explored, time and verdict.
 
-``python -m benchmarks.verify_table [--max-states K] [--only SCRIPT]`` runs every case and
-prints the Markdown table; a case with scenes past the state limit (per scene) is reported
-INCOMPLETE with how many, and the verdict of the others.
+``python -m benchmarks.verify_table [--max-states K] [--only SCRIPT] [--mode timed|untimed]``
+runs every case (or those of one script, one mode) and prints the Markdown table; a case with
+scenes past the state limit (per scene) is reported INCOMPLETE with how many, and the verdict
+of the others.
 """
 
 from __future__ import annotations
@@ -33,6 +34,9 @@ CASES: list[tuple[str, str, bool, int, int, int]] = [
     (str(FIXTURES / "hcp-no-late-reject.ost"), "hcp without X10", False, 3, 1, 2),
     ("hcp", "", True, 2, 1, 2),
     ("hcp", "", True, 2, 2, 2),
+    ("hcp", "", True, 3, 1, 3),
+    ("hcp", "", True, 3, 2, 3),
+    ("hcp", "", True, 2, 3, 2),
     (str(FIXTURES / "hcp-early-blocked.ost"), "H13 broadcasts blocked at once", True, 2, 2, 2),
     ("hcp-literal", "", True, 2, 2, 2),
 ]
@@ -49,11 +53,14 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.verify_table", description=__doc__)
     parser.add_argument("--max-states", type=int, default=8_000_000)
     parser.add_argument("--only", default=None, help="run the cases of this script only")
+    parser.add_argument("--mode", choices=("timed", "untimed"), default=None)
     args = parser.parse_args(argv)
     print("| script | mode | N | M | n_max | states | cpu | wall | verdict |")
     print("|---|---|---|---|---|---|---|---|---|")
     for script, what, timed, n, m, k in CASES:
         if args.only is not None and args.only not in script:
+            continue
+        if args.mode is not None and (args.mode == "timed") != timed:
             continue
         v = verify(load(script), n, m, k, limit=args.max_states, timed={} if timed else None)
         verdict = ", ".join(f.prop for f in v.findings) if v.findings else "ok"

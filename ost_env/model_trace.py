@@ -38,7 +38,7 @@ from protocols.engine import Steps
 from protocols.messages import Message
 from protocols.model import Event
 from protocols.verify.model import Key, System
-from protocols.verify.step import R_ARRIVED, R_DEFERRED, R_STATE
+from protocols.verify.step import R_ARRIVED, R_DEFERRED, R_JOB, R_STATE, left_after
 from protocols.verify.world import MsgKey, Scene, job_key, receivers
 
 if TYPE_CHECKING:
@@ -110,6 +110,9 @@ class ModelTrace:
         self._last: Key | None = None
         self._frontier: set[Key] = set()
         self._arrivals: list[tuple[object, bool]] = [(None, False)] * self._n
+        # per robot: (behaviour, job) when last read, and the object of its own find it gave up
+        self._held: list[tuple[str, Any]] = [("", None)] * self._n
+        self._left: list[int | None] = [None] * self._n
         self._frontier = {(*self.key(), ((),) * self._n)}
         engine = env.manager.engine
         engine.deliver_steps = self._wrap_deliver(engine.deliver_steps)  # type: ignore[method-assign]
@@ -124,8 +127,17 @@ class ModelTrace:
         env = self.env
         stepper = self.system.stepper
         robots = []
+        status = env.world.object_status
+        delivered = tuple(bool(s == DELIVERED) for s in status.tolist())
         for r, agent in enumerate(env.robots):
             rk = self.system.codec.robot_key(agent, r, env.search.finished(r), False)
+            # the model's fact, followed from the robot's job as the env changes it
+            behaviour, job = self._held[r]
+            left = left_after(behaviour, r, job, self._left[r], rk[R_JOB])
+            if left is not None and delivered[left]:
+                left = None
+            self._held[r] = (stepper.behaviour[rk[R_STATE]], rk[R_JOB])
+            self._left[r] = left
             # a deferred broadcast keeps its address (to others / to all); the model's copy is
             # addressed to the robot that holds it
             deferred = tuple((m[0], m[1], r, m[3], m[4]) for m in rk[R_DEFERRED])
@@ -135,9 +147,7 @@ class ModelTrace:
             was = self._arrivals[r]
             arrived = (was[0] == dest and was[1]) or self._arrived(r, dest)
             self._arrivals[r] = (dest, arrived)
-            robots.append((rk[R_STATE], deferred, *rk[R_DEFERRED + 1 : R_ARRIVED], arrived))
-        status = env.world.object_status
-        delivered = tuple(bool(s == DELIVERED) for s in status.tolist())
+            robots.append((rk[R_STATE], deferred, *rk[R_DEFERRED + 1 : R_ARRIVED], arrived, left))
         queues: dict[tuple[int, int], list[MsgKey]] = {}
         for to, box in enumerate(self._inboxes):  # due this tick, not handled yet: sent first
             if to not in self._done_inbox:

@@ -17,7 +17,8 @@ Transitions (each has a *class*, the unit of the fairness assumption, see ``prop
   modelled beyond exceeding the message latency), so it branches;
 - ``arrive r``: r reaches where its behaviour takes it (job, home, resume point);
 - ``sweep r``: a sweeping r senses an object left lying, of any subarea (D-large-object if
-  n > 1 else D-small-object), or, with none left in its own subarea, finishes its sweep;
+  n > 1 else D-small-object), or, with none left in its own subarea and the object of its
+  own find it gave up not lying either (it resumes where it sensed it), finishes its sweep;
 - ``transport o``: n_o carrying robots have reached o: it arrives at its destination.
 """
 
@@ -36,6 +37,7 @@ from protocols.protocol_set import ProtocolSet, Script
 from protocols.verify.step import (
     R_ARRIVED,
     R_JOB,
+    R_LEFT,
     R_OFFERED,
     R_PARTNERS,
     R_RANK,
@@ -299,10 +301,11 @@ class System:
                     claimed = {x.committed for x in infos if x.committed is not None}
                     lying = [o for o in range(len(homes)) if not delivered[o] and o not in claimed]
                 # it may sense any object left lying (one across its subarea's border too),
-                # and finishes its sweep once none is left in its own subarea
+                # and finishes its sweep once none is left in its own subarea, nor the object
+                # it gave up (it resumes where it sensed that one)
                 for o in lying:
                     ops.append((("sweep", r), r, ("sense", r, o)))
-                if not any(homes[o] == r for o in lying):
+                if not any(homes[o] == r or o == inf.rk[R_LEFT] for o in lying):
                     ops.append((("sweep", r), r, ("swept", r)))
         for o, n in enumerate(needs):
             if not delivered[o] and sum(1 for x in infos if x.arrived and x.carrying == o) >= n:
@@ -352,6 +355,11 @@ class System:
         if kind == "deliver-o":
             o = what[1]
             done = (*delivered[:o], True, *delivered[o + 1 :])
+            # a delivered object is no longer one to find again
+            robots = tuple(
+                self.stepper.intern((*rk[:R_LEFT], None)) if rk[R_LEFT] == o else rk
+                for rk in robots
+            )
             return [Transition(cls, robot, what, (homes, needs, robots, done, channels))]
         ranks = tuple(rk[R_RANK] for rk in robots)
         pop: tuple[int, int] | None = None

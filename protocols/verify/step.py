@@ -35,7 +35,7 @@ from protocols.verify.world import AbstractHost, Codec, JobKey, MsgKey, RobotKey
 
 SENSED = ("large-object", "small-object")
 R_STATE, R_DEFERRED, R_JOB, R_SLOT, R_PARTNERS, R_OFFERED, R_BLOCKED, R_REPLIED = range(8)
-R_RANK, R_SWEPT, R_ARRIVED = 8, 9, 10
+R_RANK, R_SWEPT, R_ARRIVED, R_LEFT = 8, 9, 10, 11
 
 EventKey = tuple[Any, ...]  # ("msg", MsgKey) | ("cond", name) | ("sense", object)
 
@@ -191,9 +191,10 @@ class Stepper:
             jk: JobKey | None = None if about is None else (about.object_id, about.owner)
             for to in receivers(sender, receiver, self.n):
                 sent.append((kind, sender, to, jk, slot))
-        key = self.codec.robot_key(agent, rk[R_RANK], rk[R_SWEPT], rk[R_ARRIVED])
+        left = left_after(self.behaviour[rk[R_STATE]], r, rk[R_JOB], rk[R_LEFT], key_of(agent))
+        key = self.codec.robot_key(agent, rk[R_RANK], rk[R_SWEPT], rk[R_ARRIVED], left)
         if self.dest(key) != before:
-            key = (*key[:R_ARRIVED], False)  # a new destination: the journey starts again
+            key = (*key[:R_ARRIVED], False, left)  # a new destination: the journey starts again
         allowed: set[str] = set()
         for f in firings:
             rule = self._rules.get(f.rule)
@@ -203,6 +204,27 @@ class Stepper:
         fate = fate if not firings else ""
         out = Outcome(self.intern(key), tuple(sent), firings, undeclared, fate)
         return out, self._widths
+
+
+def key_of(agent: Agent) -> JobKey | None:
+    """The robot's job as a key."""
+    job = agent.memory.job
+    return None if job is None else (job.object_id, job.owner)
+
+
+def left_after(
+    behaviour: str, robot: int, job: JobKey | None, left: int | None, now: JobKey | None
+) -> int | None:
+    """The object of its own find ``robot`` has given up, after a step that took its job from
+    ``job`` (held in a state of ``behaviour``) to ``now``: an owner that leaves its job before
+    carrying (H18: a BLOCKED requester accepted as a helper) leaves its object lying where it
+    sensed it, which is where it will resume its sweep; finding it again ends that."""
+    held = behaviour in COMMITTED_BEHAVIOURS and behaviour != "carry"
+    if held and job is not None and job[1] == robot and now != job:
+        return job[0]
+    if left is not None and now == (left, robot):
+        return None
+    return left
 
 
 class _Branching:

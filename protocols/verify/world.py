@@ -7,7 +7,9 @@ queue per (sender, receiver) pair, and each robot's timer barrier. There is no g
 robot stands at one point, and a journey (to a job, home, the resume point, the destination) is
 one "arrive" step that may come at any later moment. Objects lie in the subarea of one robot
 (the scene); a sweeping robot can sense any object left lying (robots sense across subarea
-borders), and finishes its sweep only when none is left in its own subarea. A decision that
+borders), and finishes its sweep only when none is left in its own subarea, nor the object
+of its own find it gave up (it resumes its sweep where it sensed that object, so senses it
+again there). A decision that
 ranks by distance may take any choice some placement gives (its ``alternatives``).
 
 The rule tables are not copied here: the real :class:`~protocols.engine.Engine`, with the
@@ -114,8 +116,11 @@ class Codec:
         return Message(self.next_id, kind, sender, receiver, 0, self.job(job), ORIGIN, slot)
 
     # robot key: (state, deferred, job, slot, partners, offered, blocked, replied, rank, swept,
-    # arrived); jobs as (object, owner) pairs
-    def robot_key(self, agent: Agent, rank: int, swept: bool, arrived: bool) -> RobotKey:
+    # arrived, left); jobs as (object, owner) pairs; ``left``: the object of its own find it
+    # gave up while that object lay, or None (see ``step.left_after``)
+    def robot_key(
+        self, agent: Agent, rank: int, swept: bool, arrived: bool, left: int | None = None
+    ) -> RobotKey:
         m = agent.memory
         return (
             agent.state.name,
@@ -129,6 +134,7 @@ class Codec:
             rank,
             swept,
             arrived,
+            left,
         )
 
     def restore(self, agent: Agent, key: RobotKey) -> None:
@@ -190,6 +196,7 @@ def _pr(p: tuple[int, ...], k: RobotKey) -> RobotKey:
         k[8],
         k[9],
         k[10],
+        k[11],
     )
 
 

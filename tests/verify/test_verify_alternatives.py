@@ -81,7 +81,8 @@ def test_the_verifier_takes_each_alternative():
     # deferred ones are flushed on entering a state that takes them; here the trigger and one
     # deferred request give M-offer-help two requesters, and the stepper gives both outcomes
     stepper = Stepper(load("hcp").default, 3)
-    rk = ("RETURNING", (("help", 2, 0, (1, 2), 0),), None, 0, (), None, (), (), 0, False, False)
+    deferred = (("help", 2, 0, (1, 2), 0),)
+    rk = ("RETURNING", deferred, None, 0, (), None, (), (), 0, False, False, None)
     outcomes = stepper.step((2, 2), (0, 1, 2), 0, rk, ("msg", ("help", 1, 0, (0, 1), 0)))
     answered = sorted(o.sent[0][2] for o in outcomes)
     assert answered == [1, 2]

@@ -14,8 +14,9 @@ REPLY = ("reply", 1, 0, (0, 0), 0)
 
 
 def robot(state, offered=None, rank=0):
-    # (state, deferred, job, slot, partners, offered, blocked, replied, rank, swept, arrived)
-    return (state, (), None, 0, (), offered, (), (), rank, False, False)
+    # (state, deferred, job, slot, partners, offered, blocked, replied, rank, swept, arrived,
+    # left)
+    return (state, (), None, 0, (), offered, (), (), rank, False, False, None)
 
 
 def key(state0, state1="SEARCHING", delivered=False, offered=None, channels=()):

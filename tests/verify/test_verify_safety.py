@@ -14,8 +14,9 @@ BEHAVIOUR = System(load("hcp"), 3).behaviour
 
 
 def robot(state, job=None, partners=(), rank=0):
-    # (state, deferred, job, slot, partners, offered, blocked, replied, rank, swept, arrived)
-    return (state, (), job, 0, tuple(partners), None, (), (), rank, False, False)
+    # (state, deferred, job, slot, partners, offered, blocked, replied, rank, swept, arrived,
+    # left)
+    return (state, (), job, 0, tuple(partners), None, (), (), rank, False, False, None)
 
 
 def safety(robots, needs=(2, 2), delivered=(False, False)):
