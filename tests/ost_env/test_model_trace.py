@@ -41,11 +41,20 @@ def test_replies_taken_together_are_a_run_of_the_model():
 
 
 def test_the_twin_deadlock_and_its_resolution_are_a_run_of_the_model():
-    env = OSTParallelEnv(n_robots=2, objects=twin_deadlock(), max_cycles=4000)
+    env = OSTParallelEnv(n_robots=2, objects=twin_deadlock(), max_cycles=4000, record_trace=True)
     result = play(env, seed=0)
     assert env.delivered == 2  # resolved: both timeouts fired, then both objects carried
     assert result.count == 0, _report(result)
     assert result.checked["C-wait-timeout"] == 2 and result.checked["C-blocked-timeout"] == 2
+    # robot 1 gives its object up (H18) and, back where it left its sweep, senses it again in
+    # the tick it arrives: the model's given-up object (no sweep finished past it)
+    mine = [f for f in env.manager.engine.firings if f.robot == 1]
+    rules = [f.rule for f in mine]
+    assert "H18" in rules
+    after = mine[rules.index("H18") :]
+    resumed = next(f for f in after if f.rule == "X8")
+    found = next(f for f in after if f.event == "D-large-object")
+    assert found.tick == resumed.tick and found.rule == "H1"
 
 
 @pytest.mark.parametrize(
