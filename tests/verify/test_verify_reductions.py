@@ -49,8 +49,9 @@ def _objects(key, sigma):
 
     def robot(rk):
         blocked = tuple(sorted((r, job(j)) for r, j in rk[6]))
+        left = None if rk[11] is None else sigma[rk[11]]  # the object it gave up
         return (rk[0], tuple(map(msg, rk[1])), job(rk[2]), rk[3], rk[4], job(rk[5]), blocked,
-                *rk[7:])  # fmt: skip
+                *rk[7:11], left)  # fmt: skip
 
     def moved(seq):
         out = [None] * len(seq)
