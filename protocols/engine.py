@@ -50,6 +50,9 @@ class Firing:
     action: str
     next_state: str
     rule: str
+    reentered: bool = False
+    """The rule named its own state as the next one: the robot re-entered it (its time in
+    state restarts, as on any entry); a rule with next state ``-`` stays without re-entering."""
 
 
 Steps = Generator[DecisionPoint, object, bool]
@@ -221,9 +224,10 @@ class Engine:
                     rule.action.label,
                     (target or before).name,
                     rule.label,
+                    target == before,
                 )
             )
-        if target is not None and target != before:
+        if target is not None:
             agent.enter(target, self.host.tick)
             yield from self._flush(agent, inbox)
         return True

@@ -64,15 +64,19 @@ def graph_of(protocol: ProtocolSet, module: str | None = None) -> Graph:
     grouped: dict[tuple[str, str], list[str]] = {}
     for ms in module_sets:
         for rule in ms.rules:
+            # a rule naming its own state re-enters it (a self-loop is drawn); a decision
+            # that may stay does not
             targets = [rule.next_state] if rule.next_state is not None else []
             if rule.action.kind is ActionKind.DECIDE:
-                targets += sorted(
-                    protocol.decision_targets.get(rule.action.name, ()),
-                    key=lambda s: order.index(s.name),
-                )
+                targets += [
+                    s
+                    for s in sorted(
+                        protocol.decision_targets.get(rule.action.name, ()),
+                        key=lambda s: order.index(s.name),
+                    )
+                    if s != rule.state
+                ]
             for target in targets:
-                if target == rule.state:
-                    continue
                 label = f"{rule.label}: {rule.event} / {rule.action}"
                 if rule.guard:
                     label += f" [{rule.guard}]"

@@ -333,7 +333,9 @@ class System:
             state = t.key[2][r][R_STATE]
             if state not in self.timed_states:
                 mine: tuple[tuple[int, int, int], ...] = ()
-            elif state != key[2][r][R_STATE] or any(f.event[2:] in TIMEOUTS for f in t.firings):
+            elif state != key[2][r][R_STATE] or any(
+                f.reentered or f.event[2:] in TIMEOUTS for f in t.firings
+            ):
                 mine = tuple((s, q, len(queue)) for s, q, queue in t.key[4])
             else:
                 mine = barrier[r]

@@ -24,8 +24,10 @@ Clocks are kept small and exact: a clock is capped at the largest timeout (every
 clock 0 (it is reset when the robot enters another state before anything reads it).
 
 The property checked in addition (``early-blocked``): no ``blocked`` broadcast while some
-robot is in a state other than the ``calm`` ones, ``WAITING`` and ``BLOCKED`` by default
-(issue 12): a robot declares a deadlock only when every robot is stuck.
+robot is in a state other than the ``calm`` ones, ``WAITING`` and ``BLOCKED`` by default, and is
+not standing at a job it has joined (a state of behaviour ``to-job``, arrived: a helper at an
+incomplete group waits on its requester as the requester waits on helpers): a robot declares a
+deadlock only when every robot is stuck.
 
 A timed key is an untimed key plus ``(clocks, raised, ages, journeys)``: per robot its clock
 and whether it raised a condition this tick, per channel of the untimed key the ages of its
@@ -178,7 +180,9 @@ class TimedSystem(System):
             same = self._travelling(after) and self.stepper.dest(before) == self.stepper.dest(after)
             j = journeys[robot] if same else 0
             new_journeys = (*journeys[:robot], j, *journeys[robot + 1 :])
-            reset = any(f.state != f.next_state or f.event[2:] in TIMEOUTS for f in t.firings)
+            reset = any(
+                f.state != f.next_state or f.reentered or f.event[2:] in TIMEOUTS for f in t.firings
+            )
             state = t.key[2][robot][R_STATE]
             c = 0 if reset or state not in self.timed_states else clocks[robot]
             new_clocks = (*clocks[:robot], c, *clocks[robot + 1 :])
@@ -186,9 +190,19 @@ class TimedSystem(System):
                 new_raised = (*raised[:robot], True, *raised[robot + 1 :])
         t.key = (*t.key, (new_clocks, new_raised, new_ages, new_journeys))
         if any(m[0] == "blocked" for m in t.sent):
-            calm = self.calm
-            others = [(r, rk[R_STATE]) for r, rk in enumerate(key[2]) if rk[R_STATE] not in calm]
+            others = [(r, rk) for r, rk in enumerate(key[2]) if not self.stuck(rk)]
             if others:
-                r, name = others[0]
-                t.flag = f"robot {robot} broadcast blocked while robot {r} is in {name}"
+                r, rk = others[0]
+                where = " (on its way)" if self._travelling(rk) else ""
+                t.flag = (
+                    f"robot {robot} broadcast blocked while robot {r} is in {rk[R_STATE]}{where}"
+                )
         return t
+
+    def stuck(self, rk: Any) -> bool:
+        """Whether a robot counts as stuck for ``early-blocked``: in a calm state, or standing
+        at the job it has joined (behaviour to-job, arrived: a helper at an incomplete group
+        waits on its requester as the requester waits on helpers)."""
+        return rk[R_STATE] in self.calm or (
+            bool(rk[R_ARRIVED]) and self.behaviour[rk[R_STATE]] == "to-job"
+        )

@@ -291,6 +291,47 @@ def test_reply_kept_in_blocked_is_handled_on_entering_waiting(host: FakeHost):
     assert rules(manager) == [(0, "H1"), (0, "H13"), (0, "H15"), (0, "H12")]
 
 
+def test_a_reply_re_enters_waiting_and_restarts_its_wait_while_a_stay_does_not(host: FakeHost):
+    # hcp's H12 names WAITING as its next state: the requester re-enters it, so its time in
+    # state (the wait timeout's clock) counts from the reply; hcp-literal's H12 (-) stays
+    j0 = job(0, (0.0, 0.0))
+    for script, entered in (("hcp", 7), ("hcp-literal", 0)):
+        manager = make(host, script)
+        to_waiting(manager, 0, j0)
+        manager.engine.firings.clear()
+        host.tick = 7
+        deliver(manager, 0, msg("reply", 1, 0, j0, position=(10.0, 0.0)))
+        assert host.take() == [("accept", 0, 1, 100, 1)]
+        assert state(manager, 0) == "WAITING"
+        assert manager.agents[0].entered_tick == entered
+        (firing,) = manager.engine.firings
+        assert (firing.rule, firing.next_state, firing.reentered) == (
+            "H12",
+            "WAITING",
+            script == "hcp",
+        )
+        host.tick = 0
+
+
+def test_a_blocked_requester_whose_partners_arrived_carries(host: FakeHost):
+    # X17: without it the helpers would carry (X5) while the requester stays BLOCKED
+    manager = make(host)
+    j0 = job(0, (0.0, 0.0))
+    to_waiting(manager, 0, j0)
+    assert manager.engine.raise_event(manager.agents[0], WAIT_TIMEOUT)
+    host.take()
+    assert state(manager, 0) == "BLOCKED"
+    assert manager.engine.raise_event(manager.agents[0], Event.parse("C-partners-arrived"))
+    assert state(manager, 0) == "CARRYING"
+    assert host.grasps == [(0, j0)]
+    assert rules(manager)[-1] == (0, "X17")
+    literal = make(host, "hcp-literal")
+    to_waiting(literal, 0, j0)
+    assert literal.engine.raise_event(literal.agents[0], WAIT_TIMEOUT)
+    assert not literal.engine.raise_event(literal.agents[0], Event.parse("C-partners-arrived"))
+    assert state(literal, 0) == "BLOCKED"
+
+
 def test_reply_dropped_where_no_keep_applies(host: FakeHost):
     manager = make(host, "hcp-no-deadlock-handling")
     # the same message in a state of another script without a keep line is not held

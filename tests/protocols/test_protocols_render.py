@@ -78,7 +78,7 @@ def test_table_of_one_module_lists_only_its_rows():
     rows = _table_rows(result.stdout)
     assert {row[-1] for row in rows} == {"cooperation"}
     labels = [row[0] for row in rows]
-    assert labels == [f"H{i}" for i in range(2, 20)] + ["X10", "X11", "X12", "X15", "X16"]
+    assert labels == [f"H{i}" for i in range(2, 20)] + ["X10", "X11", "X12", "X15", "X16", "X17"]
     assert "kept" not in result.stdout  # the keep lines belong to the whole protocol set
 
 
@@ -150,7 +150,7 @@ def test_check_hcp_exits_0():
     assert (result.returncode, result.stderr) == (0, "")
     assert result.stdout == (
         "hcp: protocol set hcp: ok (3 module sets search, motion, cooperation; "
-        "60 rules after expansion; 12 states)\n"
+        "61 rules after expansion; 12 states)\n"
     )
 
 
@@ -219,7 +219,7 @@ def test_show_a_script_given_by_path(capsys: pytest.CaptureFixture[str]):
     assert out.startswith("stateDiagram-v2\n") and "SEARCHING --> WAITING: H1:" in out
 
 
-def test_self_loops_and_stays_draw_no_edge(tmp_path: Path):
+def test_a_re_entry_draws_a_self_loop_and_a_stay_no_edge(tmp_path: Path):
     path = tmp_path / "loop.ost"
     path.write_text(
         "states A, B\ninitial A\nterminal B\nmoduleset m for core raises D-go, D-stay {\n"
@@ -228,9 +228,16 @@ def test_self_loops_and_stays_draw_no_edge(tmp_path: Path):
         encoding="utf-8",
     )
     graph = graph_of(load(path).default)
-    assert [(e.source, e.target, e.labels) for e in graph.edges] == [("A", "B", ("s2: D-go / -",))]
+    # s1 names its own state (re-enters A); s3 stays (-)
+    assert [(e.source, e.target, e.labels) for e in graph.edges] == [
+        ("A", "A", ("s1: D-stay / -",)),
+        ("A", "B", ("s2: D-go / -",)),
+    ]
     assert graph.terminal == ("B",)
     text = mermaid(graph)
-    assert text.endswith("    A --> B: s2: D-go / -\n    B --> [*]\n")
+    assert text.endswith(
+        "    A --> A: s1: D-stay / -\n    A --> B: s2: D-go / -\n    B --> [*]\n"
+    )
+    assert '"A" -> "A"' in dot(graph)
     assert '"B" [peripheries=2];' in dot(graph)
     assert len(graph.rows) == 3  # the table still lists every rule

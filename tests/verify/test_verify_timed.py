@@ -1,5 +1,5 @@
 """Issue 12: ``verify --timed``: integer clocks, and no ``blocked`` broadcast while some robot
-is neither WAITING nor BLOCKED. Witnesses are checked on the witness itself; the clocks are
+is neither WAITING nor BLOCKED nor standing at a job it joined. Witnesses are checked on the witness itself; the clocks are
 checked against their definition on every explored state and step."""
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from protocols.verify.world import Scene
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 EARLY = FIXTURES / "hcp-early-blocked.ost"  # H13 broadcasts blocked at the wait timeout
+WAIT_FROM_ENTRY = FIXTURES / "hcp-wait-from-entry.ost"  # hcp's H12 as printed, without X17
 
 
 def _blocked_steps(system, graph):
@@ -56,15 +57,64 @@ def test_the_counterexample_table_ends_with_the_broadcast():
     assert "time passes" in verdict.reports[0]
 
 
-def test_hcp_declares_while_a_helper_it_accepted_is_on_its_way():
-    # hcp itself: an accept sent in the tick the wait timeout expires leaves the owner
-    # BLOCKED while its new helper (HELPING, which does not answer isblocked) travels
-    system = TimedSystem(load("hcp"), 2)
-    graph = explore(system, [Scene(2, (0, 1), (1, 2))])
+def test_a_wait_counted_from_entering_waiting_declares_while_a_helper_is_on_its_way():
+    # hcp before its H12 re-entered WAITING: an accept sent just before the wait timeout
+    # expires leaves the owner BLOCKED while its new helper (HELPING, which does not answer
+    # isblocked) travels. hcp restarts the wait on each reply and is clean on the same scene.
+    scene = Scene(2, (0, 1), (1, 2))
+    system = TimedSystem(load(WAIT_FROM_ENTRY), 2)
+    graph = explore(system, [scene])
     findings = check(graph, system.behaviour)
     assert [f.prop for f in findings] == ["early-blocked"]
-    key = graph.keys[findings[0].state]
+    assert "(on its way)" in findings[0].message or "CARRYING" in findings[0].message
+    travelling = [
+        (k, t)
+        for k, t in _blocked_steps(system, graph)
+        if t.flag and "HELPING (on its way)" in t.flag
+    ]
+    assert travelling
+    key = travelling[0][0]
     assert sorted(rk[R_STATE] for rk in key[2]) == ["BLOCKED", "HELPING"]
+    hcp = TimedSystem(load("hcp"), 2)
+    assert check(explore(hcp, [scene]), hcp.behaviour) == []
+
+
+def test_a_blocked_owner_not_told_its_partners_arrived_declares_while_its_helper_carries():
+    # without X17 the helper carries (X5) while its owner stays BLOCKED and broadcasts
+    scene = Scene(2, (0, 1), (1, 2))
+    system = TimedSystem(load(WAIT_FROM_ENTRY), 2)
+    graph = explore(system, [scene])
+    carrying = [(k, t) for k, t in _blocked_steps(system, graph) if t.flag and "CARRYING" in t.flag]
+    assert carrying
+    key, t = carrying[0]
+    assert key[2][t.robot][R_STATE] == "BLOCKED"
+
+
+def test_a_helper_standing_at_an_incomplete_group_counts_as_stuck():
+    # N = 3, o0 n = 2 and o1 n = 3 in subarea 0: robot 2 helps robot 1 and stands at o1 while
+    # robots 0 and 1 wait: a real deadlock, which hcp declares; a helper on its way does not
+    # count as stuck
+    system = TimedSystem(load("hcp"), 3)
+    helping = ("HELPING", (), (1, 1), 1, (), None, (), (), 2, False, True, None)
+    assert system.stuck(helping)
+    assert not system.stuck(helping[:10] + (False,) + helping[11:])
+    assert not system.stuck(("CARRYING", *helping[1:]))
+    assert system.stuck(("WAITING", (), (0, 0), 0, (), None, (), (), 0, False, False, None))
+
+
+@pytest.mark.slow
+def test_hcp_declares_the_deadlock_of_a_helper_standing_at_an_incomplete_group():
+    # that scene explored (~190,000 states): hcp broadcasts blocked there with robot 2 standing
+    # at o1 for robot 1, and no broadcast is early
+    system = TimedSystem(load("hcp"), 3)
+    graph = explore(system, [Scene(3, (0, 0), (2, 3))])
+    stuck_helpers = [
+        k
+        for k, t in _blocked_steps(system, graph)
+        if any(rk[R_STATE] == "HELPING" for rk in k[2])
+    ]
+    assert stuck_helpers  # hcp does declare with a helper standing at an incomplete group
+    assert check(graph, system.behaviour) == []
 
 
 def test_clocks_follow_their_definition_on_every_state_and_step():
