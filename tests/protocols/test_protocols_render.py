@@ -235,9 +235,7 @@ def test_a_re_entry_draws_a_self_loop_and_a_stay_no_edge(tmp_path: Path):
     ]
     assert graph.terminal == ("B",)
     text = mermaid(graph)
-    assert text.endswith(
-        "    A --> A: s1: D-stay / -\n    A --> B: s2: D-go / -\n    B --> [*]\n"
-    )
+    assert text.endswith("    A --> A: s1: D-stay / -\n    A --> B: s2: D-go / -\n    B --> [*]\n")
     assert '"A" -> "A"' in dot(graph)
     assert '"B" [peripheries=2];' in dot(graph)
     assert len(graph.rows) == 3  # the table still lists every rule

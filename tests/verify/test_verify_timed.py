@@ -1,6 +1,7 @@
 """Issue 12: ``verify --timed``: integer clocks, and no ``blocked`` broadcast while some robot
-is neither WAITING nor BLOCKED nor standing at a job it joined. Witnesses are checked on the witness itself; the clocks are
-checked against their definition on every explored state and step."""
+is neither WAITING nor BLOCKED nor standing at a job it joined. Witnesses are checked on the
+witness itself; the clocks are checked against their definition on every explored state and
+step."""
 
 from __future__ import annotations
 
@@ -97,7 +98,7 @@ def test_a_helper_standing_at_an_incomplete_group_counts_as_stuck():
     system = TimedSystem(load("hcp"), 3)
     helping = ("HELPING", (), (1, 1), 1, (), None, (), (), 2, False, True, None)
     assert system.stuck(helping)
-    assert not system.stuck(helping[:10] + (False,) + helping[11:])
+    assert not system.stuck((*helping[:10], False, *helping[11:]))
     assert not system.stuck(("CARRYING", *helping[1:]))
     assert system.stuck(("WAITING", (), (0, 0), 0, (), None, (), (), 0, False, False, None))
 
@@ -109,9 +110,7 @@ def test_hcp_declares_the_deadlock_of_a_helper_standing_at_an_incomplete_group()
     system = TimedSystem(load("hcp"), 3)
     graph = explore(system, [Scene(3, (0, 0), (2, 3))])
     stuck_helpers = [
-        k
-        for k, t in _blocked_steps(system, graph)
-        if any(rk[R_STATE] == "HELPING" for rk in k[2])
+        k for k, t in _blocked_steps(system, graph) if any(rk[R_STATE] == "HELPING" for rk in k[2])
     ]
     assert stuck_helpers  # hcp does declare with a helper standing at an incomplete group
     assert check(graph, system.behaviour) == []
