@@ -70,7 +70,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--timed",
         action="store_true",
         help="the timed variant: integer clocks, and no blocked broadcast unless every robot "
-        "is calm (WAITING or BLOCKED)",
+        "is stuck (WAITING or BLOCKED, or standing at a job it joined)",
     )
     verify.add_argument("--latency", type=int, help="with --timed: message latency (ticks, 1)")
     verify.add_argument("--wait-timeout", type=int, help="with --timed: ticks in WAITING (6)")
@@ -78,8 +78,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     verify.add_argument("--travel", type=int, help="with --timed: longest journey (ticks, 2)")
     verify.add_argument(
         "--calm",
-        help="with --timed: the states every robot must be in at a blocked broadcast "
-        "(comma-separated; WAITING,BLOCKED)",
+        help="with --timed: the states every robot must be in at a blocked broadcast, unless "
+        "it stands at a job it joined (comma-separated; WAITING,BLOCKED)",
     )
     args = parser.parse_args(argv)
     if args.command == "verify":

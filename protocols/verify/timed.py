@@ -45,7 +45,8 @@ from protocols.verify.step import R_ARRIVED, R_STATE
 from protocols.verify.world import Scene
 
 CALM = ("WAITING", "BLOCKED")
-"""The states every robot must be in when a ``blocked`` broadcast is sent (by default)."""
+"""The states every robot must be in when a ``blocked`` broadcast is sent (by default), unless
+it stands at a job it joined."""
 LIMIT = 16  # the largest latency or timeout (ticks) accepted: clocks stay small
 
 
@@ -53,7 +54,8 @@ class TimedSystem(System):
     """:class:`System` with clocks: ``latency``, ``wait_timeout``, ``blocked_timeout`` and
     ``travel`` in ticks (each 1..16; the env requires blocked_timeout > 2 x latency, the
     verifier does not, so that a setting that declares too early can be shown to); ``calm``:
-    the states every robot must be in when ``blocked`` is broadcast."""
+    the states every robot must be in when ``blocked`` is broadcast, unless it stands at a job
+    it joined (:meth:`stuck`)."""
 
     def __init__(
         self,

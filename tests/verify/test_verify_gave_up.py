@@ -7,6 +7,8 @@ that trace does not end that way (robot 2 keeps o1, its helpers on their way).""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from protocols import load
@@ -15,6 +17,7 @@ from protocols.verify.run import verify
 from protocols.verify.step import R_LEFT, R_STATE, left_after
 
 SYSTEM = System(load("hcp"), 3)
+WAIT_FROM_ENTRY = Path(__file__).resolve().parent / "fixtures" / "hcp-wait-from-entry.ost"
 
 
 def robot(state, job=None, rank=0, swept=False, left=None, partners=()):
@@ -71,7 +74,9 @@ def test_delivery_ends_the_fact():
 
 @pytest.mark.slow
 def test_the_timed_scene_that_deadlocked_is_free_of_deadlock():
+    # the script that showed the gap (hcp before its H12 re-entered WAITING and X17): no
+    # deadlock now, only its early broadcasts; hcp: nothing
+    old = verify(load(WAIT_FROM_ENTRY), 3, 2, 3, timed={}, scene=[(0, 2), (0, 3)])
+    assert {f.prop for f in old.findings} == {"early-blocked"}
     v = verify(load("hcp"), 3, 2, 3, timed={}, scene=[(0, 2), (0, 3)])
-    props = {f.prop for f in v.findings}
-    assert "deadlock" not in props and "completion" not in props
-    assert props == {"early-blocked"}  # the spurious broadcast documented in the README
+    assert v.findings == [] and not v.incomplete
