@@ -38,6 +38,14 @@ CASES: list[tuple[str, str, bool, int, int, int]] = [
     ("hcp", "", True, 3, 2, 3),
     ("hcp", "", True, 2, 3, 2),
     (str(FIXTURES / "hcp-early-blocked.ost"), "H13 broadcasts blocked at once", True, 2, 2, 2),
+    (
+        str(FIXTURES / "hcp-wait-from-entry.ost"),
+        "hcp's H12 as printed, without X17",
+        True,
+        2,
+        2,
+        2,
+    ),
     ("hcp-literal", "", True, 2, 2, 2),
 ]
 
@@ -52,13 +60,17 @@ def _name(script: str, what: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.verify_table", description=__doc__)
     parser.add_argument("--max-states", type=int, default=8_000_000)
-    parser.add_argument("--only", default=None, help="run the cases of this script only")
+    parser.add_argument(
+        "--only",
+        default=None,
+        help="run the cases of this script only (a shipped name or a fixture's file stem)",
+    )
     parser.add_argument("--mode", choices=("timed", "untimed"), default=None)
     args = parser.parse_args(argv)
     print("| script | mode | N | M | n_max | states | cpu | wall | verdict |")
     print("|---|---|---|---|---|---|---|---|---|")
     for script, what, timed, n, m, k in CASES:
-        if args.only is not None and args.only not in script:
+        if args.only is not None and args.only not in (script, Path(script).stem):
             continue
         if args.mode is not None and (args.mode == "timed") != timed:
             continue

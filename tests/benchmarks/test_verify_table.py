@@ -1,0 +1,25 @@
+"""benchmarks.verify_table: --only picks one script's rows (by shipped name or fixture stem)."""
+
+from __future__ import annotations
+
+import pytest
+
+from benchmarks import verify_table
+
+
+def _rows(capsys: pytest.CaptureFixture[str], *argv: str) -> list[list[str]]:
+    assert verify_table.main(list(argv)) == 0
+    lines = capsys.readouterr().out.splitlines()[2:]
+    return [[c.strip() for c in line.strip("|").split("|")] for line in lines]
+
+
+def test_only_a_shipped_name_runs_that_script_alone(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _rows(capsys, "--only", "hcp-literal", "--mode", "timed")
+    assert [r[:5] for r in rows] == [["`hcp-literal`", "timed", "2", "2", "2"]]
+    assert rows[0][5] == "22,562" and rows[0][8].startswith("completion, progress")
+
+
+def test_only_a_fixture_stem_runs_that_fixture(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _rows(capsys, "--only", "hcp-wait-from-entry")
+    assert len(rows) == 1 and "hcp-wait-from-entry.ost" in rows[0][0]
+    assert rows[0][8].startswith("early-blocked")
