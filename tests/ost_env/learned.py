@@ -47,8 +47,10 @@ def play(env: Any, seed: int, policy=None, on_tick=None) -> dict[str, Any]:
         ticks = next(iter(infos.values()))["ticks"]
         if ticks:
             world = env.world
-            # a step paused mid-tick shows the world as the last completed tick left it
-            done = env.tick - 1 if env.pending() else env.tick
+            # a step paused before the tick's physics shows the world as the last completed
+            # tick left it; a pause in the release after the last delivery comes after them
+            after_physics = not env.pending() or env.delivered == env.world.n_objects
+            done = env.tick if after_physics else env.tick - 1
             positions[done] = world.robot_positions.tobytes() + world.object_positions.tobytes()
             if on_tick is not None:
                 on_tick(env)

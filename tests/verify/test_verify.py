@@ -113,9 +113,19 @@ def test_hcp_verifies_clean_on_small_scenes(robots, objects, n_max):
 @pytest.mark.slow
 @pytest.mark.parametrize(("robots", "objects", "n_max"), [(2, 2, 2), (3, 1, 3), (2, 3, 2)])
 def test_hcp_verifies_clean_on_the_readme_sizes(robots, objects, n_max):
-    # the largest take ~5 min and ~3 GB each (2.4 and 2.6 million states)
+    # the largest take ~3-5 min and ~2 GB each (2.3 and 3.4 million states)
     verdict = verify(load("hcp"), robots=robots, objects=objects, n_max=n_max, limit=4_000_000)
     assert verdict.ok, verdict.summary()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("robots", "objects", "n_max"), [(3, 2, 3), (2, 3, 2)])
+def test_hcp_verifies_clean_timed_on_the_readme_sizes(robots, objects, n_max):
+    # every property, early-blocked included; N = 3, M = 2, n <= 3 is 3.7 million states (~6 min)
+    verdict = verify(
+        load("hcp"), robots=robots, objects=objects, n_max=n_max, limit=4_000_000, timed={}
+    )
+    assert verdict.ok and not verdict.incomplete, verdict.summary()
 
 
 def test_symmetry_reduction_merges_exactly_the_renamings():
