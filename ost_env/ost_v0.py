@@ -27,7 +27,7 @@ script): ``("cooperation",)`` for every robot, or ``{"cooperation": [0], "motion
   - select-partner (replies reached a WAITING requester): ``1 + b`` accepts the options whose bits
     are set in b, at most the helpers still needed (``needed``); accepting fewer, or none (b = 0),
     keeps the robot WAITING for more replies; every other replier is rejected (and returns to its
-    work).
+    work). In ``hcp`` the rule re-enters WAITING, so the wait timeout counts from this reply.
   - resolution (a blocked broadcast reached a BLOCKED robot): ``1 + k`` offers help to blocked
     robot k; choosing itself means "I am the one to be helped" (it returns to WAITING).
 - **motion**: the velocity command, on every tick the robot's behaviour moves it (sweeping, to a
