@@ -52,6 +52,13 @@ CONDITIONS = CONDITION_ORDER
 """The condition events the abstract world raises, in the env's order within a tick."""
 TIMEOUTS = frozenset({"wait-timeout", "blocked-timeout"})
 
+
+def restarts_timer(f: Firing) -> bool:
+    """Whether the robot's timer counts afresh after firing ``f``: it entered a state (another
+    one, or its own again) or fired a timeout (the env's ``CooperationModule.elapsed``)."""
+    return f.state != f.next_state or f.reentered or f.event[2:] in TIMEOUTS
+
+
 Key = tuple[Any, ...]  # (homes, needs, robots, delivered, channels, timers)
 __all__ = ["R_JOB", "R_OFFERED", "R_PARTNERS", "R_STATE", "System", "permute"]
 
@@ -333,9 +340,7 @@ class System:
             state = t.key[2][r][R_STATE]
             if state not in self.timed_states:
                 mine: tuple[tuple[int, int, int], ...] = ()
-            elif state != key[2][r][R_STATE] or any(
-                f.reentered or f.event[2:] in TIMEOUTS for f in t.firings
-            ):
+            elif state != key[2][r][R_STATE] or any(restarts_timer(f) for f in t.firings):
                 mine = tuple((s, q, len(queue)) for s, q, queue in t.key[4])
             else:
                 mine = barrier[r]

@@ -31,7 +31,16 @@ from protocols.model import COMMITTED_BEHAVIOURS, CONDITION_ORDER, Event, EventK
 from protocols.protocol_set import ProtocolSet
 from protocols.strategies import Decision, DecisionContext
 from protocols.strategies import Outcome as Chosen
-from protocols.verify.world import AbstractHost, Codec, JobKey, MsgKey, RobotKey, Scene, receivers
+from protocols.verify.world import (
+    AbstractHost,
+    Codec,
+    JobKey,
+    MsgKey,
+    RobotKey,
+    Scene,
+    job_key,
+    receivers,
+)
 
 SENSED = ("large-object", "small-object")
 R_STATE, R_DEFERRED, R_JOB, R_SLOT, R_PARTNERS, R_OFFERED, R_BLOCKED, R_REPLIED = range(8)
@@ -191,10 +200,12 @@ class Stepper:
             jk: JobKey | None = None if about is None else (about.object_id, about.owner)
             for to in receivers(sender, receiver, self.n):
                 sent.append((kind, sender, to, jk, slot))
-        left = left_after(self.behaviour[rk[R_STATE]], r, rk[R_JOB], rk[R_LEFT], key_of(agent))
+        now = job_key(agent.memory.job)
+        left = left_after(self.behaviour[rk[R_STATE]], r, rk[R_JOB], rk[R_LEFT], now)
         key = self.codec.robot_key(agent, rk[R_RANK], rk[R_SWEPT], rk[R_ARRIVED], left)
         if self.dest(key) != before:
-            key = (*key[:R_ARRIVED], False, left)  # a new destination: the journey starts again
+            # a new destination: the journey starts again
+            key = (*key[:R_ARRIVED], False, *key[R_ARRIVED + 1 :])
         allowed: set[str] = set()
         for f in firings:
             rule = self._rules.get(f.rule)
@@ -204,12 +215,6 @@ class Stepper:
         fate = fate if not firings else ""
         out = Outcome(self.intern(key), tuple(sent), firings, undeclared, fate)
         return out, self._widths
-
-
-def key_of(agent: Agent) -> JobKey | None:
-    """The robot's job as a key."""
-    job = agent.memory.job
-    return None if job is None else (job.object_id, job.owner)
 
 
 def left_after(

@@ -40,7 +40,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from protocols.protocol_set import Script
-from protocols.verify.model import TIMEOUTS, Key, Op, System, Transition
+from protocols.verify.model import TIMEOUTS, Key, Op, System, Transition, restarts_timer
 from protocols.verify.step import R_ARRIVED, R_STATE
 from protocols.verify.world import Scene
 
@@ -182,9 +182,7 @@ class TimedSystem(System):
             same = self._travelling(after) and self.stepper.dest(before) == self.stepper.dest(after)
             j = journeys[robot] if same else 0
             new_journeys = (*journeys[:robot], j, *journeys[robot + 1 :])
-            reset = any(
-                f.state != f.next_state or f.reentered or f.event[2:] in TIMEOUTS for f in t.firings
-            )
+            reset = any(restarts_timer(f) for f in t.firings)
             state = t.key[2][robot][R_STATE]
             c = 0 if reset or state not in self.timed_states else clocks[robot]
             new_clocks = (*clocks[:robot], c, *clocks[robot + 1 :])
