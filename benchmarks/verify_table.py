@@ -1,10 +1,10 @@
 """The README's table of ``protocols verify`` results: each shipped script (and the test
 fixtures' known-bad variants) on each scene size, with states explored, time and verdict.
 
-``python -m benchmarks.verify_table [--max-states K] [--only SCRIPT] [--mode timed|untimed]``
-runs every case (or those of one script, one mode) and prints the Markdown table; a case with
-scenes past the state limit (per scene) is reported INCOMPLETE with how many, and the verdict
-of the others.
+``python -m benchmarks.verify_table [--max-states K] [--only SCRIPT] [--mode timed|untimed]
+[--jobs J]`` runs every case (or those of one script, one mode) and prints the Markdown table;
+a case with scenes past the state limit (per scene) is reported INCOMPLETE with how many, and
+the verdict of the others. ``--jobs``: scenes explored at once, as ``verify --jobs``.
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ CASES: list[tuple[str, str, bool, int, int, int]] = [
     ("hcp", "", True, 3, 1, 3),
     ("hcp", "", True, 3, 2, 3),
     ("hcp", "", True, 2, 3, 2),
+    ("hcp", "", True, 3, 3, 3),
     (str(FIXTURES / "hcp-early-blocked.ost"), "H13 broadcasts blocked at once", True, 2, 2, 2),
     (
         str(FIXTURES / "hcp-wait-from-entry.ost"),
@@ -66,6 +67,9 @@ def main(argv: list[str] | None = None) -> int:
         help="run the cases of this script only (a shipped name or a fixture's file stem)",
     )
     parser.add_argument("--mode", choices=("timed", "untimed"), default=None)
+    parser.add_argument(
+        "--jobs", type=int, default=1, help="scenes explored at once (worker processes)"
+    )
     args = parser.parse_args(argv)
     print("| script | mode | N | M | n_max | states | cpu | wall | verdict |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -74,7 +78,15 @@ def main(argv: list[str] | None = None) -> int:
             continue
         if args.mode is not None and (args.mode == "timed") != timed:
             continue
-        v = verify(load(script), n, m, k, limit=args.max_states, timed={} if timed else None)
+        v = verify(
+            load(script),
+            n,
+            m,
+            k,
+            limit=args.max_states,
+            timed={} if timed else None,
+            jobs=args.jobs,
+        )
         verdict = ", ".join(f.prop for f in v.findings) if v.findings else "ok"
         if v.truncated:
             verdict = (

@@ -7,6 +7,9 @@ taken only when nothing is due, which makes these urgent, as the env's tick make
   carries its age; FIFO per (sender, receiver) pair as in the untimed model);
 - a robot raises at most one condition per tick (the first that holds and fires, as the env
   does), and one that surely holds must be raised before time passes;
+- a robot raises a condition or senses an object only once the messages due to it this tick
+  are delivered, as in the env's tick (messages, then conditions, then sensing, per robot);
+  robots still take their turns in any order;
 - a timeout holds exactly when the robot's clock has reached it: ``wait-timeout`` at
   ``wait_timeout`` ticks, ``blocked-timeout`` at ``blocked_timeout``. A clock counts the ticks
   since the robot entered its state or last fired a timeout rule (the env's
@@ -121,10 +124,15 @@ class TimedSystem(System):
             for (s, r, q), a in zip(key[4], ages, strict=True)
             if a[0] >= self.latency
         ]
+        # the env's tick hands a robot the messages due to it before it raises a condition or
+        # senses an object (OSTParallelEnv._run_modules): neither waits on a due delivery
+        due = {op[1] for op in ops}
         for r in range(self.n):
-            if not raised[r]:
+            if not raised[r] and r not in due:
                 ops += self.cond_ops(key, infos, r)
-        return ops + self.world_ops(key, infos)
+        return ops + [
+            op for op in self.world_ops(key, infos) if op[2][0] != "sense" or op[1] not in due
+        ]
 
     def successors(self, key: Key) -> Iterator[Transition]:
         urgent = False

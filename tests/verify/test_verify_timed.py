@@ -122,7 +122,7 @@ def test_clocks_follow_their_definition_on_every_state_and_step():
     graph = explore(system, [Scene(2, (0, 1), (2, 2)), Scene(2, (0, 1), (1, 2))])
     timers = {s.name for s, row in system.protocol.table.items() if any(
         e.name in ("wait-timeout", "blocked-timeout") for e in row)}  # fmt: skip
-    ticks = delivered = timeouts = 0
+    ticks = delivered = timeouts = waited_on = 0
     for key in graph.keys:
         clocks, raised, ages, journeys = key[5]
         assert len(ages) == len(key[4])
@@ -154,7 +154,13 @@ def test_clocks_follow_their_definition_on_every_state_and_step():
                 timeouts += 1
                 limit = wait if t.what[2] == "wait-timeout" else blocked
                 assert clocks[t.robot] >= limit and not raised[t.robot]
-    assert ticks and delivered and timeouts
+            if t.what[0] in ("cond", "sense"):
+                # as in the env's tick: a robot's due messages come before its conditions and
+                # its sensing
+                due = [a for (_, r, _), a in zip(key[4], ages, strict=True) if r == t.robot]
+                assert all(a[0] < latency for a in due)
+                waited_on += any(a[0] == latency - 1 for a in due)
+    assert ticks and delivered and timeouts and waited_on
 
 
 def test_timed_arguments_are_checked():
@@ -179,18 +185,31 @@ def test_timed_arguments_are_checked():
 @pytest.mark.slow
 def test_blocked_timeout_within_the_round_trip_declares_too_early():
     # N = 3, two n = 2 objects: a robot that times out asks isblocked; a carrier answers
-    # notblocked. With blocked_timeout > 2 x latency the answer always comes first (no
-    # blocked broadcast at all); at 2 x latency the timeout may win; the variant that
-    # broadcasts at once is caught too.
+    # notblocked. With blocked_timeout >= 2 x latency the answer comes first (no blocked
+    # broadcast at all): at 2 x latency it arrives in the tick the timeout falls due, and a
+    # robot handles its messages before its conditions, as in the env's tick; below, the
+    # timeout may win; the variant that broadcasts at once is caught too.
     scene = Scene(3, (0, 1), (2, 2))
-    good = TimedSystem(load("hcp"), 3, blocked_timeout=3)
+    good = TimedSystem(load("hcp"), 3, blocked_timeout=2)
     g = explore(good, [scene])
     assert check(g, good.behaviour) == []
     asks = [t for k in g.keys for t in good.successors(k) if t.what[0] == "cond"]
     assert any(t.what[2] == "wait-timeout" and t.sent for t in asks)  # not vacuous
-    early = TimedSystem(load("hcp"), 3, blocked_timeout=2)
+    early = TimedSystem(load("hcp"), 3, blocked_timeout=1)
     g2 = explore(early, [scene])
     assert [f.prop for f in check(g2, early.behaviour)] == ["early-blocked"]
     at_once = TimedSystem(load(EARLY), 3)
     g3 = explore(at_once, [scene])
     assert [f.prop for f in check(g3, at_once.behaviour)] == ["early-blocked"]
+
+
+@pytest.mark.slow
+def test_a_rejected_offer_is_answered_before_the_next_blocked_timeout():
+    # N = 3, M = 3 (o0, o1 n = 2 in subarea 0, o2 n = 2 in subarea 1; ~600,000 states, ~90 s):
+    # robot 2's blocked timeout falls due in the tick robot 0's reject of its offer arrives.
+    # Handling the reject first (the env's order) keeps hcp clean at blocked_timeout 3; a
+    # model that let the timeout go first reported an early broadcast here.
+    verdict = verify(
+        load("hcp"), robots=3, objects=3, n_max=2, timed={}, scene=[(0, 2), (0, 2), (1, 2)]
+    )
+    assert verdict.findings == [] and not verdict.truncated
