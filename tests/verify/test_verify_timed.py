@@ -105,7 +105,7 @@ def test_a_helper_standing_at_an_incomplete_group_counts_as_stuck():
 
 @pytest.mark.slow
 def test_hcp_declares_the_deadlock_of_a_helper_standing_at_an_incomplete_group():
-    # that scene explored (~190,000 states): hcp broadcasts blocked there with robot 2 standing
+    # that scene explored (~92,000 states): hcp broadcasts blocked there with robot 2 standing
     # at o1 for robot 1, and no broadcast is early
     system = TimedSystem(load("hcp"), 3)
     graph = explore(system, [Scene(3, (0, 0), (2, 3))])
