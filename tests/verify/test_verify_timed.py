@@ -213,3 +213,17 @@ def test_a_rejected_offer_is_answered_before_the_next_blocked_timeout():
         load("hcp"), robots=3, objects=3, n_max=2, timed={}, scene=[(0, 2), (0, 2), (1, 2)]
     )
     assert verdict.findings == [] and not verdict.truncated
+
+
+@pytest.mark.slow
+def test_hcp_declares_while_another_owners_helper_is_on_its_way():
+    # an open finding, kept so that a change to hcp shows here (~260,000 states, ~30 s):
+    # N = 3, o0 n = 1, o1 and o2 n = 2, all in subarea 0. Robot 0 delivers o0 and helps
+    # robot 1; robot 2, whom nobody can help yet, times out, gets no notblocked (robot 1 is
+    # WAITING, robot 0 HELPING) and broadcasts blocked while robot 0 is on its way
+    verdict = verify(
+        load("hcp"), robots=3, objects=3, n_max=2, timed={}, scene=[(0, 1), (0, 2), (0, 2)]
+    )
+    assert [f.prop for f in verdict.findings] == ["early-blocked"]
+    assert "is in HELPING (on its way)" in verdict.findings[0].message
+    assert "C-blocked-timeout" in verdict.reports[0].strip().splitlines()[-1]
