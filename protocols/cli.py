@@ -57,7 +57,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "with the next (default 5,000,000: ~3 GB)",
     )
     verify.add_argument(
-        "--progress", action="store_true", help="print each scene's states on stderr when done"
+        "--progress",
+        action="store_true",
+        help="print each scene's states and verdict on stderr when done",
     )
     verify.add_argument(
         "--jobs",

@@ -269,7 +269,9 @@ def _in_worker(task: tuple[Any, ...]) -> _SceneResult:
 def _tell(progress: Callable[[str], None] | None, r: _SceneResult) -> None:
     if progress is not None:
         mark = " (state limit: unfinished)" if r.truncated else ""
-        progress(f"{r.scene}: {r.states} states, {r.seconds:.1f} s{mark}")
+        found = ", ".join(f.prop for _, f, _, _ in r.found)
+        verdict = f"FAIL: {found}" if found else ("ok so far" if r.truncated else "ok")
+        progress(f"{r.scene}: {r.states} states, {r.seconds:.1f} s{mark}: {verdict}")
 
 
 def write_traces(verdict: Verdict, folder: Path) -> list[Path]:

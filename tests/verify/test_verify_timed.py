@@ -227,3 +227,14 @@ def test_hcp_declares_while_another_owners_helper_is_on_its_way():
     assert [f.prop for f in verdict.findings] == ["early-blocked"]
     assert "is in HELPING (on its way)" in verdict.findings[0].message
     assert "C-blocked-timeout" in verdict.reports[0].strip().splitlines()[-1]
+
+
+def test_each_progress_line_says_its_scenes_verdict():
+    lines: list[str] = []
+    verdict = verify(
+        load("hcp-literal"), robots=2, objects=2, n_max=2, timed={}, progress=lines.append
+    )
+    assert len(lines) == verdict.scenes == 10
+    failing = [line for line in lines if line.endswith(": FAIL: completion, progress")]
+    assert failing and len(failing) < len(lines)  # some scenes fail, the others say ok
+    assert all(line.endswith((": ok", ": FAIL: completion, progress")) for line in lines)
