@@ -121,7 +121,7 @@ def test_hcp_verifies_clean_on_the_readme_sizes(robots, objects, n_max):
 @pytest.mark.slow
 @pytest.mark.parametrize(("robots", "objects", "n_max"), [(3, 2, 3), (2, 3, 2)])
 def test_hcp_verifies_clean_timed_on_the_readme_sizes(robots, objects, n_max):
-    # every property, early-blocked included; N = 3, M = 2, n <= 3 is 3.7 million states (~6 min)
+    # every property, early-blocked included; N = 3, M = 2, n <= 3 is 2.4 million states (~4-6 min)
     verdict = verify(
         load("hcp"), robots=robots, objects=objects, n_max=n_max, limit=4_000_000, timed={}
     )
