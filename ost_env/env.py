@@ -419,7 +419,7 @@ class OSTParallelEnv(ParallelEnv[str, Any, Any]):
         """Messages, then conditions, then sensed events, robot by robot in index order."""
         engine = self.manager.engine
         inboxes = self.channel.deliver(self.tick)
-        self.motion.new_tick(self.robots)
+        self.motion.new_tick(self.robots, self._behaviour)
         for robot, agent in enumerate(self.robots):
             state = agent.state
             if inboxes[robot]:

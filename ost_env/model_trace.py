@@ -163,9 +163,8 @@ class ModelTrace:
         env = self.env
         if dest is None:
             return False
-        if dest[0] == "job":
-            obj = int(dest[1])  # type: ignore[call-overload]
-            return env.world.holding(robot) == obj or env.world.can_grasp(robot, obj)
+        if dest[0] == "job":  # the env's own fact, which the guard job-unreached reads
+            return env.motion.job_reached(robot)
         point = env.search.home[robot] if dest[0] == "home" else env.search.resume[robot]
         return env.motion.at(robot, point)
 

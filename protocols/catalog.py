@@ -151,6 +151,11 @@ def _learn(agent: Agent, message: Message) -> None:
         agent.memory.blocked_peers.pop(message.sender, None)
 
 
+WAITING_GUARD = "not-waiting-at-job"
+"""The guard that reads a world fact beyond the robot's own state: whether it stands at its
+job's object waiting for its group (:meth:`protocols.host.Host.waiting_at_job`)."""
+
+
 def default_catalog() -> Catalog:
     """The bindings of the Object-Sorting Task scripts."""
     return Catalog(
@@ -162,7 +167,10 @@ def default_catalog() -> Catalog:
             "withdraw": Command(_withdraw, sends=frozenset({"withdraw"})),
         },
         decisions=dict(DECISIONS),
-        guards={"subarea-unfinished": lambda agent, host: host.subarea_unfinished(agent.robot)},
+        guards={
+            "subarea-unfinished": lambda agent, host: host.subarea_unfinished(agent.robot),
+            WAITING_GUARD: lambda agent, host: not host.waiting_at_job(agent.robot),
+        },
         effects={
             Event(EventKind.SENSED, "large-object"): _adopt_found,
             Event(EventKind.SENSED, "small-object"): _adopt_found,

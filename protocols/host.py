@@ -40,3 +40,9 @@ class Host(Protocol):
     def subarea_unfinished(self, robot: int) -> bool:
         """Whether ``robot`` still has part of its own subarea to search."""
         ...
+
+    def waiting_at_job(self, robot: int) -> bool:
+        """Whether ``robot`` stands at its job's object waiting for its group: it is committed
+        to that object (going to it or carrying it), has reached it since it committed, and
+        fewer than n_i of the robots committed to it are there."""
+        ...

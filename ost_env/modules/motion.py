@@ -32,6 +32,9 @@ class MotionModule:
         self._places: dict[int, tuple[int, int, tuple[float, float]]] = {}
         self._ready: dict[int, bool] = {}
         self._by_object: dict[int, list[int]] = {}
+        self._agents: Sequence[Agent] = ()
+        self._behaviour_of: Mapping[State, Behaviour] = {}
+        self._reached = [-1] * n  # per robot: the object it has been at since committing to it
         self.approach = Approach(world)  # places of groups (n >= 2), re-chosen without headway
 
     # -- behaviour -------------------------------------------------------------------------
@@ -117,16 +120,56 @@ class MotionModule:
         self.approach.release(robot)
 
     # -- conditions ------------------------------------------------------------------------
-    def new_tick(self, agents: Sequence[Agent]) -> None:
-        """Start a tick: index the robots by the object of their job (O(N) once per tick)."""
+    def new_tick(self, agents: Sequence[Agent], behaviour_of: Mapping[State, Behaviour]) -> None:
+        """Start a tick: index the robots by the object of their job (O(N) once per tick), and
+        note which committed robots are at their job's object."""
         self._ready.clear()
+        self._agents, self._behaviour_of = agents, behaviour_of
         by_object: dict[int, list[int]] = {}
+        reached = self._reached
         for robot, agent in enumerate(agents):
             job = agent.memory.job
             if job is not None:
                 by_object.setdefault(job.object_id, []).append(robot)
+            obj = self._committed(robot)
+            if obj < 0 or (reached[robot] != obj and not self._at_object(robot, obj)):
+                reached[robot] = -1
+            else:
+                reached[robot] = obj
         self._by_object = by_object
         self.approach.prune(by_object)
+
+    def job_reached(self, robot: int) -> bool:
+        """Whether ``robot``, committed to its job's object (a to-job or carry behaviour), has
+        been at it (able to grasp it, or holding it) at some tick since it committed to it. A
+        robot pushed off the object after reaching it has still reached it; one not committed
+        to an object has reached nothing."""
+        obj = self._committed(robot)
+        return obj >= 0 and (self._reached[robot] == obj or self._at_object(robot, obj))
+
+    def waiting_at_job(self, robot: int) -> bool:
+        """Whether ``robot`` has reached its job's object and waits there for its group (fewer
+        than n_i of the robots committed to it at the start of the tick are at it)."""
+        obj = self._committed(robot)
+        return (
+            obj >= 0
+            and self.job_reached(robot)
+            and not self.group_ready(obj, self._agents, self._behaviour_of)
+        )
+
+    def _committed(self, robot: int) -> int:
+        """The object ``robot`` is committed to now, or -1."""
+        if robot >= len(self._agents):
+            return -1
+        agent = self._agents[robot]
+        job = agent.memory.job
+        if job is None or self._behaviour_of[agent.state] not in COMMITTED:
+            return -1
+        return job.object_id
+
+    def _at_object(self, robot: int, obj: int) -> bool:
+        world = self.world
+        return world.holding(robot) == obj or world.can_grasp(robot, obj)
 
     def state_changed(self) -> None:
         """A robot changed state: group verdicts of this tick must be recomputed."""
@@ -153,7 +196,7 @@ class MotionModule:
                     or behaviour_of[agent.state] not in COMMITTED
                 ):
                     continue
-                if world.holding(robot) == obj or world.can_grasp(robot, obj):
+                if self._at_object(robot, obj):
                     count += 1
             ready = self._ready[obj] = count >= int(world.object_n[obj])
         return ready

@@ -51,3 +51,6 @@ class Services:
 
     def subarea_unfinished(self, robot: int) -> bool:
         return not self.search.finished(robot)
+
+    def waiting_at_job(self, robot: int) -> bool:
+        return self.motion.waiting_at_job(robot)

@@ -103,6 +103,7 @@ class Info:
     needs: tuple[int, ...]
     robot: int
     conds: tuple[str, ...]
+    conds_waiting: tuple[str, ...]  # the same while it waits at its job's object for its group
     dest: tuple[object, ...] | None
     committed: int | None
     carrying: int | None
@@ -224,6 +225,9 @@ class System:
             needs=needs,
             robot=r,
             conds=self.stepper.conditions(needs, r, rk),
+            conds_waiting=self.stepper.conditions(needs, r, rk, True)
+            if self.stepper.reads_waiting
+            else (),
             dest=self.stepper.dest(rk),
             committed=committed,
             carrying=committed if b == "carry" else None,
@@ -264,6 +268,16 @@ class System:
         # was in flight when the robot's timer started has been delivered
         return None if not key[5][r] else False
 
+    def waiting(self, key: Key, infos: list[Info], r: int) -> bool:
+        """Whether robot r stands at its job's object waiting for its group (the guard
+        ``not-waiting-at-job``): committed to it, arrived, and fewer than n_i committed robots
+        there. False whenever the script has no guard that reads it (one memo entry, not two)."""
+        me = infos[r]
+        obj = me.committed
+        if obj is None or not me.arrived or not self.stepper.reads_waiting:
+            return False
+        return sum(1 for x in infos if x.arrived and x.committed == obj) < key[1][obj]
+
     # -- transitions ---------------------------------------------------------------------------
     def successors(self, key: Key) -> Iterator[Transition]:
         for op in self.enabled(key):
@@ -286,7 +300,9 @@ class System:
         """Robot r's conditions that may be raised now: in the env's order, each that holds
         (or may) and has a rule whose guard passes; one that surely holds ends the list."""
         ops: list[Op] = []
-        for name in infos[r].conds:
+        me = infos[r]
+        names = me.conds_waiting if self.waiting(key, infos, r) else me.conds
+        for name in names:
             h = self._holds(key, infos, r, name)
             if h is False:
                 continue
@@ -378,7 +394,8 @@ class System:
         else:
             ev = ("sense", what[2])
         out = []
-        for o in self.stepper.step(needs, ranks, robot, robots[robot], ev):
+        waiting = self.waiting(key, self.infos(key), robot)
+        for o in self.stepper.step(needs, ranks, robot, robots[robot], ev, waiting):
             if kind == "cond" and not o.firings:
                 continue
             nxt = (

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from protocols.agent import Agent
-from protocols.catalog import default_catalog
+from protocols.catalog import WAITING_GUARD, default_catalog
 from protocols.decisions import Option
 from protocols.engine import Engine, Firing
 from protocols.messages import Job
@@ -85,6 +85,8 @@ class Stepper:
         self._widths: list[int] = []
         self.agents = [Agent(r, protocol) for r in range(n_robots)]
         self._rules = {r.label: r for r in protocol.rules}
+        # whether a guard reads the robot's group (see ``conditions``)
+        self.reads_waiting = any(r.guard == WAITING_GUARD for r in protocol.rules)
         self._cond_events = {n: Event(EventKind.CONDITION, n) for n in CONDITION_ORDER}
         self._memo: dict[tuple[Any, ...], tuple[Outcome, ...]] = {}
         self._conds: dict[tuple[Any, ...], tuple[str, ...]] = {}
@@ -111,7 +113,14 @@ class Stepper:
             return ("resume",)
         return None
 
-    def _load(self, needs: tuple[int, ...], ranks: tuple[int, ...], r: int, rk: RobotKey) -> Agent:
+    def _load(
+        self,
+        needs: tuple[int, ...],
+        ranks: tuple[int, ...],
+        r: int,
+        rk: RobotKey,
+        waiting: bool = False,
+    ) -> Agent:
         if self.scene.needs != needs:
             self.scene = Scene(self.n, self.scene.homes, needs)
             self.codec.scene = self.host.scene = self.scene
@@ -119,14 +128,19 @@ class Stepper:
         agent = self.agents[r]
         self.codec.restore(agent, rk)
         self.host.swept[r] = rk[R_SWEPT]
+        self.host.waiting[r] = waiting
         return agent
 
-    def conditions(self, needs: tuple[int, ...], r: int, rk: RobotKey) -> tuple[str, ...]:
+    def conditions(
+        self, needs: tuple[int, ...], r: int, rk: RobotKey, waiting: bool = False
+    ) -> tuple[str, ...]:
         """The conditions (in the env's order) for which robot r has a rule whose guard passes
-        now; whether each holds is the world's to say."""
-        found = self._conds.get((needs, r, rk)) if self.memo else None
+        now (``waiting``: whether it stands at its job's object waiting for its group, the one
+        world fact a guard reads beyond the robot's key); whether each holds is the world's to
+        say."""
+        found = self._conds.get((needs, r, rk, waiting)) if self.memo else None
         if found is None:
-            agent = self._load(needs, tuple(self.ranks), r, rk)
+            agent = self._load(needs, tuple(self.ranks), r, rk, waiting)
             guards = self.engine.catalog.guards
             names = []
             for name in CONDITION_ORDER:
@@ -134,16 +148,22 @@ class Stepper:
                 host = self.host
                 if rules and any(x.guard is None or guards[x.guard](agent, host) for x in rules):
                     names.append(name)
-            found = self._conds[(needs, r, rk)] = tuple(names)
+            found = self._conds[(needs, r, rk, waiting)] = tuple(names)
         return found
 
     def step(
-        self, needs: tuple[int, ...], ranks: tuple[int, ...], r: int, rk: RobotKey, ev: EventKey
+        self,
+        needs: tuple[int, ...],
+        ranks: tuple[int, ...],
+        r: int,
+        rk: RobotKey,
+        ev: EventKey,
+        waiting: bool = False,
     ) -> tuple[Outcome, ...]:
-        """Robot r, whose key is ``rk``, handles ``ev``: one outcome per way its decisions can
-        go (a decision that ranks by distance may pick any of its ``alternatives``; the
-        engine runs on a miss, once per combination)."""
-        memo_key = (needs, ranks, r, rk, ev)
+        """Robot r, whose key is ``rk``, handles ``ev`` (``waiting``: as in :meth:`conditions`):
+        one outcome per way its decisions can go (a decision that ranks by distance may pick
+        any of its ``alternatives``; the engine runs on a miss, once per combination)."""
+        memo_key = (needs, ranks, r, rk, ev, waiting)
         found = self._memo.get(memo_key) if self.memo else None
         if found is not None:
             return found
@@ -151,7 +171,7 @@ class Stepper:
         todo: list[list[int]] = [[]]
         while todo:
             script = todo.pop()
-            out, widths = self._run(needs, ranks, r, rk, ev, script)
+            out, widths = self._run(needs, ranks, r, rk, ev, waiting, script)
             outcomes.setdefault((out.robot_key, out.sent), out)
             for i in range(len(script), len(widths)):
                 for j in range(1, widths[i]):
@@ -173,11 +193,12 @@ class Stepper:
         r: int,
         rk: RobotKey,
         ev: EventKey,
+        waiting: bool,
         script: list[int],
     ) -> tuple[Outcome, list[int]]:
         self.misses += 1
         self._script, self._widths = script, []
-        agent = self._load(needs, ranks, r, rk)
+        agent = self._load(needs, ranks, r, rk, waiting)
         engine, host = self.engine, self.host
         start = len(engine.firings)
         host.outbox.clear()

@@ -51,13 +51,15 @@ class AbstractHost:
     """The :class:`~protocols.host.Host` of the abstract world: it records sends and grasps.
 
     ``outbox`` collects the messages sent while one transition runs (the explorer moves them
-    onto the channel); ``swept`` tells the guard ``subarea-unfinished``.
+    onto the channel); ``swept`` tells the guard ``subarea-unfinished``, ``waiting`` (whether
+    a robot stands at its job's object waiting for its group) the guard ``not-waiting-at-job``.
     """
 
     def __init__(self, scene: Scene) -> None:
         self.scene = scene
         self.tick = 0
         self.swept = [False] * scene.n_robots
+        self.waiting = [False] * scene.n_robots
         self.outbox: list[tuple[int, int, str, Job | None, int]] = []
 
     def position(self, robot: int) -> tuple[float, float]:
@@ -76,6 +78,9 @@ class AbstractHost:
 
     def subarea_unfinished(self, robot: int) -> bool:
         return not self.swept[robot]
+
+    def waiting_at_job(self, robot: int) -> bool:
+        return self.waiting[robot]
 
 
 class Codec:

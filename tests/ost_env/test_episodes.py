@@ -3,6 +3,7 @@ and the world's invariants (:mod:`ost_env.invariants`) hold on every tick."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from scenes import twin_deadlock, two_incomplete_groups
 
@@ -122,3 +123,38 @@ def test_incomplete_groups_livelock_under_literal_h14():
     assert not record["completed"] and record["deadlocks_unresolved"] == 1
     assert record["messages"]["notblocked"] >= 2 * record["messages"]["isblocked"] > 0
     assert "blocked" not in record["messages"]
+
+
+def test_a_helper_on_its_way_answers_isblocked():
+    """N = 3, each object beside its finder (o0 n = 1 for robot 0, o1 and o2 n = 2 for robots 1
+    and 2): robot 0 delivers o0 and goes to help robot 1; robot 2, whom nobody can help yet,
+    times out. Robot 0 answers its isblocked on the way (X18), checked from the positions:
+    it is not at o1 when it answers. So robot 2 waits again instead of declaring a deadlock
+    (it did, at tick 463, while robot 0 was HELPING, before X18)."""
+    from ost_env.replay import scene_objects
+
+    env = ost_v0.parallel_env(
+        n_robots=3,
+        objects=scene_objects(3, [0, 1, 2], [1, 2, 2]),
+        wait_timeout=450,
+        record_trace=True,
+        max_cycles=3000,
+    )
+    env.reset(seed=0)
+    world, firings = env.world, env.manager.engine.firings
+    answers = []
+    while env.agents:
+        before, positions = len(firings), world.robot_positions.copy()
+        env.step({a: 0 for a in env.agents})
+        for f in firings[before:]:
+            if f.rule == "X18":
+                job = env.robots[f.robot].memory.job
+                assert job is not None
+                gap = np.hypot(*(positions[f.robot] - world.object_positions[job.object_id]))
+                gap -= world.params.robot_radius + world.object_radii[job.object_id]
+                away = bool(gap > world.params.grasp_margin)
+                answers.append((f.tick, f.robot, job.object_id, away))
+    assert answers == [(452, 0, 1, True)]
+    rules = [f.rule for f in firings]
+    assert "H16" not in rules and rules.count("H15") == 1
+    assert env.episode_record()["completed"]

@@ -65,7 +65,7 @@ LATIN1 = b'include "ost-base"\n# caf\xe9 au lait\nstates BLOCKED\n'  # Latin-1 e
         ),
         (
             HCP.replace(b"# ours: reject late replies", b"# ours: reject\0 late replies"),
-            "50:76",
+            "51:76",
             "a NUL character: a script is text, with no control characters but tab, form "
             "feed and line breaks",
         ),

@@ -276,7 +276,7 @@ def test_hcp_literal_is_the_paper_plus_the_documented_rows():
     assert len(_by_label(ps, "H14")) == len(ALL_STATES) - 1
 
 
-def test_hcp_differs_from_literal_exactly_in_h12_h14_and_x11_x12_x17():
+def test_hcp_differs_from_literal_exactly_in_h12_h14_and_x11_x12_x17_x18():
     literal, fixed = _rows(load("hcp-literal").default), _rows(load("hcp").default)
     h12_literal = ("H12", "WAITING", "R-reply", "M-select-partner", "-")
     h12_fixed = ("H12", "WAITING", "R-reply", "M-select-partner", "WAITING")  # re-enters
@@ -285,8 +285,9 @@ def test_hcp_differs_from_literal_exactly_in_h12_h14_and_x11_x12_x17():
     x11 = ("X11", "HELPING", "R-reject", "-", "RETURNING")
     x12 = ("X12", "HELPING", "R-reject", "-", "I-RETURNING")
     x17 = ("X17", "BLOCKED", "C-partners-arrived", "grasp", "CARRYING")
+    x18 = ("X18", "HELPING", "R-isblocked", "S-notblocked", "-")
     assert literal - fixed == {h12_literal, h14_literal}
-    assert fixed - literal == {h12_fixed, h14_fixed, x11, x12, x17}
+    assert fixed - literal == {h12_fixed, h14_fixed, x11, x12, x17, x18}
     hcp = load("hcp").default
     answering = {r.state for r in _by_label(hcp, "H14")}
     assert State("BLOCKED") not in answering and State("HELPING") not in answering
@@ -294,6 +295,10 @@ def test_hcp_differs_from_literal_exactly_in_h12_h14_and_x11_x12_x17():
     assert [r.guard for r in hcp.table[State("HELPING")][Event.parse("R-reject")]] == [
         "subarea-unfinished",
         None,
+    ]
+    # a HELPING robot answers isblocked only while it does not wait at an incomplete group
+    assert [r.guard for r in hcp.table[State("HELPING")][Event.parse("R-isblocked")]] == [
+        "not-waiting-at-job"
     ]
 
 

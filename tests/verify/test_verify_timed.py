@@ -216,16 +216,22 @@ def test_a_rejected_offer_is_answered_before_the_next_blocked_timeout():
 
 
 @pytest.mark.slow
-def test_hcp_declares_while_another_owners_helper_is_on_its_way():
-    # an open finding, kept so that a change to hcp shows here (~260,000 states, ~30 s):
-    # N = 3, o0 n = 1, o1 and o2 n = 2, all in subarea 0. Robot 0 delivers o0 and helps
-    # robot 1; robot 2, whom nobody can help yet, times out, gets no notblocked (robot 1 is
-    # WAITING, robot 0 HELPING) and broadcasts blocked while robot 0 is on its way
-    verdict = verify(
-        load("hcp"), robots=3, objects=3, n_max=2, timed={}, scene=[(0, 1), (0, 2), (0, 2)]
-    )
+def test_a_helper_on_its_way_answers_so_no_deadlock_is_declared(tmp_path):
+    # N = 3, o0 n = 1, o1 and o2 n = 2, all in subarea 0 (~240,000 states, ~25 s each):
+    # robot 0 delivers o0 and helps robot 1; robot 2, whom nobody can help yet, times out.
+    # Robot 0 answers its isblocked on the way, or at o1 once the group is complete (X18), so
+    # hcp is clean. Without X18 (H14 keeps every HELPING robot silent) robot 2 broadcasts
+    # blocked while robots 0 and 1 are about to carry o1.
+    scene = [(0, 1), (0, 2), (0, 2)]
+    verdict = verify(load("hcp"), robots=3, objects=3, n_max=2, timed={}, scene=scene)
+    assert verdict.findings == [] and not verdict.truncated
+    text = (Path(__file__).resolve().parents[2] / "protocols/scripts/hcp.ost").read_text()
+    x18 = "  X18: (HELPING, R-isblocked, S-notblocked, -) if not-waiting-at-job\n"
+    assert x18 in text
+    without = tmp_path / "hcp-without-x18.ost"
+    without.write_text(text.replace(x18, ""))
+    verdict = verify(load(without), robots=3, objects=3, n_max=2, timed={}, scene=scene)
     assert [f.prop for f in verdict.findings] == ["early-blocked"]
-    assert "is in HELPING (on its way)" in verdict.findings[0].message
     assert "C-blocked-timeout" in verdict.reports[0].strip().splitlines()[-1]
 
 
