@@ -28,9 +28,10 @@ clock 0 (it is reset when the robot enters another state before anything reads i
 
 The property checked in addition (``early-blocked``): no ``blocked`` broadcast while some
 robot is in a state other than the ``calm`` ones, ``WAITING`` and ``BLOCKED`` by default, and is
-not standing at a job it has joined (a state of behaviour ``to-job``, arrived: a helper at an
-incomplete group waits on its requester as the requester waits on helpers): a robot declares a
-deadlock only when every robot is stuck.
+not standing at a job it has joined whose group is incomplete (a state of behaviour
+``to-job``, arrived, fewer than n_i committed robots there: a helper at an incomplete group
+waits on its requester as the requester waits on helpers): a robot declares a deadlock only
+when every robot is stuck.
 
 A timed key is an untimed key plus ``(clocks, raised, ages, journeys)``: per robot its clock
 and whether it raised a condition this tick, per channel of the untimed key the ages of its
@@ -44,7 +45,7 @@ from typing import Any
 
 from protocols.protocol_set import Script
 from protocols.verify.model import TIMEOUTS, Key, Op, System, Transition, restarts_timer
-from protocols.verify.step import R_ARRIVED, R_STATE
+from protocols.verify.step import R_ARRIVED, R_JOB, R_STATE
 from protocols.verify.world import Scene
 
 CALM = ("WAITING", "BLOCKED")
@@ -198,19 +199,29 @@ class TimedSystem(System):
                 new_raised = (*raised[:robot], True, *raised[robot + 1 :])
         t.key = (*t.key, (new_clocks, new_raised, new_ages, new_journeys))
         if any(m[0] == "blocked" for m in t.sent):
-            others = [(r, rk) for r, rk in enumerate(key[2]) if not self.stuck(rk)]
+            others = [r for r in range(self.n) if not self.stuck(key, r)]
             if others:
-                r, rk = others[0]
+                r = others[0]
+                rk = key[2][r]
                 where = " (on its way)" if self._travelling(rk) else ""
+                if not where and self.behaviour[rk[R_STATE]] == "to-job":
+                    where = " (at a complete group)"
                 t.flag = (
                     f"robot {robot} broadcast blocked while robot {r} is in {rk[R_STATE]}{where}"
                 )
         return t
 
-    def stuck(self, rk: Any) -> bool:
-        """Whether a robot counts as stuck for ``early-blocked``: in a calm state, or standing
-        at the job it has joined (behaviour to-job, arrived: a helper at an incomplete group
-        waits on its requester as the requester waits on helpers)."""
-        return rk[R_STATE] in self.calm or (
-            bool(rk[R_ARRIVED]) and self.behaviour[rk[R_STATE]] == "to-job"
-        )
+    def stuck(self, key: Key, r: int) -> bool:
+        """Whether robot r of ``key`` counts as stuck for ``early-blocked``: in a calm state, or
+        standing at the job it has joined while its group is incomplete (behaviour to-job,
+        arrived, fewer than n_i committed robots there: a helper at an incomplete group waits
+        on its requester as the requester waits on helpers; at a complete one it is about to
+        carry)."""
+        rk = key[2][r]
+        if rk[R_STATE] in self.calm:
+            return True
+        if not rk[R_ARRIVED] or self.behaviour[rk[R_STATE]] != "to-job" or rk[R_JOB] is None:
+            return False
+        obj = rk[R_JOB][0]
+        here = sum(1 for x in self.infos(key) if x.arrived and x.committed == obj)
+        return here < key[1][obj]

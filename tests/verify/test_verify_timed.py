@@ -60,8 +60,9 @@ def test_the_counterexample_table_ends_with_the_broadcast():
 
 def test_a_wait_counted_from_entering_waiting_declares_while_a_helper_is_on_its_way():
     # hcp before its H12 re-entered WAITING: an accept sent just before the wait timeout
-    # expires leaves the owner BLOCKED while its new helper (HELPING, which does not answer
-    # isblocked) travels. hcp restarts the wait on each reply and is clean on the same scene.
+    # expires leaves the owner BLOCKED while its new helper (HELPING, which in this variant
+    # does not answer isblocked: no X18) travels. hcp restarts the wait on each reply and is
+    # clean on the same scene.
     scene = Scene(2, (0, 1), (1, 2))
     system = TimedSystem(load(WAIT_FROM_ENTRY), 2)
     graph = explore(system, [scene])
@@ -94,13 +95,24 @@ def test_a_blocked_owner_not_told_its_partners_arrived_declares_while_its_helper
 def test_a_helper_standing_at_an_incomplete_group_counts_as_stuck():
     # N = 3, o0 n = 2 and o1 n = 3 in subarea 0: robot 2 helps robot 1 and stands at o1 while
     # robots 0 and 1 wait: a real deadlock, which hcp declares; a helper on its way does not
-    # count as stuck
+    # count as stuck, nor does one at a complete group (it carries in this tick)
     system = TimedSystem(load("hcp"), 3)
     helping = ("HELPING", (), (1, 1), 1, (), None, (), (), 2, False, True, None)
-    assert system.stuck(helping)
-    assert not system.stuck((*helping[:10], False, *helping[11:]))
-    assert not system.stuck(("CARRYING", *helping[1:]))
-    assert system.stuck(("WAITING", (), (0, 0), 0, (), None, (), (), 0, False, False, None))
+    owner = ("WAITING", (), (1, 1), 1, (2,), None, (), (), 1, False, False, None)
+    other = ("WAITING", (), (0, 0), 0, (), None, (), (), 0, False, False, None)
+
+    def stuck(*robots):
+        key = ((0, 0), (2, 3), robots, (False, False), (), ())
+        return [system.stuck(key, r) for r in range(3)]
+
+    assert stuck(other, owner, helping) == [True, True, True]  # 1 of 3 at o1
+    on_its_way = (*helping[:10], False, *helping[11:])
+    assert stuck(other, owner, on_its_way) == [True, True, False]
+    assert stuck(other, owner, ("CARRYING", *helping[1:])) == [True, True, False]
+    # o1 needing 2 (robot 1 arrived too): the helper's group is complete
+    arrived = (*owner[:10], True, *owner[11:])
+    key = ((0, 0), (2, 2), (other, arrived, helping), (False, False), (), ())
+    assert not system.stuck(key, 2)
 
 
 @pytest.mark.slow
