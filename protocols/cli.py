@@ -81,7 +81,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     verify.add_argument(
         "--calm",
         help="with --timed: the states every robot must be in at a blocked broadcast, unless "
-        "it stands at a job it joined (comma-separated; WAITING,BLOCKED)",
+        "it stands at a job it joined whose group is incomplete (comma-separated; "
+        "WAITING,BLOCKED)",
     )
     args = parser.parse_args(argv)
     if args.command == "verify":
