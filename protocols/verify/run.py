@@ -6,7 +6,9 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing
+import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -182,7 +184,12 @@ def verify(
     else:
         context = multiprocessing.get_context("spawn")  # no state of this process is shared
         tasks = [(script, robots, approach_failures, timed, limit, one) for one in chosen_scenes]
-        with ProcessPoolExecutor(min(jobs, len(tasks)), mp_context=context) as pool:
+        with ProcessPoolExecutor(
+            min(jobs, len(tasks)),
+            mp_context=context,
+            initializer=_follow_parent,
+            initargs=(os.getpid(),),
+        ) as pool:
             futures = [pool.submit(_in_worker, task) for task in tasks]
             for done_future in as_completed(futures):
                 _tell(progress, done_future.result())
@@ -258,6 +265,18 @@ def _scene_result(system: System, name: str, one: Scene, limit: int, keep: bool)
     return _SceneResult(
         str(one), len(g.keys), g.seconds, time.process_time() - cpu, g.truncated, found, graph
     )
+
+
+def _follow_parent(parent: int) -> None:
+    """A worker's initializer: the worker exits once the process that started it is gone (a
+    parent killed by a signal would otherwise leave its workers exploring)."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="follow-parent", daemon=True).start()
 
 
 def _in_worker(task: tuple[Any, ...]) -> _SceneResult:

@@ -4,6 +4,7 @@ its witnesses are what they claim (checked on the witness state itself, not by t
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -326,3 +327,45 @@ def test_worker_processes_give_the_same_verdict():
     assert capped[0].states == capped[1].states
     with pytest.raises(ValueError, match="jobs must be an int >= 1"):
         verify(hcp, jobs=0)
+
+
+def _children(pid: int) -> set[int]:
+    out = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # the process ended while it was read
+        if int(fields[1]) == pid:
+            out.add(int(stat.parent.name))
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_workers_exit_when_the_verifier_is_killed():
+    import signal
+    import time
+
+    args = ["verify", "hcp", "--robots", "3", "--objects", "1", "--n-max", "2", "--jobs", "2"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "protocols", *args],
+        cwd=Path(__file__).resolve().parents[2],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while len(_children(proc.pid)) < 3 and time.monotonic() < deadline:
+            time.sleep(0.2)  # two workers and the resource tracker
+        workers = _children(proc.pid)
+        assert len(workers) >= 3
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    deadline = time.monotonic() + 20
+    while any(Path(f"/proc/{w}").exists() for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    alive = [w for w in workers if Path(f"/proc/{w}").exists()]
+    for w in alive:  # clean up after a failure
+        os.kill(w, signal.SIGKILL)
+    assert alive == []
