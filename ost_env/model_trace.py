@@ -163,7 +163,7 @@ class ModelTrace:
         env = self.env
         if dest is None:
             return False
-        if dest[0] == "job":  # the env's own fact, which the guard job-unreached reads
+        if dest[0] == "job":  # the env's own fact, behind the guard not-waiting-at-job
             return env.motion.job_reached(robot)
         point = env.search.home[robot] if dest[0] == "home" else env.search.resume[robot]
         return env.motion.at(robot, point)

@@ -258,8 +258,7 @@ class System:
             obj = job[0]
             if key[3][obj]:
                 return False  # a delivered object has no group to form (nothing to grasp)
-            count = sum(1 for x in infos if x.arrived and x.committed == obj)
-            return count >= key[1][obj]
+            return self.group_complete(key, infos, obj)
         if name == "delivered":
             return job is not None and bool(key[3][job[0]])
         if name == "approach-failed":
@@ -276,7 +275,11 @@ class System:
         obj = me.committed
         if obj is None or not me.arrived or not self.stepper.reads_waiting:
             return False
-        return sum(1 for x in infos if x.arrived and x.committed == obj) < key[1][obj]
+        return not self.group_complete(key, infos, obj)
+
+    def group_complete(self, key: Key, infos: list[Info], obj: int) -> bool:
+        """Whether n_i of the robots committed to object ``obj`` have arrived at it."""
+        return sum(1 for x in infos if x.arrived and x.committed == obj) >= key[1][obj]
 
     # -- transitions ---------------------------------------------------------------------------
     def successors(self, key: Key) -> Iterator[Transition]:

@@ -222,6 +222,4 @@ class TimedSystem(System):
             return True
         if not rk[R_ARRIVED] or self.behaviour[rk[R_STATE]] != "to-job" or rk[R_JOB] is None:
             return False
-        obj = rk[R_JOB][0]
-        here = sum(1 for x in self.infos(key) if x.arrived and x.committed == obj)
-        return here < key[1][obj]
+        return not self.group_complete(key, self.infos(key), rk[R_JOB][0])
