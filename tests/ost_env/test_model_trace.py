@@ -113,6 +113,31 @@ def test_timeouts_with_messages_in_flight_are_needed():
     assert first.what == "C-wait-timeout" and first.robot == 1 and first.tick == 850
 
 
+def test_the_shortest_wait_the_env_accepts_is_a_run_of_the_model():
+    # latency 3: a wait of 4 ticks is a run of the model; one of 3 (refused by the config)
+    # times out while robot 0's help request, in flight when its wait began, has not yet
+    # reached robot 1 (robot 1 takes it later in that tick), which the model's barrier excludes
+    def episode(wait: int) -> Conformance:
+        env = OSTParallelEnv(
+            n_robots=2, objects=twin_deadlock(), max_cycles=600, latency=3, wait_timeout=4
+        )
+        env.reset(seed=0)
+        env.cooperation.wait_ticks = wait
+        trace = ModelTrace(env)
+        while env.agents:
+            env.step({a: 0 for a in env.agents})
+        return trace.finish()
+
+    accepted = episode(4)
+    assert accepted.count == 0, _report(accepted)
+    assert accepted.checked["C-wait-timeout"] >= 2
+    shorter = episode(3)
+    assert shorter.count >= 1
+    assert shorter.departures[0].what == "C-wait-timeout"
+    with pytest.raises(ValueError, match="wait_timeout must exceed latency = 3"):
+        OSTParallelEnv(n_robots=2, objects=twin_deadlock(), latency=3, wait_timeout=3)
+
+
 class _OwnSubareaOnly(System):
     """A sweeping robot senses only the objects of its own subarea."""
 
