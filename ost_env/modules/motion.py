@@ -148,14 +148,20 @@ class MotionModule:
         return obj >= 0 and (self._reached[robot] == obj or self._at_object(robot, obj))
 
     def waiting_at_job(self, robot: int) -> bool:
-        """Whether ``robot`` has reached its job's object and waits there for its group (fewer
-        than n_i of the robots committed to it at the start of the tick are at it)."""
+        """Whether ``robot`` has reached its job's object and waits there for its group: fewer
+        than n_i of the robots committed to that object have reached it (:meth:`job_reached`;
+        a member pushed off after reaching it still counts, as in the verifier's model, where
+        the group is complete once n_i have arrived; carrying needs them there, see
+        :meth:`group_ready`)."""
         obj = self._committed(robot)
-        return (
-            obj >= 0
-            and self.job_reached(robot)
-            and not self.group_ready(obj, self._agents, self._behaviour_of)
+        if obj < 0 or not self.job_reached(robot):
+            return False
+        count = sum(
+            1
+            for other in range(len(self._agents))
+            if self._committed(other) == obj and self.job_reached(other)
         )
+        return count < int(self.world.object_n[obj])
 
     def _committed(self, robot: int) -> int:
         """The object ``robot`` is committed to now, or -1."""

@@ -97,3 +97,39 @@ def test_a_robot_pushed_off_its_object_has_still_reached_it():
     env.robots[helper].memory.job = None  # it gives the job up
     motion.new_tick(env.robots, behaviour)
     assert not motion.job_reached(helper) and not motion.waiting_at_job(helper)
+
+
+def test_a_member_pushed_off_a_group_that_has_reached_its_size_leaves_it_complete(monkeypatch):
+    """The guard not-waiting-at-job counts the members that have reached the object (as the
+    verifier's model counts arrived ones), not those standing there now: carrying needs them
+    there (group_ready), answering isblocked does not."""
+    env = ost_v0.parallel_env(n_robots=3, objects=two_incomplete_groups(), max_cycles=4000)
+    env.reset(seed=0)
+    world, motion = env.world, env.motion
+    behaviour = behaviours_of(env.script)
+
+    def reached(obj: int) -> list[int]:
+        mine = _commitments(env, behaviour)
+        return [r for r in range(3) if mine[r] == obj and motion.job_reached(r)]
+
+    while not any(len(reached(o)) == 2 for o in range(2)):  # a helper has joined an owner
+        env.step({a: 0 for a in env.agents})
+    obj = next(o for o in range(2) if len(reached(o)) == 2)
+    members = reached(obj)
+    helper = next(r for r in members if env.robots[r].state.name == "HELPING")
+    assert all(motion.waiting_at_job(r) for r in members)  # two of the n = 3 there
+    smaller = world.object_n.copy()
+    smaller[obj] = 2  # the two there now make the group
+    monkeypatch.setattr(world, "_ro_obj_n", smaller)
+    motion.new_tick(env.robots, behaviour)
+    assert motion.group_ready(obj, env.robots, behaviour)
+    assert not any(motion.waiting_at_job(r) for r in members)
+    away = world.robot_positions[helper] - world.object_positions[obj]
+    velocity = np.zeros((3, 2))
+    velocity[helper] = world.params.speed * away / np.linalg.norm(away)
+    for _ in range(20):
+        world.step(velocity)
+    motion.new_tick(env.robots, behaviour)
+    assert not _at(world, helper, obj)
+    assert not motion.group_ready(obj, env.robots, behaviour)  # it cannot be carried now
+    assert not any(motion.waiting_at_job(r) for r in members)  # but the group has come
