@@ -96,9 +96,9 @@ class OSTConfig:
     latency: int = 1
     """Ticks between sending a message and its delivery, 1..10**6."""
     wait_timeout: int | None = None
-    """Ticks in WAITING before C-wait-timeout; must exceed latency (every message in flight
-    when a wait starts is handled before it can time out), at most 10**9. None: 1.5 x the time
-    to cross the diagonal at carrying speed, and at least latency + 1."""
+    """Ticks in WAITING before C-wait-timeout; must exceed the message round trip 2 x latency
+    (the answers to a help request arrive before the wait can time out), at most 10**9.
+    None: 1.5 x the time to cross the diagonal at carrying speed, and at least 2 x latency + 1."""
     blocked_timeout: int | None = None
     """Ticks in BLOCKED before C-blocked-timeout (then again each time it elapses); must exceed
     the message round trip 2 x latency, at most 10**9. None: 2 x latency + 10."""
@@ -179,11 +179,10 @@ class OSTConfig:
             _check_scene(self.objects, physics)
         if self.wait_timeout is not None:
             check_int(self, "wait_timeout", 1, MAX_TICKS)
-            if self.wait_timeout <= self.latency:
+            if self.wait_timeout <= 2 * self.latency:
                 raise ValueError(
-                    f"wait_timeout must exceed latency = {self.latency} ticks (every message "
-                    f"in flight when a robot starts waiting reaches its receiver first), got "
-                    f"{self.wait_timeout}"
+                    f"wait_timeout must exceed the message round trip 2 x latency = "
+                    f"{2 * self.latency} ticks, got {self.wait_timeout}"
                 )
         if self.blocked_timeout is not None:
             check_int(self, "blocked_timeout", 1, MAX_TICKS)
@@ -235,7 +234,7 @@ class OSTConfig:
         if self.wait_timeout is not None:
             return self.wait_timeout
         seconds = 1.5 * self.physics.diagonal / self.carry_speed
-        return max(math.ceil(seconds / self.dt), self.latency + 1)
+        return max(math.ceil(seconds / self.dt), 2 * self.latency + 1)
 
     @property
     def blocked_timeout_ticks(self) -> int:

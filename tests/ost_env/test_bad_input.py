@@ -84,23 +84,22 @@ def test_blocked_timeout_just_above_round_trip_is_accepted() -> None:
     assert env.config.blocked_timeout_ticks == 7
 
 
-@pytest.mark.parametrize(("latency", "wait"), [(1, 1), (3, 3), (3, 2), (10, 1)])
-def test_wait_timeout_must_exceed_latency(latency: int, wait: int) -> None:
-    # a shorter wait could time out before a message in flight at its start reaches its
-    # receiver, which the verifier's model leaves out (tests/ost_env/test_model_trace.py)
+@pytest.mark.parametrize(("latency", "wait"), [(1, 1), (1, 2), (3, 6), (3, 4), (10, 1)])
+def test_wait_timeout_must_exceed_round_trip(latency: int, wait: int) -> None:
+    # a shorter wait could time out before the answers to what was in flight when it began,
+    # which the verifier's model leaves out (tests/ost_env/test_model_trace.py)
     message = config_error(latency=latency, wait_timeout=wait)
-    assert "wait_timeout" in message and f"latency = {latency}" in message
-    assert f"got {wait}" in message
+    assert "wait_timeout" in message and "latency" in message
+    assert str(2 * latency) in message and f"got {wait}" in message
 
 
-def test_the_default_wait_timeout_exceeds_a_long_latency() -> None:
+def test_the_default_wait_timeout_exceeds_a_long_round_trip() -> None:
     short = ost_v0.parallel_env(n_robots=2, n_max=2).config
-    assert short.wait_timeout_ticks > 1  # 1.5 x the crossing: far above the latency of 1
+    assert short.wait_timeout_ticks > 2  # 1.5 x the crossing: far above the round trip of 2
     long = ost_v0.parallel_env(n_robots=2, n_max=2, latency=10**6).config
-    assert short.wait_timeout_ticks < 10**6 and long.wait_timeout_ticks == 10**6 + 1
-    assert (
-        ost_v0.parallel_env(n_robots=2, n_max=2, latency=3, wait_timeout=4).config.wait_timeout == 4
-    )
+    assert short.wait_timeout_ticks < 10**6 and long.wait_timeout_ticks == 2 * 10**6 + 1
+    env = ost_v0.parallel_env(n_robots=2, n_max=2, latency=3, wait_timeout=7)
+    assert env.config.wait_timeout_ticks == 7
 
 
 @pytest.mark.parametrize("value", [0, -1, 1.5, True, "1"])

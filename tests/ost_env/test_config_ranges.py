@@ -254,7 +254,7 @@ def test_dict_object_specs() -> None:
 SAFE: dict[str, st.SearchStrategy[Any]] = {
     "n_robots": st.integers(3, 6), "n_objects": st.integers(0, 5), "n_max": st.integers(1, 3),
     "max_cycles": st.integers(1, 50), "latency": st.integers(1, 3),
-    "wait_timeout": st.none() | st.integers(4, 500),
+    "wait_timeout": st.none() | st.integers(7, 500),
     "blocked_timeout": st.none() | st.integers(7, 40),
     "area_width": st.floats(10.0, 40.0), "area_height": st.floats(10.0, 40.0),
     "speed": st.floats(0.5, 2.0), "carry_speed": st.floats(0.2, 0.5), "dt": st.floats(0.02, 0.1),

@@ -114,12 +114,13 @@ def test_timeouts_with_messages_in_flight_are_needed():
 
 
 def test_the_shortest_wait_the_env_accepts_is_a_run_of_the_model():
-    # latency 3: a wait of 4 ticks is a run of the model; one of 3 (refused by the config)
-    # times out while robot 0's help request, in flight when its wait began, has not yet
-    # reached robot 1 (robot 1 takes it later in that tick), which the model's barrier excludes
+    # latency 3: a wait of 7 ticks (the shortest the config accepts: above the round trip) is
+    # a run of the model; one of 3 times out while robot 0's help request, in flight when its
+    # wait began, has not yet reached robot 1 (robot 1 takes it later in that tick), which the
+    # model's timer barrier excludes
     def episode(wait: int) -> Conformance:
         env = OSTParallelEnv(
-            n_robots=2, objects=twin_deadlock(), max_cycles=600, latency=3, wait_timeout=4
+            n_robots=2, objects=twin_deadlock(), max_cycles=600, latency=3, wait_timeout=7
         )
         env.reset(seed=0)
         env.cooperation.wait_ticks = wait
@@ -128,14 +129,14 @@ def test_the_shortest_wait_the_env_accepts_is_a_run_of_the_model():
             env.step({a: 0 for a in env.agents})
         return trace.finish()
 
-    accepted = episode(4)
+    accepted = episode(7)
     assert accepted.count == 0, _report(accepted)
     assert accepted.checked["C-wait-timeout"] >= 2
     shorter = episode(3)
     assert shorter.count >= 1
     assert shorter.departures[0].what == "C-wait-timeout"
-    with pytest.raises(ValueError, match="wait_timeout must exceed latency = 3"):
-        OSTParallelEnv(n_robots=2, objects=twin_deadlock(), latency=3, wait_timeout=3)
+    with pytest.raises(ValueError, match="wait_timeout must exceed the message round trip"):
+        OSTParallelEnv(n_robots=2, objects=twin_deadlock(), latency=3, wait_timeout=6)
 
 
 class _OwnSubareaOnly(System):
