@@ -12,10 +12,12 @@ from pathlib import Path
 import pytest
 
 from protocols import load
+from protocols.verify.counterexample import path_to
 from protocols.verify.explore import explore
 from protocols.verify.model import R_STATE
 from protocols.verify.properties import check
 from protocols.verify.run import verify
+from protocols.verify.step import R_ARRIVED
 from protocols.verify.timed import TimedSystem
 from protocols.verify.world import Scene
 
@@ -256,3 +258,32 @@ def test_each_progress_line_says_its_scenes_verdict():
     failing = [line for line in lines if line.endswith(": FAIL: completion, progress")]
     assert failing and len(failing) < len(lines)  # some scenes fail, the others say ok
     assert all(line.endswith((": ok", ": FAIL: completion, progress")) for line in lines)
+
+
+def test_an_owner_on_its_way_past_its_wait_leaves_an_isblocked_unanswered():
+    # journeys longer than the wait (travel 8, wait 6): robot 0 times out while the owner of
+    # the other n = 2 object is still on its way to it (WAITING, not arrived) and its helper
+    # stands there; nobody answers, the group then completes and carries, and robot 0 declares.
+    # hcp has no rule for it (README, "Other timings"); with journeys within the wait
+    # (travel 2) the same scene is clean.
+    scene = Scene(3, (0, 1), (2, 2))
+    system = TimedSystem(load("hcp"), 3, travel=8)
+    graph = explore(system, [scene], limit=100_000)  # the finding lies at depth 26
+    found = [f for f in check(graph, system.behaviour) if f.prop == "early-blocked"]
+    assert found and "CARRYING" in found[0].message
+    hops = [*path_to(graph, found[0].state), (found[0].state, found[0].step)]
+    steps = [(graph.keys[a], list(system.successors(graph.keys[a]))[k]) for a, k in hops]
+    timeouts = [(key, t) for key, t in steps if any(f.rule == "H13" for f in t.firings)]
+    assert timeouts
+    key, t = timeouts[-1]
+    on_its_way = [
+        r
+        for r, rk in enumerate(key[2])
+        if r != t.robot and rk[R_STATE] == "WAITING" and not rk[R_ARRIVED]
+    ]
+    assert on_its_way  # an owner that has not reached its own object
+    last_key, last = steps[-1]
+    assert "blocked" in {m[0] for m in last.sent}
+    assert "CARRYING" in {rk[R_STATE] for rk in last_key[2]}
+    default = TimedSystem(load("hcp"), 3)
+    assert check(explore(default, [scene]), default.behaviour) == []
