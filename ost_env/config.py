@@ -177,20 +177,15 @@ class OSTConfig:
         check_room(self, physics)
         if self.objects is not None:
             _check_scene(self.objects, physics)
-        if self.wait_timeout is not None:
-            check_int(self, "wait_timeout", 1, MAX_TICKS)
-            if self.wait_timeout <= 2 * self.latency:
+        for name in ("wait_timeout", "blocked_timeout"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            check_int(self, name, 1, MAX_TICKS)
+            if value <= 2 * self.latency:
                 raise ValueError(
-                    f"wait_timeout must exceed the message round trip 2 x latency = "
-                    f"{2 * self.latency} ticks, got {self.wait_timeout}"
-                )
-        if self.blocked_timeout is not None:
-            check_int(self, "blocked_timeout", 1, MAX_TICKS)
-            if self.blocked_timeout <= 2 * self.latency:
-                raise ValueError(
-                    f"blocked_timeout must exceed the message round trip "
-                    f"2 x latency = {2 * self.latency} ticks, got "
-                    f"{self.blocked_timeout}"
+                    f"{name} must exceed the message round trip 2 x latency = "
+                    f"{2 * self.latency} ticks, got {value}"
                 )
         needed = self.largest_n
         if self.learned.get("cooperation") and self.decision_options < needed - 1:

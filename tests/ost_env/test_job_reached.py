@@ -32,6 +32,15 @@ def _at(world, robot, obj):
     return gap <= world.params.grasp_margin
 
 
+def _drive_off(world, robot, obj):
+    """Drive ``robot`` straight away from object ``obj`` at top speed for 20 world steps."""
+    away = world.robot_positions[robot] - world.object_positions[obj]
+    velocity = np.zeros((len(world.robot_positions), 2))
+    velocity[robot] = world.params.speed * away / np.linalg.norm(away)
+    for _ in range(20):
+        world.step(velocity)
+
+
 @pytest.mark.parametrize(
     ("config", "seed"),
     [
@@ -86,11 +95,7 @@ def test_a_robot_pushed_off_its_object_has_still_reached_it():
     helper = next(r for r in range(3) if motion.waiting_at_job(r))
     obj = env.robots[helper].memory.job.object_id
     assert _at(world, helper, obj)
-    away = world.robot_positions[helper] - world.object_positions[obj]
-    velocity = np.zeros((3, 2))
-    velocity[helper] = world.params.speed * away / np.linalg.norm(away)
-    for _ in range(20):
-        world.step(velocity)
+    _drive_off(world, helper, obj)
     motion.new_tick(env.robots, behaviour)
     assert not _at(world, helper, obj)  # the geometry says it is off the object now
     assert motion.job_reached(helper) and motion.waiting_at_job(helper)
@@ -124,11 +129,7 @@ def test_a_member_pushed_off_a_group_that_has_reached_its_size_leaves_it_complet
     motion.new_tick(env.robots, behaviour)
     assert motion.group_ready(obj, env.robots, behaviour)
     assert not any(motion.waiting_at_job(r) for r in members)
-    away = world.robot_positions[helper] - world.object_positions[obj]
-    velocity = np.zeros((3, 2))
-    velocity[helper] = world.params.speed * away / np.linalg.norm(away)
-    for _ in range(20):
-        world.step(velocity)
+    _drive_off(world, helper, obj)
     motion.new_tick(env.robots, behaviour)
     assert not _at(world, helper, obj)
     assert not motion.group_ready(obj, env.robots, behaviour)  # it cannot be carried now
