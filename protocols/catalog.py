@@ -154,6 +154,11 @@ def _learn(agent: Agent, message: Message) -> None:
 WAITING_GUARD = "not-waiting-at-job"
 """The guard that reads a world fact beyond the robot's own state: whether it stands at its
 job's object waiting for its group (:meth:`protocols.host.Host.waiting_at_job`)."""
+AT_JOB_GUARD = "waiting-at-job"
+"""The same fact, the other way round: the robot stands at its job's object waiting for its
+group."""
+GROUP_GUARDS = frozenset({WAITING_GUARD, AT_JOB_GUARD})
+"""The guards that read :meth:`protocols.host.Host.waiting_at_job`."""
 
 
 def default_catalog() -> Catalog:
@@ -170,6 +175,7 @@ def default_catalog() -> Catalog:
         guards={
             "subarea-unfinished": lambda agent, host: host.subarea_unfinished(agent.robot),
             WAITING_GUARD: lambda agent, host: not host.waiting_at_job(agent.robot),
+            AT_JOB_GUARD: lambda agent, host: host.waiting_at_job(agent.robot),
         },
         effects={
             Event(EventKind.SENSED, "large-object"): _adopt_found,

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from protocols.agent import Agent
-from protocols.catalog import WAITING_GUARD, default_catalog
+from protocols.catalog import GROUP_GUARDS, default_catalog
 from protocols.decisions import Option
 from protocols.engine import Engine, Firing
 from protocols.messages import Job
@@ -86,7 +86,7 @@ class Stepper:
         self.agents = [Agent(r, protocol) for r in range(n_robots)]
         self._rules = {r.label: r for r in protocol.rules}
         # whether a guard reads the robot's group (see ``conditions``)
-        self.reads_waiting = any(r.guard == WAITING_GUARD for r in protocol.rules)
+        self.reads_waiting = any(r.guard in GROUP_GUARDS for r in protocol.rules)
         self._cond_events = {n: Event(EventKind.CONDITION, n) for n in CONDITION_ORDER}
         self._memo: dict[tuple[Any, ...], tuple[Outcome, ...]] = {}
         self._conds: dict[tuple[Any, ...], tuple[str, ...]] = {}

@@ -26,3 +26,18 @@ def two_incomplete_groups() -> list[ObjectSpec]:
         ObjectSpec((float(x) + 1.0, float(y) + 0.8), (float(x) + 1.0, 15.0), 3)
         for x, y in starts[:2]
     ]
+
+
+def owner_on_its_way() -> list[ObjectSpec]:
+    """N = 2, two objects needing 2 robots: o0 right beside robot 0's start, o1 1.4 m from
+    robot 1's (inside the sensing radius), so robot 1 senses it on its first tick and takes
+    about ten ticks to reach it."""
+    params = OSTConfig(n_robots=2, n_max=2).physics
+    (x0, y0), (x1, y1) = (
+        (float(x), float(y))
+        for x, y in robot_starts(params, partition(2, params.area_width, params.area_height))
+    )
+    return [
+        ObjectSpec((x0 + 1.0, y0 + 0.6), (x0 + 1.0, 15.0), 2),
+        ObjectSpec((x1 + 1.3, y1 + 0.6), (x1 + 1.3, 15.0), 2),
+    ]

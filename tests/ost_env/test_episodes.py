@@ -3,9 +3,11 @@ and the world's invariants (:mod:`ost_env.invariants`) hold on every tick."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
-from scenes import twin_deadlock, two_incomplete_groups
+from scenes import owner_on_its_way, twin_deadlock, two_incomplete_groups
 
 from ost_env import ost_v0
 from ost_env.invariants import run_checked
@@ -158,3 +160,54 @@ def test_a_helper_on_its_way_answers_isblocked():
     rules = [f.rule for f in firings]
     assert "H16" not in rules and rules.count("H15") == 1
     assert env.episode_record()["completed"]
+
+
+def _timeouts_and_answers(script: str) -> tuple[list[tuple[int, int, str, bool]], bool, int]:
+    """The owner-on-its-way scene at a 7-tick wait: each H13 and X19 firing (tick, robot,
+    rule, whether the robot had reached its object before that tick), whether the episode
+    completed, and the model's departures (ModelTrace)."""
+    from ost_env.model_trace import ModelTrace
+
+    env = ost_v0.parallel_env(
+        n_robots=2,
+        objects=owner_on_its_way(),
+        wait_timeout=7,
+        record_trace=True,
+        max_cycles=3000,
+        script=script,
+    )
+    env.reset(seed=0)
+    watch = ModelTrace(env)
+    firings, seen = env.manager.engine.firings, []
+    while env.agents:
+        before = len(firings)
+        reached = [env.motion.job_reached(r) for r in range(2)]
+        env.step({a: 0 for a in env.agents})
+        seen += [
+            (f.tick, f.robot, f.rule, reached[f.robot])
+            for f in firings[before:]
+            if f.rule in ("H13", "X19")
+        ]
+    return seen, bool(env.episode_record()["completed"]), watch.finish().count
+
+
+def test_an_owner_on_its_way_neither_times_out_nor_stays_silent(tmp_path):
+    """Journeys longer than the wait: robot 1 senses o1 1.4 m away and needs about ten ticks
+    to reach it, the wait is 7. It does not time out before it stands at o1 (H13 reads the
+    guard waiting-at-job), and it answers robot 0's isblocked on its way (X19): it is not
+    deadlocked, it is travelling. The rules without them (H13 unguarded, no X19) time robot 1
+    out on its way, where its deadlock handling declares a deadlock that is not there yet."""
+    seen, completed, departures = _timeouts_and_answers("hcp")
+    assert completed and departures == 0
+    assert all(reached for _, _, rule, reached in seen if rule == "H13")
+    answers = [(tick, robot) for tick, robot, rule, reached in seen if rule == "X19"]
+    assert answers and all(not r for _, _, rule, r in seen if rule == "X19")
+    assert answers[0][1] == 1
+    text = (Path(__file__).resolve().parents[2] / "protocols/scripts/hcp.ost").read_text()
+    x19 = "  X19: (WAITING, R-isblocked, S-notblocked, -) if not-waiting-at-job\n"
+    h13 = "BLOCKED) if waiting-at-job\n"
+    assert x19 in text and h13 in text
+    without = tmp_path / "hcp-without-x19.ost"
+    without.write_text(text.replace(x19, "").replace(h13, "BLOCKED)\n"))
+    seen, _, _ = _timeouts_and_answers(str(without))
+    assert (8, 1, "H13", False) in seen  # robot 1 times out before it has reached o1

@@ -30,6 +30,7 @@ class FakeHost:
     grasps: list[tuple[int, Job]] = field(default_factory=list)
     releases: list[int] = field(default_factory=list)
     unfinished: bool = True
+    at_job: bool = True  # every robot with a job stands at its object, its group incomplete
 
     def position(self, robot: int) -> tuple[float, float]:
         return self.positions[robot]
@@ -58,6 +59,9 @@ class FakeHost:
 
     def subarea_unfinished(self, robot: int) -> bool:
         return self.unfinished
+
+    def waiting_at_job(self, robot: int) -> bool:
+        return self.at_job
 
     def take(self) -> list[tuple[str, int, int, int | None, int]]:
         """What was sent since the last call: (kind, sender, receiver, object id, slot)."""

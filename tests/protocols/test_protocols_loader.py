@@ -16,6 +16,7 @@ from protocols.loader import MAX_INCLUDE_DEPTH, load, shipped_dir
 
 ROOT = Path(__file__).resolve().parents[2]
 HCP = (shipped_dir() / "hcp.ost").read_bytes()
+NUL_LINE = HCP[: HCP.index(b"# ours: reject late replies")].count(b"\n") + 1
 
 
 def _problems(path: Path) -> list[tuple[str, str]]:
@@ -65,7 +66,7 @@ LATIN1 = b'include "ost-base"\n# caf\xe9 au lait\nstates BLOCKED\n'  # Latin-1 e
         ),
         (
             HCP.replace(b"# ours: reject late replies", b"# ours: reject\0 late replies"),
-            "51:76",
+            f"{NUL_LINE}:76",
             "a NUL character: a script is text, with no control characters but tab, form "
             "feed and line breaks",
         ),

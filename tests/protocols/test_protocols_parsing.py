@@ -276,7 +276,7 @@ def test_hcp_literal_is_the_paper_plus_the_documented_rows():
     assert len(_by_label(ps, "H14")) == len(ALL_STATES) - 1
 
 
-def test_hcp_differs_from_literal_exactly_in_h12_h14_and_x11_x12_x17_x18():
+def test_hcp_differs_from_literal_exactly_in_h12_h13_h14_and_x11_x12_x17_x18_x19():
     literal, fixed = _rows(load("hcp-literal").default), _rows(load("hcp").default)
     h12_literal = ("H12", "WAITING", "R-reply", "M-select-partner", "-")
     h12_fixed = ("H12", "WAITING", "R-reply", "M-select-partner", "WAITING")  # re-enters
@@ -286,8 +286,9 @@ def test_hcp_differs_from_literal_exactly_in_h12_h14_and_x11_x12_x17_x18():
     x12 = ("X12", "HELPING", "R-reject", "-", "I-RETURNING")
     x17 = ("X17", "BLOCKED", "C-partners-arrived", "grasp", "CARRYING")
     x18 = ("X18", "HELPING", "R-isblocked", "S-notblocked", "-")
+    x19 = ("X19", "WAITING", "R-isblocked", "S-notblocked", "-")
     assert literal - fixed == {h12_literal, h14_literal}
-    assert fixed - literal == {h12_fixed, h14_fixed, x11, x12, x17, x18}
+    assert fixed - literal == {h12_fixed, h14_fixed, x11, x12, x17, x18, x19}
     hcp = load("hcp").default
     answering = {r.state for r in _by_label(hcp, "H14")}
     assert State("BLOCKED") not in answering and State("HELPING") not in answering
@@ -300,6 +301,15 @@ def test_hcp_differs_from_literal_exactly_in_h12_h14_and_x11_x12_x17_x18():
     assert [r.guard for r in hcp.table[State("HELPING")][Event.parse("R-isblocked")]] == [
         "not-waiting-at-job"
     ]
+    # and so does a WAITING one (X19), which times out only there (H13; the literal H13 has
+    # no guard)
+    assert [r.guard for r in hcp.table[State("WAITING")][Event.parse("R-isblocked")]] == [
+        "not-waiting-at-job"
+    ]
+    timeout = Event.parse("C-wait-timeout")
+    assert [r.guard for r in hcp.table[State("WAITING")][timeout]] == ["waiting-at-job"]
+    literal_table = load("hcp-literal").default.table
+    assert [r.guard for r in literal_table[State("WAITING")][timeout]] == [None]
 
 
 def test_hcp_no_deadlock_handling_has_no_h13_to_h19_and_no_blocked():

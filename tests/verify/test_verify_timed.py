@@ -260,15 +260,29 @@ def test_each_progress_line_says_its_scenes_verdict():
     assert all(line.endswith((": ok", ": FAIL: completion, progress")) for line in lines)
 
 
-def test_an_owner_on_its_way_past_its_wait_leaves_an_isblocked_unanswered():
+HCP_TEXT = (Path(__file__).resolve().parents[2] / "protocols/scripts/hcp.ost").read_text()
+X19 = "  X19: (WAITING, R-isblocked, S-notblocked, -) if not-waiting-at-job\n"
+H13_GUARD = "BLOCKED) if waiting-at-job\n"
+OWNER_SCENE = Scene(3, (0, 1), (2, 2))  # two n = 2 objects, in subareas 0 and 1
+
+
+def _hcp_without_x19(tmp_path: Path) -> Path:
+    """hcp with H13 unguarded and without X19: an owner that has not reached its object times
+    out like one that has, and stays silent to isblocked."""
+    assert X19 in HCP_TEXT and H13_GUARD in HCP_TEXT
+    path = tmp_path / "hcp-without-x19.ost"
+    path.write_text(HCP_TEXT.replace(X19, "").replace(H13_GUARD, "BLOCKED)\n"))
+    return path
+
+
+def test_an_owner_on_its_way_past_its_wait_leaves_an_isblocked_unanswered_without_x19(tmp_path):
     # journeys longer than the wait (travel 8, wait 6): robot 0 times out while the owner of
     # the other n = 2 object is still on its way to it (WAITING, not arrived) and its helper
     # stands there; nobody answers, the group then completes and carries, and robot 0 declares.
-    # hcp has no rule for it (README, "Other timings"); with journeys within the wait
-    # (travel 2) the same scene is clean.
-    scene = Scene(3, (0, 1), (2, 2))
-    system = TimedSystem(load("hcp"), 3, travel=8)
-    graph = explore(system, [scene], limit=100_000)  # the finding lies at depth 26
+    # hcp's X19 has the owner on its way answer (and H13's guard keeps it from timing out
+    # before it stands at its object): the same prefix of hcp's states has no such finding.
+    system = TimedSystem(load(_hcp_without_x19(tmp_path)), 3, travel=8)
+    graph = explore(system, [OWNER_SCENE], limit=100_000)  # the finding lies at depth 26
     found = [f for f in check(graph, system.behaviour) if f.prop == "early-blocked"]
     assert found and "CARRYING" in found[0].message
     hops = [*path_to(graph, found[0].state), (found[0].state, found[0].step)]
@@ -285,5 +299,17 @@ def test_an_owner_on_its_way_past_its_wait_leaves_an_isblocked_unanswered():
     last_key, last = steps[-1]
     assert "blocked" in {m[0] for m in last.sent}
     assert "CARRYING" in {rk[R_STATE] for rk in last_key[2]}
+    hcp = TimedSystem(load("hcp"), 3, travel=8)
+    prefix = explore(hcp, [OWNER_SCENE], limit=100_000)
+    assert [f for f in check(prefix, hcp.behaviour) if f.prop == "early-blocked"] == []
     default = TimedSystem(load("hcp"), 3)
-    assert check(explore(default, [scene]), default.behaviour) == []
+    assert check(explore(default, [OWNER_SCENE]), default.behaviour) == []
+
+
+@pytest.mark.slow
+def test_hcp_is_clean_where_journeys_outlast_the_wait():
+    # the scene above explored to the end at travel 8, wait 6 (1,339,168 states, ~2 min)
+    verdict = verify(
+        load("hcp"), robots=3, objects=2, n_max=2, timed={"travel": 8}, scene=[(0, 2), (1, 2)]
+    )
+    assert verdict.findings == [] and not verdict.truncated
