@@ -114,7 +114,7 @@ def test_hcp_verifies_clean_on_small_scenes(robots, objects, n_max):
 @pytest.mark.slow
 @pytest.mark.parametrize(("robots", "objects", "n_max"), [(2, 2, 2), (3, 1, 3), (2, 3, 2)])
 def test_hcp_verifies_clean_on_the_readme_sizes(robots, objects, n_max):
-    # the largest take ~6-7 min cpu each (4,151,472 and 4,041,442 states, X18 included)
+    # the largest take ~4-6 min cpu each (3,902,064 and 3,386,698 states, X19 included)
     verdict = verify(load("hcp"), robots=robots, objects=objects, n_max=n_max, limit=4_000_000)
     assert verdict.ok, verdict.summary()
 
