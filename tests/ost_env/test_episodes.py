@@ -3,14 +3,13 @@ and the world's invariants (:mod:`ost_env.invariants`) hold on every tick."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scenes import owner_on_its_way, twin_deadlock, two_incomplete_groups
 
 from ost_env import ost_v0
 from ost_env.invariants import run_checked
+from protocols.loader import shipped_dir
 
 
 def run(env, seed):
@@ -203,7 +202,7 @@ def test_an_owner_on_its_way_neither_times_out_nor_stays_silent(tmp_path):
     answers = [(tick, robot) for tick, robot, rule, reached in seen if rule == "X19"]
     assert answers and all(not r for _, _, rule, r in seen if rule == "X19")
     assert answers[0][1] == 1
-    text = (Path(__file__).resolve().parents[2] / "protocols/scripts/hcp.ost").read_text()
+    text = (shipped_dir() / "hcp.ost").read_text()
     x19 = "  X19: (WAITING, R-isblocked, S-notblocked, -) if not-waiting-at-job\n"
     h13 = "BLOCKED) if waiting-at-job\n"
     assert x19 in text and h13 in text

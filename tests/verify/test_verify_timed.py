@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from protocols import load
+from protocols.loader import shipped_dir
 from protocols.verify.counterexample import path_to
 from protocols.verify.explore import explore
 from protocols.verify.model import R_STATE
@@ -24,6 +25,17 @@ from protocols.verify.world import Scene
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 EARLY = FIXTURES / "hcp-early-blocked.ost"  # H13 broadcasts blocked at the wait timeout
 WAIT_FROM_ENTRY = FIXTURES / "hcp-wait-from-entry.ost"  # hcp's H12 as printed, without X17
+
+
+def _hcp_edited(tmp_path: Path, name: str, edits: dict[str, str]) -> Path:
+    """The shipped hcp with each text ``old`` (which must be there) replaced by ``new``."""
+    text = (shipped_dir() / "hcp.ost").read_text()
+    for old, new in edits.items():
+        assert old in text
+        text = text.replace(old, new)
+    path = tmp_path / name
+    path.write_text(text)
+    return path
 
 
 def _blocked_steps(system, graph):
@@ -239,11 +251,8 @@ def test_a_helper_on_its_way_answers_so_no_deadlock_is_declared(tmp_path):
     scene = [(0, 1), (0, 2), (0, 2)]
     verdict = verify(load("hcp"), robots=3, objects=3, n_max=2, timed={}, scene=scene)
     assert verdict.findings == [] and not verdict.truncated
-    text = (Path(__file__).resolve().parents[2] / "protocols/scripts/hcp.ost").read_text()
     x18 = "  X18: (HELPING, R-isblocked, S-notblocked, -) if not-waiting-at-job\n"
-    assert x18 in text
-    without = tmp_path / "hcp-without-x18.ost"
-    without.write_text(text.replace(x18, ""))
+    without = _hcp_edited(tmp_path, "hcp-without-x18.ost", {x18: ""})
     verdict = verify(load(without), robots=3, objects=3, n_max=2, timed={}, scene=scene)
     assert [f.prop for f in verdict.findings] == ["early-blocked"]
     assert "C-blocked-timeout" in verdict.reports[0].strip().splitlines()[-1]
@@ -260,19 +269,15 @@ def test_each_progress_line_says_its_scenes_verdict():
     assert all(line.endswith((": ok", ": FAIL: completion, progress")) for line in lines)
 
 
-HCP_TEXT = (Path(__file__).resolve().parents[2] / "protocols/scripts/hcp.ost").read_text()
-X19 = "  X19: (WAITING, R-isblocked, S-notblocked, -) if not-waiting-at-job\n"
-H13_GUARD = "BLOCKED) if waiting-at-job\n"
 OWNER_SCENE = Scene(3, (0, 1), (2, 2))  # two n = 2 objects, in subareas 0 and 1
 
 
 def _hcp_without_x19(tmp_path: Path) -> Path:
     """hcp with H13 unguarded and without X19: an owner that has not reached its object times
     out like one that has, and stays silent to isblocked."""
-    assert X19 in HCP_TEXT and H13_GUARD in HCP_TEXT
-    path = tmp_path / "hcp-without-x19.ost"
-    path.write_text(HCP_TEXT.replace(X19, "").replace(H13_GUARD, "BLOCKED)\n"))
-    return path
+    x19 = "  X19: (WAITING, R-isblocked, S-notblocked, -) if not-waiting-at-job\n"
+    h13 = "BLOCKED) if waiting-at-job\n"
+    return _hcp_edited(tmp_path, "hcp-without-x19.ost", {x19: "", h13: "BLOCKED)\n"})
 
 
 def test_an_owner_on_its_way_past_its_wait_leaves_an_isblocked_unanswered_without_x19(tmp_path):
