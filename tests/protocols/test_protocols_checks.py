@@ -181,7 +181,11 @@ ANCHOR = "decision M-resolution may enter WAITING"
             "decision M-guess has no implementation; known: M-offer-help, M-resolution, "
             "M-select-partner",
         ),
-        ([ANCHOR, ANCHOR], 1, "M-resolution has two 'may enter' declarations; first at {}:15:10"),
+        (
+            [ANCHOR, ANCHOR],
+            1,
+            "M-resolution has two 'may enter' declarations; first at {path}:{line}:10",
+        ),
     ],
     ids=["none-needed", "one-too-many", "unknown-decision", "twice"],
 )
@@ -191,7 +195,8 @@ def test_a_decision_line_must_say_exactly_what_the_decision_may_enter(
     path = tmp_path / "bad.ost"
     line = _line_of(HCP, ANCHOR) + at
     text = HCP.replace(ANCHOR, "\n".join(lines))
-    assert _problems(tmp_path, text) == [(f"{path}:{line}:10", message.format(path))]
+    expected = message.format(path=path, line=_line_of(HCP, ANCHOR))
+    assert _problems(tmp_path, text) == [(f"{path}:{line}:10", expected)]
 
 
 # -- papercuts of issue 9 ------------------------------------------------------------------
