@@ -53,8 +53,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--max-states",
         type=int,
         default=5_000_000,
-        help="leave a scene unfinished (verdict INCOMPLETE) beyond this many states and go on "
-        "with the next (default 5,000,000: ~3 GB)",
+        help="leave a scene unfinished (verdict INCOMPLETE, with the depth to which it was "
+        "explored whole) beyond this many states and go on with the next (default 5,000,000: "
+        "~3 GB)",
     )
     verify.add_argument(
         "--progress",

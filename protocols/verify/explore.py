@@ -5,7 +5,10 @@ with every priority order of the robots (a rank per robot: the verdict holds for
 order, the env's ``index``, ``object-size`` and ``discovery-time`` rules among them); with a
 symmetry reduction the identity order stands for all of them (see below). States are stored by
 their canonical key (``System.canonical``); each keeps the edge it was first reached by, so the
-shortest path to any state is known.
+shortest path to any state is known. States are numbered in the order they are found, so each
+breadth-first level is a run of numbers (``Graph.levels``); a scene stopped at the state limit
+has its first levels whole (``Graph.complete_depth``): every state within that many steps of the
+initial state has all its successors, so a deadlock or a bad step there is real.
 """
 
 from __future__ import annotations
@@ -88,6 +91,7 @@ class Graph:
         self.truncated = False
         self.size = 0  # states
         self.expanded = 0  # states 0..expanded-1 have their edges
+        self.levels: list[int] = []  # the first state of each breadth-first level (depth)
         self._parts: list[_Interned] = []
         self._rows = array("I")  # per state, its parts' numbers
         self._index: dict[bytes, int] = {}  # the numbers, as bytes -> state
@@ -101,6 +105,17 @@ class Graph:
         self.keys: _View[Key] = _View(self, self.key)
         self.edges: _View[list[Edge]] = _View(self, self._edges)
         self.parent: _View[tuple[int, int] | None] = _View(self, self._parent)
+
+    @property
+    def complete_depth(self) -> int:
+        """The largest d such that every state within d steps of an initial state has been
+        expanded (-1 if none); the greatest depth once every state is expanded."""
+        d = -1
+        for k, end in enumerate([*self.levels[1:], self.size]):
+            if end > self.expanded:
+                break
+            d = k
+        return d
 
     def _code(self, key: Key) -> array[int]:
         """The numbers of ``key``'s parts (numbering new parts)."""
@@ -233,9 +248,14 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
             if new:
                 g.initial.append(i)
                 queue.append(i)
+    if g.initial:
+        g.levels.append(0)
+    level = 0  # the depth of the state expanded (numbers grow with depth: breadth-first)
     as_is = system.steps_canonical
     while queue:
         i = queue.popleft()
+        while level + 1 < len(g.levels) and i >= g.levels[level + 1]:
+            level += 1
         key = g.near(i)
         out: list[tuple[tuple[object, ...], int]] = []
         for t_index, t in enumerate(system.successors(key)):
@@ -251,6 +271,8 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
             for f in t.firings:
                 g.fired.add((f.state, f.event, f.rule, f.next_state))
             if new:
+                if len(g.levels) == level + 1:
+                    g.levels.append(j)  # the first state one step deeper
                 queue.append(j)
         g.expand(i, out)
         if len(g.keys) > limit:

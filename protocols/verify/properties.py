@@ -1,6 +1,7 @@
 """The properties checked on an explored graph, each giving a witness state when it fails.
 
-- **deadlock**: a state without successors other than "every object delivered";
+- **deadlock**: a state without successors other than "every object delivered" (of a scene
+  stopped at the state limit, only the expanded states are known: those are checked);
 - **completion**: from every state, some path reaches "every object delivered";
 - **progress**: no cycle that a fair run can follow forever before completion. Fairness
   (strong): a transition class (``deliver s r``, ``cond r``, ``arrive r``, ``sweep r``,
@@ -46,8 +47,8 @@ def check(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
     out += _safety(g, behaviour)
     finished = _finished(g)
     start, _ = g.adjacency()
-    for i in range(len(g.keys)):
-        if (i >= g.expanded or start[i] == start[i + 1]) and not finished[i]:
+    for i in range(g.expanded):  # an unexpanded state (a stopped scene's) has unknown successors
+        if start[i] == start[i + 1] and not finished[i]:
             out.append(Finding("deadlock", "no transition, and not every object delivered", i))
             break
     reach = _reaches_done(g, finished)

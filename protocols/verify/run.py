@@ -46,7 +46,9 @@ class Verdict:
         graph of the scene that gave ``findings[k]``, the finding of its property with the
         shortest trace over all scenes. A scene that passes the state limit is left unfinished
         (``incomplete`` lists it; of its findings, only those a step or a state shows alone are
-    kept: safety, declared sends, early-blocked) and the next one is explored."""
+    kept: safety, declared sends, early-blocked, and deadlocks among its expanded states) and
+    the next one is explored; ``complete_depth`` is the least depth to which the unfinished
+    scenes were explored whole (every state within that many steps expanded)."""
 
     script: str
     timed: bool
@@ -63,6 +65,7 @@ class Verdict:
     last: Graph  # the last scene's graph
     reports: list[str] = field(default_factory=list)  # one table per finding
     traces: list[list[dict[str, object]]] = field(default_factory=list)
+    complete_depth: int | None = None  # over the unfinished scenes (None: none unfinished)
 
     @property
     def graph(self) -> Graph:
@@ -91,7 +94,7 @@ class Verdict:
             )
             verdict = (
                 f"INCOMPLETE ({len(self.incomplete)} of {self.scenes} scenes passed the state "
-                f"limit{rest})"
+                f"limit, each explored whole to depth {self.complete_depth} or more{rest})"
             )
         return (
             f"{self.script}: {size}: {self.states} states in {self.scenes} scenes, "
@@ -99,9 +102,9 @@ class Verdict:
         )
 
 
-UNFINISHED_UNKNOWN = frozenset({"deadlock", "completion", "progress", "unanswered"})
-"""Properties an unfinished scene cannot decide: a state whose successors were not explored
-looks like a deadlock, and reachability and cycles need the whole graph."""
+UNFINISHED_UNKNOWN = frozenset({"completion", "progress", "unanswered"})
+"""Properties an unfinished scene cannot decide: reachability and cycles need the whole graph
+(a deadlock is checked among its expanded states only: ``properties.check``)."""
 
 
 def _scene(objects: Sequence[tuple[int, int]], robots: int, m: int, n_max: int) -> Scene:
@@ -217,6 +220,8 @@ def verify(
     )
     verdict.reports = [report for _, _, report, _, _ in chosen]
     verdict.traces = [recs for _, _, _, recs, _ in chosen]
+    unfinished = [r.depth for r in results if r.truncated]
+    verdict.complete_depth = min(unfinished) if unfinished else None
     return verdict
 
 
@@ -232,6 +237,7 @@ class _SceneResult:
     truncated: bool
     found: list[tuple[int, Finding, str, list[dict[str, object]]]]
     graph: Graph | None
+    depth: int  # explored whole to this depth (``Graph.complete_depth``)
 
 
 def _system(
@@ -263,7 +269,14 @@ def _scene_result(system: System, name: str, one: Scene, limit: int, keep: bool)
             found.append((d, f, report, records(name, where, steps)))
     graph = g if keep else None
     return _SceneResult(
-        str(one), len(g.keys), g.seconds, time.process_time() - cpu, g.truncated, found, graph
+        str(one),
+        len(g.keys),
+        g.seconds,
+        time.process_time() - cpu,
+        g.truncated,
+        found,
+        graph,
+        g.complete_depth,
     )
 
 
@@ -289,7 +302,8 @@ def _tell(progress: Callable[[str], None] | None, r: _SceneResult) -> None:
     if progress is not None:
         mark = " (state limit: unfinished)" if r.truncated else ""
         found = ", ".join(f.prop for _, f, _, _ in r.found)
-        verdict = f"FAIL: {found}" if found else ("ok so far" if r.truncated else "ok")
+        so_far = f"ok so far (explored whole to depth {r.depth})"
+        verdict = f"FAIL: {found}" if found else (so_far if r.truncated else "ok")
         progress(f"{r.scene}: {r.states} states, {r.seconds:.1f} s{mark}: {verdict}")
 
 

@@ -16,7 +16,7 @@ from protocols import load
 from protocols.verify.counterexample import finders, records, trace
 from protocols.verify.explore import explore, scenes
 from protocols.verify.model import R_JOB, R_OFFERED, R_STATE, System
-from protocols.verify.properties import check
+from protocols.verify.properties import check, depth
 from protocols.verify.run import verify, write_traces
 from protocols.verify.world import Scene
 
@@ -277,11 +277,50 @@ def test_a_scene_past_the_state_limit_is_left_unfinished_and_the_others_are_expl
     # an unfinished scene's frontier has no successors yet: no deadlock, completion or
     # unanswered finding comes from it
     assert verdict.findings == []
-    assert "INCOMPLETE (3 of 10 scenes passed the state limit; the others: ok)" in (
-        verdict.summary()
-    )
+    stopped = [explore(system, [s], limit) for s in scenes(2, 2, 2) if sizes[str(s)] > limit]
+    assert verdict.complete_depth == min(g.complete_depth for g in stopped) > 0
+    assert (
+        f"INCOMPLETE (3 of 10 scenes passed the state limit, each explored whole to depth "
+        f"{verdict.complete_depth} or more; the others: ok)"
+    ) in verdict.summary()
     with pytest.raises(ValueError, match="limit must be an int >= 1"):
         verify(load("hcp"), limit=0)
+
+
+def test_a_stopped_scene_is_explored_whole_to_its_complete_depth():
+    system = System(load("hcp"), 2)
+    scene = Scene(2, (0, 0), (2, 2))
+    g = explore(system, [scene], 20_000)
+    full = explore(system, [scene], 10**7)  # the oracle: the scene explored to the end
+    assert (
+        g.truncated
+        and not full.truncated
+        and full.complete_depth == max(depth(full, i) for i in range(len(full.keys)))
+    )
+    d = g.complete_depth
+    deep = [depth(g, i) for i in range(len(g.keys))]  # shortest paths (breadth-first parents)
+    assert d > 0 and all(i < g.expanded for i, k in enumerate(deep) if k <= d)
+    assert any(i >= g.expanded for i, k in enumerate(deep) if k == d + 1)  # d + 1 is not whole
+    assert g.levels == [deep.index(k) for k in range(max(deep) + 1)]
+    # within d + 1 steps the stopped scene holds the same states as the whole one, and every
+    # state within d steps has all its successors
+    within = {g.keys[i] for i, k in enumerate(deep) if k <= d + 1}
+    assert within == {full.keys[i] for i in range(len(full.keys)) if depth(full, i) <= d + 1}
+    for i, k in enumerate(deep):
+        if k <= d:
+            j = full.find(g.keys[i])
+            assert j is not None
+            assert {g.keys[t] for t in g.targets(i)} == {full.keys[t] for t in full.targets(j)}
+
+
+def test_a_deadlock_among_the_expanded_states_of_a_stopped_scene_is_reported():
+    script = load("hcp-no-deadlock-handling")  # deadlocks at depth 6 of this 642-state scene
+    verdict = verify(script, robots=2, objects=2, n_max=2, scene=[(0, 2), (1, 2)], limit=300)
+    assert verdict.truncated and verdict.complete_depth is not None
+    assert verdict.complete_depth >= 6
+    assert [f.prop for f in verdict.findings] == ["deadlock"]  # completion needs the whole graph
+    whole = verify(script, robots=2, objects=2, n_max=2, scene=[(0, 2), (1, 2)])
+    assert whole.reports[0] == verdict.reports[0]  # the same shortest trace
 
 
 def test_one_scene_can_be_verified_alone():
