@@ -23,3 +23,13 @@ def test_only_a_fixture_stem_runs_that_fixture(capsys: pytest.CaptureFixture[str
     rows = _rows(capsys, "--only", "hcp-wait-from-entry")
     assert len(rows) == 1 and "hcp-wait-from-entry.ost" in rows[0][0]
     assert rows[0][8].startswith("early-blocked")
+
+
+def test_a_row_past_the_state_limit_says_how_deep_it_was_explored_whole(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    rows = _rows(capsys, "--only", "hcp-literal", "--mode", "timed", "--max-states", "300")
+    assert rows[0][5] == "3,012"  # every scene stopped just past 300 states
+    assert rows[0][8] == (
+        "INCOMPLETE: 10 of 10 scenes past the limit, each explored whole to depth 6 or more"
+    )
