@@ -91,7 +91,6 @@ class Graph:
         self.truncated = False
         self.size = 0  # states
         self.expanded = 0  # states 0..expanded-1 have their edges
-        self.levels: list[int] = []  # the first state of each breadth-first level (depth)
         self._parts: list[_Interned] = []
         self._rows = array("I")  # per state, its parts' numbers
         self._index: dict[bytes, int] = {}  # the numbers, as bytes -> state
@@ -106,16 +105,36 @@ class Graph:
         self.edges: _View[list[Edge]] = _View(self, self._edges)
         self.parent: _View[tuple[int, int] | None] = _View(self, self._parent)
 
+    def depth(self, i: int) -> int:
+        """The length of the shortest path from an initial state to state i."""
+        d = 0
+        while (p := self._pstate[i]) >= 0:
+            i, d = p, d + 1
+        return d
+
+    @property
+    def levels(self) -> list[int]:
+        """The first state of each breadth-first level (depth 0, 1, ...)."""
+        depths = array("i", bytes(4 * self.size))
+        out = [0] if self.size else []
+        for i in range(1, self.size):
+            p = self._pstate[i]
+            d = depths[i] = 0 if p < 0 else depths[p] + 1  # a parent is found before its child
+            if d == len(out):
+                out.append(i)
+        return out
+
     @property
     def complete_depth(self) -> int:
         """The largest d such that every state within d steps of an initial state has been
-        expanded (-1 if none); the greatest depth once every state is expanded."""
-        d = -1
-        for k, end in enumerate([*self.levels[1:], self.size]):
-            if end > self.expanded:
-                break
-            d = k
-        return d
+        expanded (-1 if none); the greatest depth once every state is expanded. States are
+        numbered breadth-first, so depth never falls with the number: the levels before the
+        first unexpanded state's are whole."""
+        if self.size == 0:
+            return -1
+        if self.expanded < self.size:
+            return self.depth(self.expanded) - 1
+        return self.depth(self.size - 1)
 
     def _code(self, key: Key) -> array[int]:
         """The numbers of ``key``'s parts (numbering new parts)."""
@@ -248,14 +267,9 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
             if new:
                 g.initial.append(i)
                 queue.append(i)
-    if g.initial:
-        g.levels.append(0)
-    level = 0  # the depth of the state expanded (numbers grow with depth: breadth-first)
     as_is = system.steps_canonical
     while queue:
         i = queue.popleft()
-        while level + 1 < len(g.levels) and i >= g.levels[level + 1]:
-            level += 1
         key = g.near(i)
         out: list[tuple[tuple[object, ...], int]] = []
         for t_index, t in enumerate(system.successors(key)):
@@ -271,8 +285,6 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
             for f in t.firings:
                 g.fired.add((f.state, f.event, f.rule, f.next_state))
             if new:
-                if len(g.levels) == level + 1:
-                    g.levels.append(j)  # the first state one step deeper
                 queue.append(j)
         g.expand(i, out)
         if len(g.keys) > limit:

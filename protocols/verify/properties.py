@@ -185,10 +185,7 @@ def _fair_component(g: Graph, nodes: set[int]) -> list[int] | None:
 
 def depth(g: Graph, i: int) -> int:
     """The length of the shortest path from an initial state to state i."""
-    d = 0
-    while (p := g.parent[i]) is not None:
-        i, d = p[0], d + 1
-    return d
+    return g.depth(i)
 
 
 def _cycle(g: Graph, entry: int, members: set[int]) -> tuple[int, ...]:
