@@ -92,13 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         verdict = ", ".join(f.prop for f in v.findings) if v.findings else "ok"
         if v.truncated:
-            rest = "" if len(v.incomplete) == v.scenes else f"; the others {verdict}"
-            if v.findings and not rest:
-                rest = f"; found: {verdict}"
-            verdict = (
-                f"INCOMPLETE: {len(v.incomplete)} of {v.scenes} scenes past the limit, each "
-                f"explored whole to depth {v.complete_depth} or more{rest}"
-            )
+            verdict = f"INCOMPLETE: {v.unfinished()}"
         print(
             f"| {_name(script, what)} | {'timed' if timed else ''} | {n} | {m} | {k} | "
             f"{v.states:,} | {v.cpu_seconds:.1f} s | {v.seconds:.1f} s | {verdict} |",

@@ -81,21 +81,28 @@ class Verdict:
     def ok(self) -> bool:
         return not self.findings and not self.truncated
 
+    def unfinished(self) -> str:
+        """How many scenes passed the state limit, how deep they were explored whole, and what
+        the rest gave (``""`` when none did): ``... ; the others: ok`` when nothing was found,
+        ``... ; found: PROPS`` when something was (in any scene, finished or not)."""
+        if not self.truncated:
+            return ""
+        if self.findings:
+            rest = "; found: " + ", ".join(f.prop for f in self.findings)
+        else:
+            rest = "" if len(self.incomplete) == self.scenes else "; the others: ok"
+        return (
+            f"{len(self.incomplete)} of {self.scenes} scenes passed the state limit, each "
+            f"explored whole to depth {self.complete_depth} or more{rest}"
+        )
+
     def summary(self) -> str:
         size = f"N={self.robots} M={self.objects} n<={self.n_max}" + (
             " timed" if self.timed else ""
         )
         verdict = "FAIL: " + ", ".join(f.prop for f in self.findings) if self.findings else "ok"
         if self.truncated:
-            rest = (
-                ""
-                if len(self.incomplete) == self.scenes and not self.findings
-                else (f"; the others: {verdict}" if not self.findings else f"; found: {verdict}")
-            )
-            verdict = (
-                f"INCOMPLETE ({len(self.incomplete)} of {self.scenes} scenes passed the state "
-                f"limit, each explored whole to depth {self.complete_depth} or more{rest})"
-            )
+            verdict = f"INCOMPLETE ({self.unfinished()})"
         return (
             f"{self.script}: {size}: {self.states} states in {self.scenes} scenes, "
             f"{self.seconds:.1f} s (cpu {self.cpu_seconds:.1f} s): {verdict}"

@@ -31,5 +31,19 @@ def test_a_row_past_the_state_limit_says_how_deep_it_was_explored_whole(
     rows = _rows(capsys, "--only", "hcp-literal", "--mode", "timed", "--max-states", "300")
     assert rows[0][5] == "3,012"  # every scene stopped just past 300 states
     assert rows[0][8] == (
-        "INCOMPLETE: 10 of 10 scenes past the limit, each explored whole to depth 6 or more"
+        "INCOMPLETE: 10 of 10 scenes passed the state limit, each explored whole to depth 6 or more"
+    )
+
+
+def test_a_finding_in_an_unfinished_scene_is_not_credited_to_the_finished_ones(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # hcp-no-deadlock-handling at N = 2, M = 2 stopped at 300 states a scene: the 3 scenes that
+    # finish (both objects n = 1) are clean; the deadlock is in a stopped one (two n = 2)
+    rows = _rows(
+        capsys, "--only", "hcp-no-deadlock-handling", "--mode", "untimed", "--max-states", "300"
+    )
+    assert rows[0][8] == (
+        "INCOMPLETE: 7 of 10 scenes passed the state limit, each explored whole to depth 14 or "
+        "more; found: deadlock"
     )
