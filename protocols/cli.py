@@ -41,7 +41,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     verify.add_argument(
         "--approach-failures",
         action="store_true",
-        help="let a helper's approach fail (C-approach-failed) at any moment",
+        help="let any robot's approach to its job's object fail (C-approach-failed: an owner's "
+        "or a helper's) at any moment",
     )
     verify.add_argument("--trace-dir", help="write each counterexample here as JSON Lines")
     verify.add_argument(

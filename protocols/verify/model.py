@@ -110,7 +110,7 @@ class Info:
     arrived: bool
     swept: bool
     sweeping: bool
-    approaching: bool  # a helper on its way to another's job (approach-failed may hold)
+    approaching: bool  # on its way to its job's object, own or another's (approach may fail)
 
 
 Op = tuple[tuple[object, ...], int, tuple[Any, ...]]  # fairness class, robot, what to do
@@ -234,7 +234,7 @@ class System:
             arrived=bool(rk[R_ARRIVED]),
             swept=bool(rk[R_SWEPT]),
             sweeping=b == "sweep" and not rk[R_SWEPT],
-            approaching=job is not None and job[1] != r and b == "to-job",
+            approaching=job is not None and b == "to-job",
         )
         self._info[id(rk)] = found
         return found

@@ -22,6 +22,7 @@
 from __future__ import annotations
 
 from array import array
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from protocols.model import COMMITTED_BEHAVIOURS
@@ -35,6 +36,7 @@ class Finding:
     message: str
     state: int  # the witness state (or the entry of the cycle)
     cycle: tuple[int, ...] = ()  # for progress: states of a cycle from ``state`` back to it
+    cycle_classes: tuple[tuple[object, ...], ...] = ()  # the class of each of its edges
     step: int = -1  # for a step that breaks a property: its transition index from ``state``
 
 
@@ -149,12 +151,14 @@ def _fair_cycles(g: Graph, finished: list[bool]) -> list[Finding]:
         return []
     members = set(comp)
     entry = min(comp, key=lambda i: depth(g, i))
+    states, classes = _cycle(g, entry, members)
     return [
         Finding(
             "progress",
             f"a fair cycle without progress: {len(comp)} states, none delivers",
             entry,
-            _cycle(g, entry, members),
+            states,
+            cycle_classes=classes,
         )
     ]
 
@@ -188,28 +192,60 @@ def depth(g: Graph, i: int) -> int:
     return g.depth(i)
 
 
-def _cycle(g: Graph, entry: int, members: set[int]) -> tuple[int, ...]:
-    """A shortest cycle from ``entry`` back to it inside the component; it visits no more
-    than it must (the table shows it once)."""
-    prev: dict[int, int] = {}
-    frontier = [entry]
+def _cycle(
+    g: Graph, entry: int, members: set[int]
+) -> tuple[tuple[int, ...], tuple[tuple[object, ...], ...]]:
+    """A cycle from ``entry`` back to it inside the component that a strongly fair run can
+    follow forever: every class enabled in a state it visits is taken on one of its edges.
+    The shortest cycle through ``entry``, and while some class enabled on it is not taken,
+    a detour from ``entry`` to an edge of that class and back (the component, being fair,
+    has one). Returns its states and the class of each edge (the table shows it once)."""
+    hops = _shortest(g, entry, members, lambda _cls, j: j == entry)
+    while True:
+        states = [entry, *(j for _, j in hops)]
+        taken = {cls for cls, _ in hops}
+        missing = sorted({c for i in states for c, _ in g.edges[i]} - taken, key=repr)
+        if not missing:
+            return tuple(states), tuple(cls for cls, _ in hops)
+
+        def wanted(cls: tuple[object, ...], _j: int, want: tuple[object, ...] = missing[0]) -> bool:
+            return cls == want
+
+        hops += _shortest(g, entry, members, wanted)
+        hops += _shortest(g, hops[-1][1], members, lambda _cls, j: j == entry)
+
+
+def _shortest(
+    g: Graph,
+    start: int,
+    members: set[int],
+    goal: Callable[[tuple[object, ...], int], bool],
+) -> list[tuple[tuple[object, ...], int]]:
+    """The fewest edges inside ``members`` from ``start`` up to and including a first edge
+    ``(class, j)`` with ``goal(class, j)``, as ``[(class, j), ...]``."""
+    prev: dict[int, tuple[int, tuple[object, ...]]] = {}
+    frontier = [start]
+    seen = {start}
     while frontier:
         nxt = []
         for v in frontier:
-            for w in g.targets(v):
-                if w not in members or w in prev:
+            for cls, w in g.edges[v]:
+                if w not in members:
                     continue
-                prev[w] = v
-                if w == entry:
-                    path = [entry]
+                if goal(cls, w):
+                    path = [(cls, w)]
                     x = v
-                    while x != entry:
-                        path.append(x)
-                        x = prev[x]
-                    return (entry, *reversed(path[1:]), entry)
-                nxt.append(w)
+                    while x != start:
+                        px, pc = prev[x]
+                        path.append((pc, x))
+                        x = px
+                    return list(reversed(path))
+                if w not in seen:
+                    seen.add(w)
+                    prev[w] = (v, cls)
+                    nxt.append(w)
         frontier = nxt
-    return (entry,)
+    raise ValueError("no such edge in the component")  # a component is strongly connected
 
 
 def _safety(g: Graph, behaviour: dict[str, str]) -> list[Finding]:

@@ -66,6 +66,12 @@ def test_literal_h14_lets_two_blocked_robots_free_each_other_forever(literal_twi
     assert any(f.rule == "H14" and f.state == "BLOCKED" for f in cycle)
     assert any(f.rule == "H15" for f in cycle)
     assert not any(s.transition.cls[0] == "transport" for s in steps[cycle_from:])
+    # a strongly fair run can follow it: each class enabled on it is taken on it
+    enabled = set()
+    for i in findings[0].cycle:
+        key = graph.keys[i]
+        enabled |= {t.cls for t in system.successors(key) if system.canonical(t.key) != key}
+    assert enabled <= {s.transition.cls for s in steps[cycle_from:]}
     # the cycle closes: replaying it from its first state comes back to that state
     first = graph.keys[findings[0].cycle[0]]
     assert findings[0].cycle[-1] == findings[0].cycle[0] and len(findings[0].cycle) > 2
