@@ -23,6 +23,7 @@ CASES: list[tuple[str, str, bool, int, int, int]] = [
     ("hcp", "", False, 1, 1, 1),
     ("hcp", "", False, 1, 2, 1),
     ("hcp", "", False, 1, 3, 1),
+    ("hcp", "", False, 1, 4, 1),
     ("hcp", "", False, 2, 1, 2),
     ("hcp", "", False, 2, 2, 2),
     ("hcp", "", False, 3, 1, 2),
@@ -41,6 +42,10 @@ CASES: list[tuple[str, str, bool, int, int, int]] = [
     ("hcp", "", True, 3, 2, 3),
     ("hcp", "", True, 2, 3, 2),
     ("hcp", "", True, 3, 3, 3),
+    ("hcp", "", True, 1, 4, 1),
+    ("hcp", "", True, 2, 4, 2),
+    ("hcp", "", True, 4, 1, 4),
+    ("hcp", "", True, 4, 2, 2),
     (str(FIXTURES / "hcp-early-blocked.ost"), "H13 broadcasts blocked at once", True, 2, 2, 2),
     (
         str(FIXTURES / "hcp-wait-from-entry.ost"),
