@@ -72,6 +72,25 @@ def test_a_cycle_is_a_progress_failure_only_if_a_fair_run_can_keep_to_it():
     assert "completion" not in found(g)  # completion stays reachable: only fairness sees it
 
 
+def test_the_printed_cycle_takes_every_class_enabled_on_it():
+    a, b, c = key("WAITING"), key("BLOCKED"), key("HELPING")
+    # a <-> b by class 1 is the shortest cycle through a, but class 2 (a -> c, back by class
+    # 1) is enabled in a: a run round a <-> b alone is not fair, so the cycle shown takes it
+    g = Graph()
+    for k, parent in [(a, None), (b, (0, 0)), (c, (0, 1)), (DONE, None)]:
+        g.add(k, parent)  # a first, b and c one step from it: a is the cycle's entry
+    for i, out in enumerate([[(1, 1), (2, 2)], [(1, 0)], [(1, 0)], []]):
+        g.expand(i, [(("c", cls), j) for cls, j in out])
+    f = found(g)["progress"]
+    assert f.cycle[0] == f.cycle[-1] == f.state == 0
+    hops = list(zip(f.cycle, f.cycle[1:], f.cycle_classes, strict=False))
+    assert len(hops) == len(f.cycle_classes) == len(f.cycle) - 1
+    assert all((cls, j) in g.edges[i] for i, j, cls in hops)  # each hop is an edge
+    enabled = {cls for i in f.cycle for cls, _ in g.edges[i]}
+    assert enabled == {("c", 1), ("c", 2)} == set(f.cycle_classes)
+    assert f.cycle == (0, 1, 0, 2, 0)  # the shortest cycle, then the detour for class 2
+
+
 def test_the_fair_part_of_a_component_is_found_inside_an_unfair_one():
     a, b, c = key("WAITING"), key("BLOCKED"), key("HELPING")
     # {a, b, c} is unfair (class 3 in c only leaves); without c, a <-> b by class 1 is fair
