@@ -45,12 +45,11 @@ def trace(system: System, g: Graph, finding: Finding) -> tuple[Scene, list[Step]
         hops.append((finding.state, finding.step))  # the step that breaks the property
     start = hops[0][0] if hops else finding.state
     cycle_hops = []
-    classes = finding.cycle_classes or (None,) * max(len(finding.cycle) - 1, 0)
-    for a, b, c in zip(finding.cycle, finding.cycle[1:], classes, strict=False):
+    for a, b, c in zip(finding.cycle[:-1], finding.cycle[1:], finding.cycle_classes, strict=True):
         t_index = next(
             k
             for k, t in enumerate(system.successors(g.keys[a]))
-            if system.canonical(t.key) == g.keys[b] and (c is None or t.cls == c)
+            if system.canonical(t.key) == g.keys[b] and t.cls == c
         )
         cycle_hops.append((a, t_index))
     names = tuple(range(system.n))  # canonical name -> trace name

@@ -150,7 +150,7 @@ def _fair_cycles(g: Graph, finished: list[bool]) -> list[Finding]:
     if comp is None:
         return []
     members = set(comp)
-    entry = min(comp, key=lambda i: depth(g, i))
+    entry = min(comp, key=g.depth)
     states, classes = _cycle(g, entry, members)
     return [
         Finding(
@@ -185,11 +185,6 @@ def _fair_component(g: Graph, nodes: set[int]) -> list[int] | None:
             if rest:
                 work.append(rest)
     return None
-
-
-def depth(g: Graph, i: int) -> int:
-    """The length of the shortest path from an initial state to state i."""
-    return g.depth(i)
 
 
 def _cycle(

@@ -21,7 +21,7 @@ from protocols.protocol_set import Script
 from protocols.verify.counterexample import records, table, trace
 from protocols.verify.explore import Graph, explore, scenes
 from protocols.verify.model import System
-from protocols.verify.properties import Finding, check, depth
+from protocols.verify.properties import Finding, check
 from protocols.verify.timed import TimedSystem
 from protocols.verify.world import Scene
 
@@ -264,7 +264,7 @@ def _scene_result(system: System, name: str, one: Scene, limit: int, keep: bool)
     for f in check(g, system.behaviour):
         if g.truncated and f.prop in UNFINISHED_UNKNOWN:
             continue
-        d = depth(g, f.state)
+        d = g.depth(f.state)
         if f.prop not in best or d < best[f.prop][0]:
             best[f.prop] = (d, f)
     found = []

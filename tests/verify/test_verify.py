@@ -10,13 +10,14 @@ import sys
 from pathlib import Path
 
 import pytest
+from fairness import unfair_classes
 
 from ost_env.message_schedule import MessageSchedule
 from protocols import load
 from protocols.verify.counterexample import finders, records, trace
 from protocols.verify.explore import explore, scenes
 from protocols.verify.model import R_JOB, R_OFFERED, R_STATE, System
-from protocols.verify.properties import check, depth
+from protocols.verify.properties import check
 from protocols.verify.run import verify, write_traces
 from protocols.verify.world import Scene
 
@@ -67,11 +68,7 @@ def test_literal_h14_lets_two_blocked_robots_free_each_other_forever(literal_twi
     assert any(f.rule == "H15" for f in cycle)
     assert not any(s.transition.cls[0] == "transport" for s in steps[cycle_from:])
     # a strongly fair run can follow it: each class enabled on it is taken on it
-    enabled = set()
-    for i in findings[0].cycle:
-        key = graph.keys[i]
-        enabled |= {t.cls for t in system.successors(key) if system.canonical(t.key) != key}
-    assert enabled <= {s.transition.cls for s in steps[cycle_from:]}
+    assert unfair_classes(system, graph, findings[0]) == set()
     # the cycle closes: replaying it from its first state comes back to that state
     first = graph.keys[findings[0].cycle[0]]
     assert findings[0].cycle[-1] == findings[0].cycle[0] and len(findings[0].cycle) > 2
@@ -301,17 +298,17 @@ def test_a_stopped_scene_is_explored_whole_to_its_complete_depth():
     assert (
         g.truncated
         and not full.truncated
-        and full.complete_depth == max(depth(full, i) for i in range(len(full.keys)))
+        and full.complete_depth == max(full.depth(i) for i in range(len(full.keys)))
     )
     d = g.complete_depth
-    deep = [depth(g, i) for i in range(len(g.keys))]  # shortest paths (breadth-first parents)
+    deep = [g.depth(i) for i in range(len(g.keys))]  # shortest paths (breadth-first parents)
     assert d > 0 and all(i < g.expanded for i, k in enumerate(deep) if k <= d)
     assert any(i >= g.expanded for i, k in enumerate(deep) if k == d + 1)  # d + 1 is not whole
     assert g.levels == [deep.index(k) for k in range(max(deep) + 1)]
     # within d + 1 steps the stopped scene holds the same states as the whole one, and every
     # state within d steps has all its successors
     within = {g.keys[i] for i, k in enumerate(deep) if k <= d + 1}
-    assert within == {full.keys[i] for i in range(len(full.keys)) if depth(full, i) <= d + 1}
+    assert within == {full.keys[i] for i in range(len(full.keys)) if full.depth(i) <= d + 1}
     for i, k in enumerate(deep):
         if k <= d:
             j = full.find(g.keys[i])

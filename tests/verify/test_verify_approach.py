@@ -10,6 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from fairness import unfair_classes
+from variants import Variant
 
 from ost_env.env import OSTParallelEnv
 from ost_env.model_trace import ModelTrace
@@ -45,16 +47,18 @@ def owner_gives_up(tmp_path: Path) -> Path:
     end = base.index("}\n", start)
     motion = base[start:end].replace("moduleset ost-motion", "moduleset owner-motion")
     motion += f"  {OWNER_RULE}\n}}\n"
-    text = (shipped_dir() / "hcp.ost").read_text()
-    for old, new in [
-        ('script hcp "Help-based cooperation protocol (H1-H19, H12 and H14 fixed)"',
-         'script owner-gives-up "hcp whose owner stops when its approach fails"'),
-        ("protocol hcp = ost-search, ost-motion, hcp-cooperation",
-         motion + "\nprotocol owner-gives-up = ost-search, owner-motion, hcp-cooperation"),
-        ("robots all use hcp\n", "robots all use owner-gives-up\n"),
-    ]:  # fmt: skip
-        assert text.count(old) == 1
-        text = text.replace(old, new)
+    owner = Variant(
+        "owner-gives-up",
+        "hcp whose owner stops when its approach fails",
+        ("Test script: hcp whose owner stops (IDLE) when its approach fails.",),
+        (
+            (
+                "protocol owner-gives-up = ost-search, ost-motion, hcp-cooperation",
+                motion + "\nprotocol owner-gives-up = ost-search, owner-motion, hcp-cooperation",
+            ),
+        ),
+    )
+    text = owner.text((shipped_dir() / "hcp.ost").read_text())
     path = tmp_path / "owner-gives-up.ost"
     path.write_text(text)
     return path
@@ -118,19 +122,6 @@ def test_an_owners_failure_in_the_env_is_a_step_of_the_model(
     else:  # the narrower model has no such step
         first = result.departures[0]
         assert (first.tick, first.robot, first.what) == (forced + 1, 0, "C-approach-failed")
-
-
-def unfair_classes(system: System, graph, finding) -> set[tuple[object, ...]]:  # type: ignore[no-untyped-def]
-    """The classes enabled in some state of a progress finding's printed cycle (read off the
-    model's own successors, not the graph) that no step of the printed cycle takes: empty
-    for a cycle a strongly fair run can follow forever."""
-    _, steps, cycle_from = trace(system, graph, finding)
-    taken = {s.transition.cls for s in steps[cycle_from:]}
-    enabled: set[tuple[object, ...]] = set()
-    for i in finding.cycle:
-        key = graph.keys[i]
-        enabled |= {t.cls for t in system.successors(key) if system.canonical(t.key) != key}
-    return enabled - taken
 
 
 def test_a_progress_cycle_is_printed_as_a_fair_one() -> None:

@@ -9,42 +9,15 @@ rows for them, ``benchmarks/verify_table.py``).
 """
 
 import os
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from variants import Variant
 
 from protocols import load
 from protocols.loader import shipped_dir
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
-HCP_TITLE = 'script hcp "Help-based cooperation protocol (H1-H19, H12 and H14 fixed)"'
-
-
-@dataclass(frozen=True)
-class Variant:
-    """``hcp`` renamed to ``name``, with a header saying why, and each ``old`` text (which must
-    occur exactly once) replaced by ``new``."""
-
-    name: str
-    title: str
-    why: tuple[str, ...]
-    edits: tuple[tuple[str, str], ...]
-    labels: frozenset[str]  # the rules whose expansions differ from hcp's
-
-    def text(self, hcp: str) -> str:
-        if hcp.count(HCP_TITLE) != 1:
-            raise ValueError(f"hcp.ost has no single line {HCP_TITLE!r}")
-        out = hcp.replace(HCP_TITLE, f'script {self.name} "{self.title}"')
-        out = out.replace("protocol hcp = ", f"protocol {self.name} = ")
-        out = out.replace("robots all use hcp\n", f"robots all use {self.name}\n")
-        for old, new in self.edits:
-            if out.count(old) != 1:
-                raise ValueError(f"{self.name}: {old!r} occurs {out.count(old)} times in hcp.ost")
-            out = out.replace(old, new)
-        return "".join(f"# {line}\n" for line in self.why) + out
-
-
 VARIANTS = (
     Variant(
         "hcp-no-late-reject",
