@@ -81,6 +81,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     verify.add_argument("--blocked-timeout", type=int, help="with --timed: ticks in BLOCKED (3)")
     verify.add_argument("--travel", type=int, help="with --timed: longest journey (ticks, 2)")
     verify.add_argument(
+        "--any-timing",
+        action="store_true",
+        default=None,
+        help="with --timed: every timing of the env at this latency at once: a timeout may "
+        "expire at any tick from 2 x latency + 1 on, a journey end at any tick (not with "
+        "--wait-timeout, --blocked-timeout, --travel)",
+    )
+    verify.add_argument(
         "--calm",
         help="with --timed: the states every robot must be in at a blocked broadcast, unless "
         "it stands at a job it joined whose group is incomplete (comma-separated; "

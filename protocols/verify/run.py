@@ -66,6 +66,7 @@ class Verdict:
     reports: list[str] = field(default_factory=list)  # one table per finding
     traces: list[list[dict[str, object]]] = field(default_factory=list)
     complete_depth: int | None = None  # over the unfinished scenes (None: none unfinished)
+    any_timing: bool = False  # timed, with every timeout and journey length at once
 
     @property
     def graph(self) -> Graph:
@@ -100,6 +101,8 @@ class Verdict:
         size = f"N={self.robots} M={self.objects} n<={self.n_max}" + (
             " timed" if self.timed else ""
         )
+        if self.any_timing:
+            size += ", any timing"
         verdict = "FAIL: " + ", ".join(f.prop for f in self.findings) if self.findings else "ok"
         if self.truncated:
             verdict = f"INCOMPLETE ({self.unfinished()})"
@@ -164,7 +167,8 @@ def verify(
     """Explore every scene of the given size (or only ``scene``: per object, its subarea and
     n) and check every property; a scene stops at ``limit`` states (``progress``, if given,
     is told each scene's size as it is done). ``timed``: the timed variant's keyword
-    arguments (``latency``, ``wait_timeout``, ``blocked_timeout``, ``travel``, ``calm``; see
+    arguments (``latency``, ``wait_timeout``, ``blocked_timeout``, ``travel``, ``calm``,
+    ``any_timing``; see
     :class:`~protocols.verify.timed.TimedSystem`). ``jobs`` > 1 explores that many scenes at
     once in spawned worker processes (the verdict is the same; ``graphs`` is then empty: the
     graphs stay in the workers; call it under ``if __name__ == "__main__":``)."""
@@ -227,6 +231,7 @@ def verify(
     )
     verdict.reports = [report for _, _, report, _, _ in chosen]
     verdict.traces = [recs for _, _, _, recs, _ in chosen]
+    verdict.any_timing = bool(timed and timed.get("any_timing"))
     unfinished = [r.depth for r in results if r.truncated]
     verdict.complete_depth = min(unfinished) if unfinished else None
     return verdict
@@ -366,7 +371,7 @@ def main(args: argparse.Namespace) -> int:
 def _timing(args: argparse.Namespace) -> dict[str, Any] | None:
     given = {
         k: getattr(args, k)
-        for k in ("latency", "wait_timeout", "blocked_timeout", "travel", "calm")
+        for k in ("latency", "wait_timeout", "blocked_timeout", "travel", "calm", "any_timing")
         if getattr(args, k) is not None
     }
     if "calm" in given:

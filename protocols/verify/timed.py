@@ -20,6 +20,16 @@ taken only when nothing is due, which makes these urgent, as the env's tick make
   at carrying speed) exceeds every journey, so ``wait_timeout`` should exceed the help round
   (3 x latency) plus ``travel``, as the defaults do.
 
+With ``any_timing`` (``verify --timed --any-timing``) the timeouts and journeys have no
+length of their own: a timeout may expire at any tick once the robot's clock has reached the
+round trip plus one, ``2 x latency + 1`` (the least the env accepts for either), and a journey
+may end at any tick. Every run of the env with that latency, whatever its wait and blocked
+timeouts and however long its journeys, is then a run of the model (each timing above is one
+way of resolving these choices), so a verdict holds for all of them at once. A run in which
+a timeout that may expire never does, or a journey never ends, is not fair (the timeout's
+``cond`` class, the journey's ``arrive`` class is enabled and never taken), so ``progress``
+does not count it.
+
 Sweeps and transports stay nondeterministic (any tick: there is no geometry).
 
 Clocks are kept small and exact: a clock is capped at the largest timeout (every comparison
@@ -52,14 +62,18 @@ CALM = ("WAITING", "BLOCKED")
 """The states every robot must be in when a ``blocked`` broadcast is sent (by default), unless
 it stands at a job it joined."""
 LIMIT = 16  # the largest latency or timeout (ticks) accepted: clocks stay small
+DEFAULTS = {"wait_timeout": 6, "blocked_timeout": 3, "travel": 2}
+"""The lengths (ticks) of the exact timing when none is given."""
 
 
 class TimedSystem(System):
     """:class:`System` with clocks: ``latency``, ``wait_timeout``, ``blocked_timeout`` and
-    ``travel`` in ticks (each 1..16; the env requires blocked_timeout > 2 x latency, the
-    verifier does not, so that a setting that declares too early can be shown to); ``calm``:
-    the states every robot must be in when ``blocked`` is broadcast, unless it stands at a job
-    it joined (:meth:`stuck`)."""
+    ``travel`` in ticks (each 1..16; None: 6, 3 and 2; the env requires blocked_timeout >
+    2 x latency, the verifier does not, so that a setting that declares too early can be shown
+    to); ``calm``: the states every robot must be in when ``blocked`` is broadcast, unless it
+    stands at a job it joined (:meth:`stuck`). ``any_timing``: every timeout above the round
+    trip and every journey length at once (see the module's text); the three lengths are then
+    not given."""
 
     def __init__(
         self,
@@ -67,17 +81,25 @@ class TimedSystem(System):
         n_robots: int,
         approach_failures: bool = False,
         latency: int = 1,
-        wait_timeout: int = 6,
-        blocked_timeout: int = 3,
-        travel: int = 2,
+        wait_timeout: int | None = None,
+        blocked_timeout: int | None = None,
+        travel: int | None = None,
         calm: tuple[str, ...] = CALM,
+        any_timing: bool = False,
     ) -> None:
-        for name, value in (
-            ("latency", latency),
-            ("wait_timeout", wait_timeout),
-            ("blocked_timeout", blocked_timeout),
-            ("travel", travel),
-        ):
+        if not isinstance(any_timing, bool):
+            raise ValueError(f"any_timing must be a bool, got {any_timing!r}")
+        lengths = {"wait_timeout": wait_timeout, "blocked_timeout": blocked_timeout}
+        given = [k for k, v in {**lengths, "travel": travel}.items() if v is not None]
+        if any_timing and given:
+            raise ValueError(
+                f"any_timing covers every wait_timeout, blocked_timeout and travel at once; "
+                f"give none of them (got {', '.join(given)})"
+            )
+        chosen = {"latency": latency, **lengths, "travel": travel}
+        for name, value in chosen.items():
+            if value is None and name != "latency":
+                continue  # its default, or any length with any_timing
             if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= LIMIT:
                 raise ValueError(f"{name} must be an int in 1..{LIMIT} (ticks), got {value!r}")
         super().__init__(script, n_robots, approach_failures)
@@ -90,9 +112,21 @@ class TimedSystem(System):
             )
         self.calm = frozenset(calm)
         self.latency = latency
-        self.travel = travel
-        self.timeouts = {"wait-timeout": wait_timeout, "blocked-timeout": blocked_timeout}
-        self.cap = max(wait_timeout, blocked_timeout)
+        self.any_timing = any_timing
+        if any_timing:
+            least = 2 * latency + 1  # the least timeout the env accepts
+            self.timeouts = {"wait-timeout": least, "blocked-timeout": least}
+            self.travel: int | None = None  # a journey may end at any tick
+        else:
+            length = {
+                k: DEFAULTS[k] if v is None else v for k, v in chosen.items() if k != "latency"
+            }
+            self.timeouts = {
+                "wait-timeout": length["wait_timeout"],
+                "blocked-timeout": length["blocked_timeout"],
+            }
+            self.travel = length["travel"]
+        self.cap = max(self.timeouts.values())
 
     # -- states ------------------------------------------------------------------------------
     def initial_canonical(self, scene: Scene, ranks: tuple[int, ...]) -> Key:
@@ -113,7 +147,9 @@ class TimedSystem(System):
     # -- world facts ---------------------------------------------------------------------------
     def _holds(self, key: Key, infos: list[Any], r: int, name: str) -> bool | None:
         if name in TIMEOUTS:
-            return key[5][0][r] >= self.timeouts[name]
+            due = key[5][0][r] >= self.timeouts[name]
+            # any timing: from the least timeout on, it may expire now or at a later tick
+            return (None if due else False) if self.any_timing else due
         return super()._holds(key, infos, r, name)
 
     # -- transitions ---------------------------------------------------------------------------
@@ -146,7 +182,9 @@ class TimedSystem(System):
             if (
                 kind == "msg"
                 or (kind == "cond" and self._holds(key, infos, op[1], op[2][2]) is True)
-                or (kind == "arrive" and key[5][3][op[1]] >= self.travel)
+                or (
+                    kind == "arrive" and self.travel is not None and key[5][3][op[1]] >= self.travel
+                )
             ):
                 urgent = True
             yield from ts
@@ -161,9 +199,14 @@ class TimedSystem(System):
             for r, c in enumerate(clocks)
         )
         aged = tuple(tuple(a + 1 for a in q) for q in ages)
-        travelled = tuple(
-            min(j + 1, self.travel) if self._travelling(robots[r]) else 0
-            for r, j in enumerate(journeys)
+        travel = self.travel
+        travelled = (
+            journeys  # any timing: a journey's length is not counted (all zero)
+            if travel is None
+            else tuple(
+                min(j + 1, travel) if self._travelling(robots[r]) else 0
+                for r, j in enumerate(journeys)
+            )
         )
         timing = (new, (False,) * self.n, aged, travelled)
         return Transition(("tick",), -1, ("tick",), (*key[:5], timing))
