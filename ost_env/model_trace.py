@@ -39,6 +39,7 @@ from protocols.messages import Message
 from protocols.model import Event
 from protocols.verify.model import Key, System
 from protocols.verify.step import R_ARRIVED, R_DEFERRED, R_JOB, R_STATE, left_after
+from protocols.verify.timed import TimedSystem
 from protocols.verify.world import MsgKey, Scene, job_key, receivers
 
 if TYPE_CHECKING:
@@ -113,7 +114,11 @@ class ModelTrace:
         # per robot: (behaviour, job) when last read, and the object of its own find it gave up
         self._held: list[tuple[str, Any]] = [("", None)] * self._n
         self._left: list[int | None] = [None] * self._n
-        self._frontier = {(*self.key(), ((),) * self._n)}
+        start = self.key()
+        self._frontier = {(*start, self.system.blank_timing(start))}
+        # a timed model (protocols.verify.timed) passes one tick between two of the env's
+        self._timed = isinstance(self.system, TimedSystem)
+        self._ticked = False
         engine = env.manager.engine
         engine.deliver_steps = self._wrap_deliver(engine.deliver_steps)  # type: ignore[method-assign]
         engine.raise_steps = self._wrap_raise(engine.raise_steps)  # type: ignore[method-assign]
@@ -187,7 +192,8 @@ class ModelTrace:
         self.result.count += 1
         if len(self.result.departures) < self.keep:
             self.result.departures.append(Departure(self.env.tick, robot, what, before, after))
-        self._frontier = {(*after, ((),) * self._n)}  # go on from the env's state, timers free
+        # go on from the env's state, timers free
+        self._frontier = {(*after, self.system.blank_timing(after))}
 
     def _reaches(self, start: Key, goal: Key, robot: int, kinds: frozenset[str]) -> set[Key]:
         """The model's states whose first five parts are ``goal``, reached from ``start`` by
@@ -224,6 +230,9 @@ class ModelTrace:
         @functools.wraps(deliver)
         def tick(now: int) -> list[list[Message]]:
             self._done_inbox = set(range(self._n))
+            if self._timed and self._ticked:
+                self._pass_tick()
+            self._ticked = True
             self._world()
             inboxes = deliver(now)
             self._inboxes = inboxes  # the same messages, now due: the abstract state is equal
@@ -231,6 +240,25 @@ class ModelTrace:
             return inboxes
 
         return tick
+
+    def _pass_tick(self) -> None:
+        """The model's tick between two of the env's: every path that matches so far must
+        allow it (nothing due is left undone: each message delivered at its latency, each
+        condition that surely holds raised). The world's steps of the tick that ended (the
+        env's physics comes after its robots' steps) are checked after it."""
+        system = self.system
+        if not isinstance(system, TimedSystem):
+            return
+        self.result.checked["tick"] = self.result.checked.get("tick", 0) + 1
+        ticked = {k for k in (system.after_tick(key) for key in self._frontier) if k is not None}
+        if ticked:
+            self._frontier = ticked
+            return
+        now = self._last if self._last is not None else self.key()
+        self.result.count += 1
+        if len(self.result.departures) < self.keep:
+            self.result.departures.append(Departure(self.env.tick, -1, "tick", now, now))
+        self._frontier = {(*now, system.blank_timing(now))}
 
     def _wrap_deliver(self, deliver_steps: Callable[..., Steps]) -> Callable[..., Steps]:
         @functools.wraps(deliver_steps)

@@ -191,6 +191,11 @@ class System:
         objects = sorted(zip(key[0], key[1], strict=True))
         return (tuple(h for h, _ in objects), tuple(n for _, n in objects), *key[2:])
 
+    def blank_timing(self, key: Key) -> Any:
+        """The sixth part of a state whose first five are ``key``, with no timer started (no
+        barrier): a robot's timers as they are at the start of an episode."""
+        return ((),) * self.n
+
     def canonical(self, key: Key) -> Key:
         """One key for all renamings of the robots (symmetry reduction: robots are
         interchangeable once their priority rank travels with them)."""

@@ -131,8 +131,7 @@ class TimedSystem(System):
     # -- states ------------------------------------------------------------------------------
     def initial_canonical(self, scene: Scene, ranks: tuple[int, ...]) -> Key:
         base = super().initial_canonical(scene, ranks)[:5]  # clocks stand for the barriers
-        zeros = (0,) * self.n
-        return (*base, (zeros, (False,) * self.n, (), zeros))
+        return (*base, self.blank_timing(base))
 
     def canonical_with(self, key: Key) -> tuple[Key, tuple[int, ...]]:
         if len(key) == 5:
@@ -176,20 +175,33 @@ class TimedSystem(System):
         infos = self.infos(key)
         for op in self.enabled(key):
             ts = self.run(key, op)
-            if not ts:
-                continue
-            kind = op[2][0]
-            if (
-                kind == "msg"
-                or (kind == "cond" and self._holds(key, infos, op[1], op[2][2]) is True)
-                or (
-                    kind == "arrive" and self.travel is not None and key[5][3][op[1]] >= self.travel
-                )
-            ):
+            if ts and self._urgent(key, infos, op):
                 urgent = True
             yield from ts
         if not urgent:
             yield self._tick(key)
+
+    def after_tick(self, key: Key) -> Key | None:
+        """``key`` one tick later, or None where something is due first (no tick there)."""
+        infos = self.infos(key)
+        for op in self.enabled(key):
+            if self._urgent(key, infos, op) and self.run(key, op):
+                return None
+        return self._tick(key).key
+
+    def _urgent(self, key: Key, infos: list[Any], op: Op) -> bool:
+        """Whether ``op`` (which makes a step) must come before time passes: a due delivery,
+        a condition that surely holds, the end of a journey that has lasted ``travel``."""
+        kind = op[2][0]
+        return (
+            kind == "msg"
+            or (kind == "cond" and self._holds(key, infos, op[1], op[2][2]) is True)
+            or (kind == "arrive" and self.travel is not None and key[5][3][op[1]] >= self.travel)
+        )
+
+    def blank_timing(self, key: Key) -> Any:
+        zeros = (0,) * self.n
+        return (zeros, (False,) * self.n, tuple((0,) * len(q) for _, _, q in key[4]), zeros)
 
     def _tick(self, key: Key) -> Transition:
         clocks, _, ages, journeys = key[5]

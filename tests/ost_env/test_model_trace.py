@@ -14,6 +14,7 @@ from ost_env.model_trace import Conformance, ModelTrace, play
 from protocols import load
 from protocols.strategies import OfferHelp
 from protocols.verify.model import System
+from protocols.verify.timed import TimedSystem
 
 
 def _checked_all(result: Conformance, *kinds: str) -> None:
@@ -202,3 +203,77 @@ def test_deadlock_scenes_are_runs_of_the_model():
             env = OSTParallelEnv(script=script, n_robots=robots, objects=objects, max_cycles=4000)
             result = play(env, 0)
             assert result.count == 0, f"{script} N={robots}:\n" + _report(result)
+
+
+def _any_timing(env: OSTParallelEnv, latency: int = 1) -> TimedSystem:
+    return TimedSystem(
+        env.script, env.config.n_robots, approach_failures=True, latency=latency, any_timing=True
+    )
+
+
+@pytest.mark.parametrize("timeouts", [{}, {"wait_timeout": 3, "blocked_timeout": 3}])
+def test_the_twin_deadlock_is_a_run_of_the_any_timing_model(timeouts):
+    # the timed model with every timing at once, one model tick per env tick: each message
+    # delivered at its latency, each robot's messages before its conditions, one condition a
+    # tick, and the timeouts (the env's default wait of 849 ticks, or the least it accepts,
+    # 2 x latency + 1, with which robots time out again and again) where the model allows
+    env = OSTParallelEnv(n_robots=2, objects=twin_deadlock(), max_cycles=4000, **timeouts)
+    result = play(env, 0, _any_timing(env))
+    assert result.count == 0, _report(result)
+    assert result.checked["tick"] >= 900 and result.checked["C-blocked-timeout"] == 2
+    assert result.checked["C-wait-timeout"] >= (20 if timeouts else 2)
+    assert env.delivered == 2
+
+
+def test_a_default_episode_is_a_run_of_the_any_timing_model():
+    env = OSTParallelEnv()
+    result = play(env, 0, _any_timing(env))
+    assert result.count == 0, _report(result)
+    _checked_all(result, "tick", "world", "messages", "sensed", "C-partners-arrived")
+
+
+def test_a_narrower_timing_departs_from_the_env():
+    # journeys within 2 ticks (the exact timing's default): the env's take longer
+    env = OSTParallelEnv()
+    system = TimedSystem(env.script, env.config.n_robots, approach_failures=True)
+    result = play(env, 0, system)
+    assert result.count > 0 and result.departures[0].what == "tick"
+    # timeouts from 2 x latency + 2 on: the env's shortest wait, 2 x latency + 1, fires first
+    env = OSTParallelEnv(n_robots=2, objects=twin_deadlock(), max_cycles=1200, wait_timeout=3)
+    late = _any_timing(env)
+    late.timeouts = {"wait-timeout": 4, "blocked-timeout": 4}
+    late.cap = 4
+    result = play(env, 0, late)
+    assert result.count > 0 and result.departures[0].what == "C-wait-timeout"
+    # a latency the env does not have: its messages arrive a tick early
+    env = OSTParallelEnv()
+    result = play(env, 0, _any_timing(env, latency=2))
+    assert result.count > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("script", "robots", "objects", "n_max", "seeds", "timeouts"),
+    [
+        ("hcp", 4, 8, 3, range(20), {}),
+        ("hcp", 3, 3, 3, range(20), {"wait_timeout": 3, "blocked_timeout": 3}),
+        ("hcp", 4, 4, 4, range(10), {"wait_timeout": 3, "blocked_timeout": 3}),
+        ("hcp", 2, 2, 2, range(20), {"wait_timeout": 5, "blocked_timeout": 4}),
+        ("hcp-literal", 3, 3, 2, range(10), {"wait_timeout": 3, "blocked_timeout": 3}),
+    ],
+)
+def test_recorded_episodes_are_runs_of_the_any_timing_model(
+    script, robots, objects, n_max, seeds, timeouts
+):
+    total: dict[str, int] = {}
+    for seed in seeds:
+        env = OSTParallelEnv(
+            script=script, n_robots=robots, n_objects=objects, n_max=n_max, **timeouts
+        )
+        result = play(env, seed, _any_timing(env))
+        assert result.count == 0, f"seed {seed}:\n" + _report(result)
+        for k, v in result.checked.items():
+            total[k] = total.get(k, 0) + v
+    _checked_all(Conformance(total), "tick", "world", "messages", "sensed")
+    if timeouts:
+        _checked_all(Conformance(total), "C-wait-timeout")
