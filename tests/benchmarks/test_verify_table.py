@@ -21,8 +21,9 @@ def test_only_a_shipped_name_runs_that_script_alone(capsys: pytest.CaptureFixtur
 
 def test_only_a_fixture_stem_runs_that_fixture(capsys: pytest.CaptureFixture[str]) -> None:
     rows = _rows(capsys, "--only", "hcp-wait-from-entry")
-    assert len(rows) == 1 and "hcp-wait-from-entry.ost" in rows[0][0]
-    assert rows[0][8].startswith("early-blocked")
+    assert [r[1] for r in rows] == ["timed", "any timing"]
+    assert all("hcp-wait-from-entry.ost" in r[0] for r in rows)
+    assert all(r[8].startswith("early-blocked") for r in rows)
 
 
 def test_a_row_past_the_state_limit_says_how_deep_it_was_explored_whole(
