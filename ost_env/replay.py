@@ -17,7 +17,7 @@ defect shows there too.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from ost_env.config import OSTConfig
@@ -58,10 +58,13 @@ def replay(
     max_cycles: int = 3000,
     every: int = 20,
     schedule: MessageSchedule | None = None,
+    timing: Mapping[str, int] | None = None,
 ) -> dict[str, Any]:
     """Play ``script`` on the scene (with ``schedule``'s message order, if given) and write the
     GIF; returns the env's episode record with the robots' states at the end under
-    ``"final_states"`` and the message copies still held back under ``"held_messages"``."""
+    ``"final_states"`` and the message copies still held back under ``"held_messages"``.
+    ``timing``: the env's ``latency``, ``wait_timeout`` and ``blocked_timeout`` (any of them;
+    the defaults otherwise), as a timed counterexample was found with."""
     objects = scene_objects(n_robots, finders, needs)
     env = OSTParallelEnv(
         script=script,
@@ -70,6 +73,7 @@ def replay(
         max_cycles=max_cycles,
         render_mode="rgb_array",
         record_trace=schedule is not None,
+        **dict(timing or {}),
     )
     try:
         on_reset = None if schedule is None else schedule.attach

@@ -67,6 +67,9 @@ class Verdict:
     traces: list[list[dict[str, object]]] = field(default_factory=list)
     complete_depth: int | None = None  # over the unfinished scenes (None: none unfinished)
     any_timing: bool = False  # timed, with every timeout and journey length at once
+    # timed: the env's latency, wait_timeout and blocked_timeout the model ran with (any
+    # timing: the least timeouts, 2 x latency + 1), which a replay of a finding uses
+    timing: dict[str, int] | None = None
 
     @property
     def graph(self) -> Graph:
@@ -232,6 +235,17 @@ def verify(
     verdict.reports = [report for _, _, report, _, _ in chosen]
     verdict.traces = [recs for _, _, _, recs, _ in chosen]
     verdict.any_timing = bool(timed and timed.get("any_timing"))
+    if isinstance(system, TimedSystem):
+        # the env refuses a timeout within the round trip (the verifier does not): its own then
+        least = 2 * system.latency + 1
+        verdict.timing = {"latency": system.latency} | {
+            name: t
+            for name, t in (
+                ("wait_timeout", system.timeouts["wait-timeout"]),
+                ("blocked_timeout", system.timeouts["blocked-timeout"]),
+            )
+            if t >= least
+        }
     unfinished = [r.depth for r in results if r.truncated]
     verdict.complete_depth = min(unfinished) if unfinished else None
     return verdict
@@ -385,7 +399,8 @@ def _timing(args: argparse.Namespace) -> dict[str, Any] | None:
 
 def replay_gifs(verdict: Verdict, script: str, folder: Path) -> list[str]:
     """Each finding's scene played in the real env with the trace's message order
-    (``ost_env.replay``), as a GIF."""
+    (``ost_env.replay``), as a GIF; a timed finding with the latency and timeouts it was
+    found with, where the env accepts them."""
     from ost_env.message_schedule import MessageSchedule  # the env is needed for this only
     from ost_env.replay import replay
 
@@ -396,7 +411,9 @@ def replay_gifs(verdict: Verdict, script: str, folder: Path) -> list[str]:
         needs = [int(n) for _, n in config["objects"]]  # type: ignore[index]
         path = folder / f"{verdict.script}-{f.prop}.gif"
         schedule = MessageSchedule.from_records(recs)
-        rec = replay(script, verdict.robots, finders, needs, path, schedule=schedule)
+        rec = replay(
+            script, verdict.robots, finders, needs, path, schedule=schedule, timing=verdict.timing
+        )
         outcome = "completed" if rec["completed"] else "not completed"
         out.append(
             f"replayed in the env: {path} ({outcome} after {rec['ticks']} ticks; states at "

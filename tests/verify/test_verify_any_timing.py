@@ -155,3 +155,27 @@ def test_any_timing_arguments_are_checked():
     good = run("--robots", "2", "--objects", "1", "--timed", "--any-timing")
     assert good.returncode == 0, good.stdout + good.stderr
     assert " timed, any timing: " in good.stdout and good.stdout.strip().endswith(": ok")
+
+
+def test_a_timed_finding_is_replayed_with_the_timing_it_was_found_with(monkeypatch, tmp_path):
+    import ost_env.replay
+    from protocols.verify.run import replay_gifs
+
+    seen: list[dict[str, int] | None] = []
+    real = ost_env.replay.OSTParallelEnv
+
+    def env(**config):  # type: ignore[no-untyped-def]
+        made = real(**config)
+        seen.append({k: getattr(made.config, k) for k in ("latency", "wait_timeout")})
+        return made
+
+    monkeypatch.setattr(ost_env.replay, "OSTParallelEnv", env)
+    anyt = verify(load("hcp-literal"), 2, 2, 2, timed={"any_timing": True}, scene=[(0, 2), (1, 2)])
+    assert anyt.timing == {"latency": 1, "wait_timeout": 3, "blocked_timeout": 3}
+    # the exact variant accepts a blocked timeout the env refuses: the env keeps its own
+    exact = verify(load("hcp-literal"), 2, 2, 2, timed={"blocked_timeout": 2})
+    assert exact.timing == {"latency": 1, "wait_timeout": 6}
+    assert verify(load("hcp"), 1, 1, 1).timing is None
+    lines = replay_gifs(anyt, "hcp-literal", tmp_path)
+    assert len(lines) == len(anyt.findings) == 2
+    assert seen == [{"latency": 1, "wait_timeout": 3}] * 2
