@@ -16,6 +16,12 @@ that kind can do:
 
 and a robot's step may end with its ``arrive`` (a new destination where it already stands).
 
+With a timed model (:class:`~protocols.verify.timed.TimedSystem`, e.g. ``any_timing=True``)
+one model ``tick`` also passes between two env ticks, before the world's steps of the tick that
+ended (the env's physics follows its robots' steps): every matching path must allow it, so each
+message is delivered at its latency, each robot's messages come before its conditions, and a
+timeout fires only where the model's clock allows.
+
 Anything else is a :class:`Departure`, with the tick, the robot and the two abstract states:
 a behaviour of the env the model leaves out, which would make a verdict say nothing about it.
 Only the default ``index`` priority is modelled (a fixed order; the verifier covers every fixed
