@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from variants import Variant
+from variants import WITHOUT_X19
 
 from protocols import load
 from protocols.loader import shipped_dir
@@ -27,16 +27,6 @@ from protocols.verify.world import Scene
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 TWO = Scene(2, (0, 1), (2, 2))  # N = 2, an n = 2 object in each subarea
 OWNER_SCENE = Scene(3, (0, 1), (2, 2))  # N = 3, the same two objects
-
-WITHOUT_X19 = Variant(
-    "hcp-without-x19",
-    "hcp without X19 and H13's guard",
-    ("hcp: an owner that has not reached its object times out and stays silent to isblocked",),
-    (
-        ("  X19: (WAITING, R-isblocked, S-notblocked, -) if not-waiting-at-job\n", ""),
-        ("BLOCKED) if waiting-at-job\n", "BLOCKED)\n"),
-    ),
-)
 
 
 def _abstract(key: Key, cap: int) -> Key:

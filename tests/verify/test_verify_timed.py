@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from variants import WITHOUT_X19
 
 from protocols import load
 from protocols.loader import shipped_dir
@@ -273,11 +274,10 @@ OWNER_SCENE = Scene(3, (0, 1), (2, 2))  # two n = 2 objects, in subareas 0 and 1
 
 
 def _hcp_without_x19(tmp_path: Path) -> Path:
-    """hcp with H13 unguarded and without X19: an owner that has not reached its object times
-    out like one that has, and stays silent to isblocked."""
-    x19 = "  X19: (WAITING, R-isblocked, S-notblocked, -) if not-waiting-at-job\n"
-    h13 = "BLOCKED) if waiting-at-job\n"
-    return _hcp_edited(tmp_path, "hcp-without-x19.ost", {x19: "", h13: "BLOCKED)\n"})
+    """hcp with H13 unguarded and without X19 (``variants.WITHOUT_X19``)."""
+    path = tmp_path / "hcp-without-x19.ost"
+    path.write_text(WITHOUT_X19.text((shipped_dir() / "hcp.ost").read_text()))
+    return path
 
 
 def test_an_owner_on_its_way_past_its_wait_leaves_an_isblocked_unanswered_without_x19(tmp_path):

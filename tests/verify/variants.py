@@ -28,3 +28,16 @@ class Variant:
                 raise ValueError(f"{self.name}: {old!r} occurs {out.count(old)} times in hcp.ost")
             out = out.replace(old, new)
         return "".join(f"# {line}\n" for line in self.why) + out
+
+
+WITHOUT_X19 = Variant(
+    "hcp-without-x19",
+    "hcp without X19 and H13's guard",
+    ("hcp: an owner that has not reached its object times out and stays silent to isblocked",),
+    (
+        ("  X19: (WAITING, R-isblocked, S-notblocked, -) if not-waiting-at-job\n", ""),
+        ("BLOCKED) if waiting-at-job\n", "BLOCKED)\n"),
+    ),
+)
+"""hcp with H13 unguarded and without X19: an owner that has not reached its object times out
+like one that has, and stays silent to isblocked."""
