@@ -24,60 +24,43 @@ MODES = (UNTIMED, TIMED, ANY)
 TIMING: dict[str, dict[str, bool] | None] = {UNTIMED: None, TIMED: {}, ANY: {"any_timing": True}}
 SHOWN = {UNTIMED: "", TIMED: "timed", ANY: "any timing"}  # the table's mode column
 
-CASES: list[tuple[str, str, str, int, int, int]] = [
-    # (script, what it is, mode, robots, objects, n_max)
-    ("hcp", "", UNTIMED, 1, 1, 1),
-    ("hcp", "", UNTIMED, 1, 2, 1),
-    ("hcp", "", UNTIMED, 1, 3, 1),
-    ("hcp", "", UNTIMED, 1, 4, 1),
-    ("hcp", "", UNTIMED, 2, 1, 2),
-    ("hcp", "", UNTIMED, 2, 2, 2),
-    ("hcp", "", UNTIMED, 3, 1, 2),
-    ("hcp", "", UNTIMED, 3, 1, 3),
-    ("hcp", "", UNTIMED, 2, 3, 2),
-    ("hcp", "", UNTIMED, 3, 2, 2),
-    ("hcp-literal", "", UNTIMED, 2, 2, 2),
-    ("hcp-no-deadlock-handling", "", UNTIMED, 2, 2, 2),
-    (str(FIXTURES / "hcp-no-late-reject.ost"), "hcp without X10", UNTIMED, 3, 1, 2),
-    ("hcp", "", TIMED, 1, 1, 1),
-    ("hcp", "", TIMED, 1, 2, 1),
-    ("hcp", "", TIMED, 1, 3, 1),
-    ("hcp", "", TIMED, 2, 1, 2),
-    ("hcp", "", TIMED, 2, 2, 2),
-    ("hcp", "", TIMED, 3, 1, 3),
-    ("hcp", "", TIMED, 3, 2, 3),
-    ("hcp", "", TIMED, 2, 3, 2),
-    ("hcp", "", TIMED, 3, 3, 3),
-    ("hcp", "", TIMED, 1, 4, 1),
-    ("hcp", "", TIMED, 2, 4, 2),
-    ("hcp", "", TIMED, 4, 1, 4),
-    ("hcp", "", TIMED, 4, 2, 2),
-    (str(FIXTURES / "hcp-early-blocked.ost"), "H13 broadcasts blocked at once", TIMED, 2, 2, 2),
-    (
-        str(FIXTURES / "hcp-wait-from-entry.ost"),
-        "hcp's H12 as printed, without X17",
-        TIMED,
-        2,
-        2,
-        2,
-    ),
-    ("hcp-literal", "", TIMED, 2, 2, 2),
-    ("hcp", "", ANY, 1, 1, 1),
-    ("hcp", "", ANY, 1, 2, 1),
-    ("hcp", "", ANY, 1, 3, 1),
-    ("hcp", "", ANY, 1, 4, 1),
-    ("hcp", "", ANY, 2, 1, 2),
-    ("hcp", "", ANY, 2, 2, 2),
-    ("hcp", "", ANY, 3, 1, 3),
-    ("hcp", "", ANY, 2, 3, 2),
-    ("hcp", "", ANY, 3, 2, 2),
-    ("hcp", "", ANY, 3, 2, 3),
-    ("hcp", "", ANY, 2, 4, 2),
-    ("hcp", "", ANY, 4, 1, 4),
-    (str(FIXTURES / "hcp-early-blocked.ost"), "H13 broadcasts blocked at once", ANY, 2, 2, 2),
-    (str(FIXTURES / "hcp-wait-from-entry.ost"), "hcp's H12 as printed, without X17", ANY, 2, 2, 2),
-    ("hcp-literal", "", ANY, 2, 2, 2),
-]
+HCP_SIZES = {  # (robots, objects, n_max) of the hcp rows, per mode
+    UNTIMED: [(1, 1, 1), (1, 2, 1), (1, 3, 1), (1, 4, 1), (2, 1, 2), (2, 2, 2), (3, 1, 2),
+              (3, 1, 3), (2, 3, 2), (3, 2, 2)],
+    TIMED: [(1, 1, 1), (1, 2, 1), (1, 3, 1), (2, 1, 2), (2, 2, 2), (3, 1, 3), (3, 2, 3),
+            (2, 3, 2), (3, 3, 3), (1, 4, 1), (2, 4, 2), (4, 1, 4), (4, 2, 2)],
+    ANY: [(1, 1, 1), (1, 2, 1), (1, 3, 1), (1, 4, 1), (2, 1, 2), (2, 2, 2), (3, 1, 3),
+          (2, 3, 2), (3, 2, 2), (3, 2, 3), (2, 4, 2), (4, 1, 4)],
+}  # fmt: skip
+EARLY = (str(FIXTURES / "hcp-early-blocked.ost"), "H13 broadcasts blocked at once", 2, 2, 2)
+FROM_ENTRY = (
+    str(FIXTURES / "hcp-wait-from-entry.ost"),
+    "hcp's H12 as printed, without X17",
+    2,
+    2,
+    2,
+)
+KNOWN_BAD: dict[str, list[tuple[str, str, int, int, int]]] = {  # (script, what it is, size)
+    UNTIMED: [
+        ("hcp-literal", "", 2, 2, 2),
+        ("hcp-no-deadlock-handling", "", 2, 2, 2),
+        (str(FIXTURES / "hcp-no-late-reject.ost"), "hcp without X10", 3, 1, 2),
+    ],
+    TIMED: [EARLY, FROM_ENTRY, ("hcp-literal", "", 2, 2, 2)],
+    ANY: [EARLY, FROM_ENTRY, ("hcp-literal", "", 2, 2, 2)],
+}
+
+
+def _cases() -> list[tuple[str, str, str, int, int, int]]:
+    """(script, what it is, mode, robots, objects, n_max) of every row, in the README's order."""
+    out: list[tuple[str, str, str, int, int, int]] = []
+    for mode in MODES:
+        out += [("hcp", "", mode, n, m, k) for n, m, k in HCP_SIZES[mode]]
+        out += [(script, what, mode, n, m, k) for script, what, n, m, k in KNOWN_BAD[mode]]
+    return out
+
+
+CASES = _cases()
 
 
 def _name(script: str, what: str) -> str:

@@ -123,7 +123,7 @@ class ModelTrace:
         start = self.key()
         self._frontier = {(*start, self.system.blank_timing(start))}
         # a timed model (protocols.verify.timed) passes one tick between two of the env's
-        self._timed = isinstance(self.system, TimedSystem)
+        self._timed = self.system if isinstance(self.system, TimedSystem) else None
         self._ticked = False
         engine = env.manager.engine
         engine.deliver_steps = self._wrap_deliver(engine.deliver_steps)  # type: ignore[method-assign]
@@ -236,8 +236,8 @@ class ModelTrace:
         @functools.wraps(deliver)
         def tick(now: int) -> list[list[Message]]:
             self._done_inbox = set(range(self._n))
-            if self._timed and self._ticked:
-                self._pass_tick()
+            if self._timed is not None and self._ticked:
+                self._pass_tick(self._timed)
             self._ticked = True
             self._world()
             inboxes = deliver(now)
@@ -247,14 +247,11 @@ class ModelTrace:
 
         return tick
 
-    def _pass_tick(self) -> None:
+    def _pass_tick(self, system: TimedSystem) -> None:
         """The model's tick between two of the env's: every path that matches so far must
         allow it (nothing due is left undone: each message delivered at its latency, each
         condition that surely holds raised). The world's steps of the tick that ended (the
         env's physics comes after its robots' steps) are checked after it."""
-        system = self.system
-        if not isinstance(system, TimedSystem):
-            return
         self.result.checked["tick"] = self.result.checked.get("tick", 0) + 1
         ticked = {k for k in (system.after_tick(key) for key in self._frontier) if k is not None}
         if ticked:

@@ -234,17 +234,16 @@ def verify(
     )
     verdict.reports = [report for _, _, report, _, _ in chosen]
     verdict.traces = [recs for _, _, _, recs, _ in chosen]
-    verdict.any_timing = bool(timed and timed.get("any_timing"))
     if isinstance(system, TimedSystem):
+        verdict.any_timing = system.any_timing
         # the env refuses a timeout within the round trip (the verifier does not): its own then
-        least = 2 * system.latency + 1
         verdict.timing = {"latency": system.latency} | {
-            name: t
-            for name, t in (
-                ("wait_timeout", system.timeouts["wait-timeout"]),
-                ("blocked_timeout", system.timeouts["blocked-timeout"]),
+            name: system.timeouts[event]
+            for name, event in (
+                ("wait_timeout", "wait-timeout"),
+                ("blocked_timeout", "blocked-timeout"),
             )
-            if t >= least
+            if system.timeouts[event] >= system.least_timeout
         }
     unfinished = [r.depth for r in results if r.truncated]
     verdict.complete_depth = min(unfinished) if unfinished else None

@@ -89,17 +89,18 @@ class TimedSystem(System):
     ) -> None:
         if not isinstance(any_timing, bool):
             raise ValueError(f"any_timing must be a bool, got {any_timing!r}")
-        lengths = {"wait_timeout": wait_timeout, "blocked_timeout": blocked_timeout}
-        given = [k for k, v in {**lengths, "travel": travel}.items() if v is not None]
+        lengths = {
+            "wait_timeout": wait_timeout,
+            "blocked_timeout": blocked_timeout,
+            "travel": travel,
+        }
+        given = {k: v for k, v in lengths.items() if v is not None}
         if any_timing and given:
             raise ValueError(
                 f"any_timing covers every wait_timeout, blocked_timeout and travel at once; "
                 f"give none of them (got {', '.join(given)})"
             )
-        chosen = {"latency": latency, **lengths, "travel": travel}
-        for name, value in chosen.items():
-            if value is None and name != "latency":
-                continue  # its default, or any length with any_timing
+        for name, value in {"latency": latency, **given}.items():
             if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= LIMIT:
                 raise ValueError(f"{name} must be an int in 1..{LIMIT} (ticks), got {value!r}")
         super().__init__(script, n_robots, approach_failures)
@@ -113,14 +114,15 @@ class TimedSystem(System):
         self.calm = frozenset(calm)
         self.latency = latency
         self.any_timing = any_timing
+        self.least_timeout = 2 * latency + 1  # the least timeout the env accepts
         if any_timing:
-            least = 2 * latency + 1  # the least timeout the env accepts
-            self.timeouts = {"wait-timeout": least, "blocked-timeout": least}
+            self.timeouts = {
+                "wait-timeout": self.least_timeout,
+                "blocked-timeout": self.least_timeout,
+            }
             self.travel: int | None = None  # a journey may end at any tick
         else:
-            length = {
-                k: DEFAULTS[k] if v is None else v for k, v in chosen.items() if k != "latency"
-            }
+            length = {**DEFAULTS, **given}
             self.timeouts = {
                 "wait-timeout": length["wait_timeout"],
                 "blocked-timeout": length["blocked_timeout"],
