@@ -2,10 +2,10 @@
 fixtures' known-bad variants) on each scene size, with states explored, time and verdict.
 
 ``python -m benchmarks.verify_table [--max-states K] [--only SCRIPT]
-[--mode untimed|timed|any-timing] [--jobs J]`` runs every case (or those of one script, one
-mode) and prints the Markdown table; a case with scenes past the state limit (per scene) is
-reported INCOMPLETE with how many, and the verdict of the others. ``--jobs``: scenes explored
-at once, as ``verify --jobs``.
+[--mode untimed|timed|any-timing] [--size N,M,K ...] [--jobs J]`` runs every case (or those of
+one script, one mode, the given sizes) and prints the Markdown table; a case with scenes
+past the state limit (per scene) is reported INCOMPLETE with how many, and the verdict of the
+others. ``--jobs``: scenes explored at once, as ``verify --jobs``.
 """
 
 from __future__ import annotations
@@ -70,6 +70,16 @@ def _name(script: str, what: str) -> str:
     return f"`{shown}` ({what})" if what else f"`{shown}`"
 
 
+def _size(text: str) -> tuple[int, int, int]:
+    parts = text.split(",")
+    if len(parts) != 3 or not all(p.strip().isdigit() for p in parts):
+        raise argparse.ArgumentTypeError(
+            f"a size is N,M,K (robots, objects, n_max: three whole numbers), got {text!r}"
+        )
+    n, m, k = (int(p) for p in parts)
+    return n, m, k
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.verify_table", description=__doc__)
     parser.add_argument("--max-states", type=int, default=8_000_000)
@@ -80,6 +90,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--mode", choices=MODES, default=None)
     parser.add_argument(
+        "--size",
+        type=_size,
+        action="append",
+        default=None,
+        metavar="N,M,K",
+        help="run the cases of this size only (robots, objects, n_max); repeatable",
+    )
+    parser.add_argument(
         "--jobs", type=int, default=1, help="scenes explored at once (worker processes)"
     )
     args = parser.parse_args(argv)
@@ -89,6 +107,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.only is not None and args.only not in (script, Path(script).stem):
             continue
         if args.mode is not None and args.mode != mode:
+            continue
+        if args.size is not None and (n, m, k) not in args.size:
             continue
         v = verify(
             load(script),

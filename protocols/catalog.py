@@ -161,6 +161,12 @@ GROUP_GUARDS = frozenset({WAITING_GUARD, AT_JOB_GUARD})
 """The guards that read :meth:`protocols.host.Host.waiting_at_job`."""
 
 
+def _offer_out(agent: Agent, host: Host) -> bool:
+    """The robot has replied to a request (or a blocked robot) and awaits the answer: an
+    accept or a reject will come (``memory.offered``)."""
+    return agent.memory.offered is not None
+
+
 def default_catalog() -> Catalog:
     """The bindings of the Object-Sorting Task scripts."""
     return Catalog(
@@ -176,6 +182,8 @@ def default_catalog() -> Catalog:
             "subarea-unfinished": lambda agent, host: host.subarea_unfinished(agent.robot),
             WAITING_GUARD: lambda agent, host: not host.waiting_at_job(agent.robot),
             AT_JOB_GUARD: lambda agent, host: host.waiting_at_job(agent.robot),
+            "offer-out": _offer_out,
+            "no-offer-out": lambda agent, host: not _offer_out(agent, host),
         },
         effects={
             Event(EventKind.SENSED, "large-object"): _adopt_found,

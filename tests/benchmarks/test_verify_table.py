@@ -19,6 +19,15 @@ def test_only_a_shipped_name_runs_that_script_alone(capsys: pytest.CaptureFixtur
     assert rows[0][5] == "13,290" and rows[0][8].startswith("completion, progress")
 
 
+def test_size_picks_the_rows_of_those_sizes(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _rows(capsys, "--only", "hcp", "--mode", "timed", "--size", "1,2,1", "--size", "2,1,2")
+    assert [r[2:5] for r in rows] == [["1", "2", "1"], ["2", "1", "2"]]  # in the table's order
+    assert all(r[8] == "ok" for r in rows)
+    with pytest.raises(SystemExit):
+        verify_table.main(["--size", "2,2"])
+    assert "a size is N,M,K" in capsys.readouterr().err
+
+
 def test_only_a_fixture_stem_runs_that_fixture(capsys: pytest.CaptureFixture[str]) -> None:
     rows = _rows(capsys, "--only", "hcp-wait-from-entry")
     assert [r[1] for r in rows] == ["timed", "any timing"]

@@ -418,6 +418,33 @@ def test_resolution_lower_priority_replies_to_highest_which_waits(host: FakeHost
     assert rules(manager) == [(0, "H12"), (1, "H18")]
 
 
+def test_a_blocked_robot_with_an_offer_out_holds_it_until_answered(host: FakeHost):
+    """H16, H17 guarded by no-offer-out and X20: robot 2, BLOCKED, offers help to robot 1;
+    until that offer is answered it offers nobody else (a second offer could be accepted by a
+    second owner), broadcasts no blocked, and answers isblocked; the reject ends the offer."""
+    manager = make(host)
+    j0, j1, j2 = job(0, (0.0, 0.0)), job(1, (10.0, 0.0)), job(2, (20.0, 0.0))
+    to_blocked(manager, 2, j2)
+    deliver(manager, 2, msg("blocked", 1, TO_ALL, j1))  # robot 2 knows of 1 and 2: offers to 1
+    assert host.take() == [("reply", 2, 1, 101, 0)]
+    deliver(manager, 2, msg("isblocked", 0, TO_OTHERS, j0))  # X20: it will help or wait again
+    assert host.take() == [("notblocked", 2, 0, 100, 0)]
+    deliver(manager, 2, msg("blocked", 0, TO_ALL, j0))  # robot 0 now ranks first: no offer
+    assert host.take() == []
+    assert not manager.engine.raise_event(manager.agents[2], Event.parse("C-blocked-timeout"))
+    assert host.take() == [] and state(manager, 2) == "BLOCKED"
+    assert rules(manager)[-2:] == [(2, "H17"), (2, "X20")]
+    deliver(manager, 2, msg("reject", 1, 2, j1))  # H19: back to WAITING, no offer out
+    assert state(manager, 2) == "WAITING" and manager.agents[2].memory.offered is None
+    # BLOCKED again with no offer out: it is silent to isblocked, resolves and broadcasts
+    assert manager.engine.raise_event(manager.agents[2], WAIT_TIMEOUT)
+    host.take()
+    deliver(manager, 2, msg("isblocked", 0, TO_OTHERS, j0))
+    assert host.take() == []
+    assert manager.engine.raise_event(manager.agents[2], Event.parse("C-blocked-timeout"))
+    assert host.take() == [("blocked", 2, TO_ALL, 102, 0)]
+
+
 def test_resolution_leaving_own_job_rejects_accepted_partners(host: FakeHost):
     manager = make(host)
     j1 = job(1, (10.0, 0.0), n_required=3)
@@ -759,8 +786,11 @@ def test_resolution_helps_the_highest_blocked_robot_it_has_heard_of(host: FakeHo
     assert manager.agents[2].memory.blocked_peers == {0: j0}
     deliver(manager, 2, msg("blocked", 1, TO_ALL, j1))
     assert host.take() == [("reply", 2, 0, 100, 0)]
-    # any other message from robot 0 means it is no longer blocked: it is forgotten
-    manager.agents[2].enter(State("BLOCKED"), 0)
+    # robot 0 rejects the offer (H19: WAITING); robot 2 times out again (BLOCKED); any other
+    # message from robot 0 means it is no longer blocked: it is forgotten
+    deliver(manager, 2, msg("reject", 0, 2, j0))
+    assert manager.engine.raise_event(manager.agents[2], WAIT_TIMEOUT)
+    assert state(manager, 2) == "BLOCKED"
     deliver(manager, 2, msg("help", 0, TO_OTHERS, j0))
     assert 0 not in manager.agents[2].memory.blocked_peers
     host.take()

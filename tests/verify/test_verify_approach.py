@@ -25,7 +25,7 @@ from protocols.verify.properties import check
 from protocols.verify.run import verify
 from protocols.verify.world import Scene
 
-OWNER_RULE = "X20: (WAITING, C-approach-failed, -, IDLE)"
+OWNER_RULE = "X30: (WAITING, C-approach-failed, -, IDLE)"
 
 
 class _HelpersOnly(System):
@@ -68,10 +68,10 @@ def test_an_owners_approach_may_fail_in_the_model(owner_gives_up: Path) -> None:
     script = load(owner_gives_up)
     scene = Scene(2, (0,), (2,))
     fired = explore(System(script, 2, approach_failures=True), [scene]).fired
-    assert ("WAITING", "C-approach-failed", "X20", "IDLE") in fired
+    assert ("WAITING", "C-approach-failed", "X30", "IDLE") in fired
     assert ("HELPING", "C-approach-failed", "X13", "RETURNING") in fired  # helpers' still
     # without the option no approach fails
-    assert not {f for f in explore(System(script, 2), [scene]).fired if f[2] in ("X13", "X20")}
+    assert not {f for f in explore(System(script, 2), [scene]).fired if f[2] in ("X13", "X30")}
 
 
 def test_the_bad_owner_rule_is_found_only_with_approach_failures(owner_gives_up: Path) -> None:
@@ -114,8 +114,8 @@ def test_an_owners_failure_in_the_env_is_a_step_of_the_model(
         env.step({a: 0 for a in env.agents})
     result = watch.finish()
     assert forced is not None
-    fired = [(f.tick, f.robot, f.rule) for f in env.manager.engine.firings if f.rule == "X20"]
-    assert fired == [(forced + 1, 0, "X20")] and env.robots[0].state.name == "IDLE"
+    fired = [(f.tick, f.robot, f.rule) for f in env.manager.engine.firings if f.rule == "X30"]
+    assert fired == [(forced + 1, 0, "X30")] and env.robots[0].state.name == "IDLE"
     assert result.checked.get("C-approach-failed") == 1
     if owners:
         assert result.count == 0, "\n".join(d.describe() for d in result.departures)

@@ -19,7 +19,7 @@ from protocols.verify.explore import explore
 from protocols.verify.model import R_STATE
 from protocols.verify.properties import check
 from protocols.verify.run import verify
-from protocols.verify.step import R_ARRIVED
+from protocols.verify.step import R_ARRIVED, R_OFFERED
 from protocols.verify.timed import TimedSystem
 from protocols.verify.world import Scene
 
@@ -149,7 +149,7 @@ def test_clocks_follow_their_definition_on_every_state_and_step():
     graph = explore(system, [Scene(2, (0, 1), (2, 2)), Scene(2, (0, 1), (1, 2))])
     timers = {s.name for s, row in system.protocol.table.items() if any(
         e.name in ("wait-timeout", "blocked-timeout") for e in row)}  # fmt: skip
-    ticks = delivered = timeouts = waited_on = 0
+    ticks = delivered = timeouts = waited_on = held_due = 0
     for key in graph.keys:
         clocks, raised, ages, journeys = key[5]
         assert len(ages) == len(key[4])
@@ -171,7 +171,11 @@ def test_clocks_follow_their_definition_on_every_state_and_step():
                         rk[R_STATE]
                     )
                     limit = wait if name == "wait-timeout" else blocked
-                    assert raised[r] or name is None or clocks[r] < limit
+                    # a BLOCKED robot with an offer out has no blocked-timeout rule whose
+                    # guard passes (H16: no-offer-out): its timeout holds and fires nothing
+                    held = name == "blocked-timeout" and rk[R_OFFERED] is not None
+                    assert raised[r] or name is None or clocks[r] < limit or held
+                    held_due += held and clocks[r] >= limit
                     assert journeys[r] < travel  # a journey ends by ``travel`` ticks
             elif t.what[0] == "msg":
                 delivered += 1
@@ -187,7 +191,7 @@ def test_clocks_follow_their_definition_on_every_state_and_step():
                 due = [a for (_, r, _), a in zip(key[4], ages, strict=True) if r == t.robot]
                 assert all(a[0] < latency for a in due)
                 waited_on += any(a[0] == latency - 1 for a in due)
-    assert ticks and delivered and timeouts and waited_on
+    assert ticks and delivered and timeouts and waited_on and held_due
 
 
 def test_timed_arguments_are_checked():

@@ -41,3 +41,26 @@ WITHOUT_X19 = Variant(
 )
 """hcp with H13 unguarded and without X19: an owner that has not reached its object times out
 like one that has, and stays silent to isblocked."""
+
+
+WITHOUT_OFFER_GUARDS = Variant(
+    "hcp-double-offer",
+    "hcp without H16's and H17's offer guards and X20",
+    (
+        "hcp: a BLOCKED robot with an offer out resolves again, offering help to a second",
+        "robot, broadcasts blocked and stays silent to isblocked",
+    ),
+    (
+        (
+            "  H16: (BLOCKED, C-blocked-timeout, S-blocked, -) if no-offer-out\n",
+            "  H16: (BLOCKED, C-blocked-timeout, S-blocked, -)\n",
+        ),
+        (
+            "  H17: (BLOCKED, R-blocked, M-resolution, -) if no-offer-out\n",
+            "  H17: (BLOCKED, R-blocked, M-resolution, -)\n",
+        ),
+        ("  X20: (BLOCKED, R-isblocked, S-notblocked, -) if offer-out\n", ""),
+    ),
+)
+"""hcp as it was before a BLOCKED robot with an offer out held it until answered: its
+M-resolution may offer help twice in one blocked stay, to two owners."""
