@@ -419,12 +419,18 @@ def test_resolution_lower_priority_replies_to_highest_which_waits(host: FakeHost
 
 
 def test_a_blocked_robot_with_an_offer_out_holds_it_until_answered(host: FakeHost):
-    """H16, H17 guarded by no-offer-out and X20: robot 2, BLOCKED, offers help to robot 1;
-    until that offer is answered it offers nobody else (a second offer could be accepted by a
-    second owner), broadcasts no blocked, and answers isblocked; the reject ends the offer."""
+    """H15-H17, X16, X17 guarded by no-offer-out; X20, X21: robot 2, BLOCKED, offers help to
+    robot 1; until that offer is answered it offers nobody else (a second offer could be
+    accepted by a second owner), broadcasts no blocked, answers isblocked, and stays BLOCKED
+    on a notblocked, a partner's withdraw (asking for help again) and its partners' arrival;
+    the reject ends the offer."""
     manager = make(host)
-    j0, j1, j2 = job(0, (0.0, 0.0)), job(1, (10.0, 0.0)), job(2, (20.0, 0.0))
-    to_blocked(manager, 2, j2)
+    j0, j1, j2 = job(0, (0.0, 0.0)), job(1, (10.0, 0.0)), job(2, (20.0, 0.0), n_required=3)
+    to_waiting(manager, 2, j2)
+    deliver(manager, 2, msg("reply", 3, 2, j2, position=(5.0, 5.0)))  # robot 3 joins its group
+    assert host.take() == [("accept", 2, 3, 102, 1)]
+    assert manager.engine.raise_event(manager.agents[2], WAIT_TIMEOUT)
+    host.take()
     deliver(manager, 2, msg("blocked", 1, TO_ALL, j1))  # robot 2 knows of 1 and 2: offers to 1
     assert host.take() == [("reply", 2, 1, 101, 0)]
     deliver(manager, 2, msg("isblocked", 0, TO_OTHERS, j0))  # X20: it will help or wait again
@@ -432,8 +438,13 @@ def test_a_blocked_robot_with_an_offer_out_holds_it_until_answered(host: FakeHos
     deliver(manager, 2, msg("blocked", 0, TO_ALL, j0))  # robot 0 now ranks first: no offer
     assert host.take() == []
     assert not manager.engine.raise_event(manager.agents[2], Event.parse("C-blocked-timeout"))
+    deliver(manager, 2, msg("notblocked", 0, 2, j2))  # H15 held
+    assert not manager.engine.raise_event(manager.agents[2], Event.parse("C-partners-arrived"))
     assert host.take() == [] and state(manager, 2) == "BLOCKED"
-    assert rules(manager)[-2:] == [(2, "H17"), (2, "X20")]
+    deliver(manager, 2, msg("withdraw", 3, 2, j2))  # X21: asks for help again, still BLOCKED
+    assert host.take() == [("help", 2, TO_OTHERS, 102, 0)] and state(manager, 2) == "BLOCKED"
+    assert manager.agents[2].memory.partners == []
+    assert [r for _, r in rules(manager)][-3:] == ["H17", "X20", "X21"]
     deliver(manager, 2, msg("reject", 1, 2, j1))  # H19: back to WAITING, no offer out
     assert state(manager, 2) == "WAITING" and manager.agents[2].memory.offered is None
     # BLOCKED again with no offer out: it is silent to isblocked, resolves and broadcasts
@@ -443,6 +454,8 @@ def test_a_blocked_robot_with_an_offer_out_holds_it_until_answered(host: FakeHos
     assert host.take() == []
     assert manager.engine.raise_event(manager.agents[2], Event.parse("C-blocked-timeout"))
     assert host.take() == [("blocked", 2, TO_ALL, 102, 0)]
+    deliver(manager, 2, msg("notblocked", 0, 2, j2))  # H15
+    assert state(manager, 2) == "WAITING"
 
 
 def test_resolution_leaving_own_job_rejects_accepted_partners(host: FakeHost):

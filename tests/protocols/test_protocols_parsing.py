@@ -276,7 +276,7 @@ def test_hcp_literal_is_the_paper_plus_the_documented_rows():
     assert len(_by_label(ps, "H14")) == len(ALL_STATES) - 1
 
 
-def test_hcp_differs_from_literal_exactly_in_h12_h13_h14_h16_h17_and_x11_x12_x17_to_x20():
+def test_hcp_differs_from_literal_exactly_in_h12_to_h17_and_x11_x12_x16_to_x21():
     literal, fixed = _rows(load("hcp-literal").default), _rows(load("hcp").default)
     h12_literal = ("H12", "WAITING", "R-reply", "M-select-partner", "-")
     h12_fixed = ("H12", "WAITING", "R-reply", "M-select-partner", "WAITING")  # re-enters
@@ -288,8 +288,9 @@ def test_hcp_differs_from_literal_exactly_in_h12_h13_h14_h16_h17_and_x11_x12_x17
     x18 = ("X18", "HELPING", "R-isblocked", "S-notblocked", "-")
     x19 = ("X19", "WAITING", "R-isblocked", "S-notblocked", "-")
     x20 = ("X20", "BLOCKED", "R-isblocked", "S-notblocked", "-")
+    x21 = ("X21", "BLOCKED", "R-withdraw", "S-help", "-")
     assert literal - fixed == {h12_literal, h14_literal}
-    assert fixed - literal == {h12_fixed, h14_fixed, x11, x12, x17, x18, x19, x20}
+    assert fixed - literal == {h12_fixed, h14_fixed, x11, x12, x17, x18, x19, x20, x21}
     hcp = load("hcp").default
     answering = {r.state for r in _by_label(hcp, "H14")}
     assert State("BLOCKED") not in answering and State("HELPING") not in answering
@@ -311,13 +312,21 @@ def test_hcp_differs_from_literal_exactly_in_h12_h13_h14_h16_h17_and_x11_x12_x17
     assert [r.guard for r in hcp.table[State("WAITING")][timeout]] == ["waiting-at-job"]
     literal_table = load("hcp-literal").default.table
     assert [r.guard for r in literal_table[State("WAITING")][timeout]] == [None]
-    # a BLOCKED robot with an offer out neither resolves again nor broadcasts blocked, and it
-    # answers isblocked (X20); in the literal script H16 and H17 have no guard
+    # a BLOCKED robot with an offer out is held until it is answered: it neither leaves
+    # BLOCKED but by the answer nor resolves again nor broadcasts blocked; it answers
+    # isblocked (X20) and asks for help again on a withdraw (X21); in the literal script
+    # H15-H17 have no guard (and X17 is not there)
     blocked = State("BLOCKED")
-    for event in ("R-blocked", "C-blocked-timeout"):
+    for event in ("R-notblocked", "R-blocked", "C-blocked-timeout", "C-partners-arrived"):
         assert [r.guard for r in hcp.table[blocked][Event.parse(event)]] == ["no-offer-out"]
+    for event in ("R-notblocked", "R-blocked", "C-blocked-timeout"):
         assert [r.guard for r in literal_table[blocked][Event.parse(event)]] == [None]
     assert [r.guard for r in hcp.table[blocked][Event.parse("R-isblocked")]] == ["offer-out"]
+    withdraw = hcp.table[blocked][Event.parse("R-withdraw")]
+    assert [(r.label, r.guard, r.next_state) for r in withdraw] == [
+        ("X16", "no-offer-out", State("WAITING")),
+        ("X21", "offer-out", None),
+    ]
 
 
 def test_hcp_no_deadlock_handling_has_no_h13_to_h19_and_no_blocked():

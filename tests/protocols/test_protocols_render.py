@@ -78,7 +78,7 @@ def test_table_of_one_module_lists_only_its_rows():
     rows = _table_rows(result.stdout)
     assert {row[-1] for row in rows} == {"cooperation"}
     labels = [row[0] for row in rows]
-    ours = ["X10", "X11", "X12", "X15", "X16", "X17", "X18", "X19", "X20"]
+    ours = ["X10", "X11", "X12", "X15", "X16", "X21", "X17", "X18", "X19", "X20"]
     assert labels == [f"H{i}" for i in range(2, 20)] + ours
     assert "kept" not in result.stdout  # the keep lines belong to the whole protocol set
 
@@ -142,7 +142,10 @@ def test_dot_of_hcp_through_the_cli():
     assert result.returncode == 0
     assert result.stdout.startswith('digraph "hcp" {\n')
     _check_dot(result.stdout)
-    assert '"BLOCKED" -> "WAITING" [label="H15: R-notblocked / -\\nH17:' in result.stdout
+    assert (
+        '"BLOCKED" -> "WAITING" [label="H15: R-notblocked / - [no-offer-out]\\nH17:'
+        in result.stdout
+    )
 
 
 # -- the command line ----------------------------------------------------------------------
@@ -151,7 +154,7 @@ def test_check_hcp_exits_0():
     assert (result.returncode, result.stderr) == (0, "")
     assert result.stdout == (
         "hcp: protocol set hcp: ok (3 module sets search, motion, cooperation; "
-        "64 rules after expansion; 12 states)\n"
+        "65 rules after expansion; 12 states)\n"
     )
 
 

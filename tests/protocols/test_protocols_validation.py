@@ -211,8 +211,8 @@ def test_guard_with_no_implementation(tmp_path: Path):
     text = BASE.replace("r1: (A, D-go, S-ping, B)", "r1: (A, D-go, S-ping, B) if lucky")
     message = _only(tmp_path, text, 5, 3)
     assert message == (
-        "r1: guard 'lucky' has no implementation; known: not-waiting-at-job, subarea-unfinished, "
-        "waiting-at-job"
+        "r1: guard 'lucky' has no implementation; known: no-offer-out, not-waiting-at-job, "
+        "offer-out, subarea-unfinished, waiting-at-job"
     )
 
 

@@ -17,7 +17,7 @@ HCP = (shipped_dir() / "hcp.ost").read_text(encoding="utf-8")
 # again (where the help requests it kept meanwhile are answered)
 RESTING = HCP.replace('include "ost-base"', 'include "ost-base"\nstates RESTING\n').replace(
     "  X16:",
-    "  X20: (IDLE, C-at-home, -, RESTING)\n  X21: (RESTING, C-wait-timeout, -, IDLE)\n  X16:",
+    "  X30: (IDLE, C-at-home, -, RESTING)\n  X31: (RESTING, C-wait-timeout, -, IDLE)\n  X16:",
 )
 
 

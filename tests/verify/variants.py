@@ -45,22 +45,31 @@ like one that has, and stays silent to isblocked."""
 
 WITHOUT_OFFER_GUARDS = Variant(
     "hcp-double-offer",
-    "hcp without H16's and H17's offer guards and X20",
+    "hcp without holding a BLOCKED robot with an offer out",
     (
         "hcp: a BLOCKED robot with an offer out resolves again, offering help to a second",
-        "robot, broadcasts blocked and stays silent to isblocked",
+        "robot, broadcasts blocked, stays silent to isblocked and leaves BLOCKED unanswered",
     ),
     (
-        (
-            "  H16: (BLOCKED, C-blocked-timeout, S-blocked, -) if no-offer-out\n",
-            "  H16: (BLOCKED, C-blocked-timeout, S-blocked, -)\n",
+        *(
+            (f"  {rule} if no-offer-out\n", f"  {rule}\n")
+            for rule in (
+                "H15: (BLOCKED, R-notblocked, -, WAITING)",
+                "H16: (BLOCKED, C-blocked-timeout, S-blocked, -)",
+                "H17: (BLOCKED, R-blocked, M-resolution, -)",
+                "X17: (BLOCKED, C-partners-arrived, grasp, CARRYING)",
+            )
         ),
         (
-            "  H17: (BLOCKED, R-blocked, M-resolution, -) if no-offer-out\n",
-            "  H17: (BLOCKED, R-blocked, M-resolution, -)\n",
+            "  X16: (BLOCKED, R-withdraw, S-help, WAITING) if no-offer-out ",
+            "  X16: (BLOCKED, R-withdraw, S-help, WAITING) ",
         ),
         ("  X20: (BLOCKED, R-isblocked, S-notblocked, -) if offer-out\n", ""),
+        (
+            "  X21: (BLOCKED, R-withdraw, S-help, -) if offer-out        # ours: the same, held (H15)\n",
+            "",
+        ),
     ),
 )
-"""hcp as it was before a BLOCKED robot with an offer out held it until answered: its
+"""hcp as it was before a BLOCKED robot with an offer out was held until answered: its
 M-resolution may offer help twice in one blocked stay, to two owners."""
