@@ -66,7 +66,8 @@ WITHOUT_OFFER_GUARDS = Variant(
         ),
         ("  X20: (BLOCKED, R-isblocked, S-notblocked, -) if offer-out\n", ""),
         (
-            "  X21: (BLOCKED, R-withdraw, S-help, -) if offer-out        # ours: the same, held (H15)\n",
+            "  X21: (BLOCKED, R-withdraw, S-help, -) if offer-out"
+            "        # ours: the same, held (H15)\n",
             "",
         ),
     ),
