@@ -107,6 +107,7 @@ class ModelTrace:
         self.keep = keep
         self.result = Conformance()
         self._n = env.config.n_robots
+        self._ranks = tuple(range(self._n))  # the 'index' priority
         world = env.world
         origins = np.asarray(world.object_positions, dtype=np.float64)
         self._homes = tuple(_subarea(env.rects, x, y) for x, y in origins.tolist())
@@ -141,7 +142,9 @@ class ModelTrace:
         status = env.world.object_status
         delivered = tuple(bool(s == DELIVERED) for s in status.tolist())
         for r, agent in enumerate(env.robots):
-            rk = self.system.codec.robot_key(agent, r, env.search.finished(r), False)
+            rk = self.system.codec.robot_key(
+                agent, r, env.search.finished(r), False, ranks=self._ranks
+            )
             # the model's fact, followed from the robot's job as the env changes it
             behaviour, job = self._held[r]
             left = left_after(behaviour, r, job, self._left[r], rk[R_JOB])

@@ -82,6 +82,11 @@ class Decision(Protocol):
     ``alternatives(ctx, options)``: every choice ``choose`` makes for some placement of the
     robots and objects. ``protocols verify``, whose world has no geometry, branches over them;
     without it, ``choose`` must depend on the protocol's state alone.
+
+    ``reads_blocked_peers`` says what of ``memory.blocked_peers`` the decision reads, so that
+    ``protocols verify`` may store less of it: ``"none"``; ``"above"``, only the robots of
+    higher priority than the deciding robot (whatever it does with the others, the outcome is
+    the same); a decision without the attribute counts as reading all of it.
     """
 
     shape: ChoiceShape
@@ -115,6 +120,7 @@ class OfferHelp:
     shape = ChoiceShape.INDEX_OR_NONE
     may_enter: frozenset[str] = frozenset()  # it takes its rule's next state or stays (STAY)
     sends: frozenset[str] = frozenset({"reply"})  # declared in the script: 'decision ... sends'
+    reads_blocked_peers = "none"
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         me = ctx.agent.robot
@@ -173,6 +179,7 @@ class SelectPartner:
     shape = ChoiceShape.SUBSET
     may_enter: frozenset[str] = frozenset()  # it always takes its rule's next state
     sends: frozenset[str] = frozenset({"accept", "reject"})
+    reads_blocked_peers = "none"
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         memory = ctx.agent.memory
@@ -241,6 +248,8 @@ class Resolution:
     shape = ChoiceShape.INDEX
     may_enter: frozenset[str] = frozenset({"WAITING"})  # the highest blocked robot waits again
     sends: frozenset[str] = frozenset({"reply"})
+    # the robot itself is an option, so a peer of lower priority is never the first one
+    reads_blocked_peers = "above"
 
     def options(self, ctx: DecisionContext) -> tuple[object, ...]:
         agent = ctx.agent

@@ -130,6 +130,7 @@ class System:
         approach_failures: bool = False,
         symmetry: str = "rank",
         memo: bool = True,
+        relevance: bool = True,
     ) -> None:
         if len({name for _, name in script.assignment}) > 1:
             raise ScriptError.at(
@@ -145,7 +146,9 @@ class System:
         if symmetry not in ("rank", "min", "none"):
             raise ValueError(f"symmetry must be rank, min or none, got {symmetry!r}")
         self.symmetry = symmetry
-        self.stepper = Stepper(self.protocol, n_robots, memo)
+        # relevance: store of each robot's blocked peers only what its decisions read
+        # (``Codec.robot_key``); False keeps them all (to test the reduction against)
+        self.stepper = Stepper(self.protocol, n_robots, memo, relevance)
         self.behaviour = self.stepper.behaviour
         self.codec = self.stepper.codec
         identity = self._identity = tuple(range(n_robots))
@@ -176,7 +179,7 @@ class System:
         """Every robot in the initial state, nothing found, nothing in flight."""
         make = self.codec.robot_key
         robots = [
-            self.stepper.intern(make(Agent(r, self.protocol), ranks[r], False, False))
+            self.stepper.intern(make(Agent(r, self.protocol), ranks[r], False, False, ranks=ranks))
             for r in range(self.n)
         ]
         nothing = ((),) * self.n

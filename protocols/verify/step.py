@@ -65,16 +65,22 @@ class Outcome:
 class Stepper:
     """The engine, one scratch agent per robot, and the memo of their steps."""
 
-    def __init__(self, protocol: ProtocolSet, n_robots: int, memo: bool = True) -> None:
+    def __init__(
+        self, protocol: ProtocolSet, n_robots: int, memo: bool = True, relevance: bool = True
+    ) -> None:
         self.protocol = protocol
         self.memo = memo  # False: the engine runs on every step (to test the memo against)
         self.n = n_robots
         self.behaviour = {s.name: b for s, b in protocol.behaviours.items()}
         self.scene = Scene(n_robots, (), ())
         self.host = AbstractHost(self.scene)
-        self.codec = Codec(self.scene, protocol)
-        self.ranks = list(range(n_robots))
         catalog = default_catalog()
+        # what the decisions read of memory.blocked_peers (the catalog's commands, guards and
+        # effects never read it: only ``_learn`` writes it), see ``Codec.robot_key``
+        reads = {getattr(f, "reads_blocked_peers", "all") for f in catalog.decisions.values()}
+        self.peers_above = relevance and reads <= {"none", "above"}
+        self.codec = Codec(self.scene, protocol, self.peers_above)
+        self.ranks = list(range(n_robots))
         branching = {n: _branching(f, self) for n, f in catalog.decisions.items()}
         self.engine = Engine(
             dataclasses.replace(catalog, decisions=branching), self.host, self._priority, True
@@ -223,7 +229,7 @@ class Stepper:
                 sent.append((kind, sender, to, jk, slot))
         now = job_key(agent.memory.job)
         left = left_after(self.behaviour[rk[R_STATE]], r, rk[R_JOB], rk[R_LEFT], now)
-        key = self.codec.robot_key(agent, rk[R_RANK], rk[R_SWEPT], rk[R_ARRIVED], left)
+        key = self.codec.robot_key(agent, rk[R_RANK], rk[R_SWEPT], rk[R_ARRIVED], left, ranks=ranks)
         if self.dest(key) != before:
             # a new destination: the journey starts again
             key = (*key[:R_ARRIVED], False, *key[R_ARRIVED + 1 :])

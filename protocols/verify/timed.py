@@ -73,7 +73,7 @@ class TimedSystem(System):
     to); ``calm``: the states every robot must be in when ``blocked`` is broadcast, unless it
     stands at a job it joined (:meth:`stuck`). ``any_timing``: every timeout above the round
     trip and every journey length at once (see the module's text); the three lengths are then
-    not given."""
+    not given. ``relevance``: as for :class:`System`."""
 
     def __init__(
         self,
@@ -86,6 +86,7 @@ class TimedSystem(System):
         travel: int | None = None,
         calm: tuple[str, ...] = CALM,
         any_timing: bool = False,
+        relevance: bool = True,
     ) -> None:
         if not isinstance(any_timing, bool):
             raise ValueError(f"any_timing must be a bool, got {any_timing!r}")
@@ -103,7 +104,7 @@ class TimedSystem(System):
         for name, value in {"latency": latency, **given}.items():
             if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= LIMIT:
                 raise ValueError(f"{name} must be an int in 1..{LIMIT} (ticks), got {value!r}")
-        super().__init__(script, n_robots, approach_failures)
+        super().__init__(script, n_robots, approach_failures, relevance=relevance)
         names = {st.name for st in self.protocol.states}
         unknown = sorted(set(calm) - names)
         if unknown or not calm:

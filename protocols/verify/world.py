@@ -19,6 +19,7 @@ default catalog's commands, decisions, guards and effects, fires every rule agai
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -88,9 +89,11 @@ class Codec:
     small tuples; message ids are fresh on every restore (the engine uses them only within
     one dispatch)."""
 
-    def __init__(self, scene: Scene, protocol: ProtocolSet) -> None:
+    def __init__(self, scene: Scene, protocol: ProtocolSet, peers_above: bool = False) -> None:
         self.scene = scene  # replaced by the explorer on every restore
         self.protocol = protocol
+        # keep of ``blocked_peers`` only the robots of higher priority (``robot_key``)
+        self.peers_above = peers_above
         self._jobs: dict[JobKey, Job] = {}
         self._keep = {
             s: frozenset(e for e, where in protocol.keep.items() if s in where)
@@ -124,9 +127,24 @@ class Codec:
     # arrived, left); jobs as (object, owner) pairs; ``left``: the object of its own find it
     # gave up while that object lay, or None (see ``step.left_after``)
     def robot_key(
-        self, agent: Agent, rank: int, swept: bool, arrived: bool, left: int | None = None
+        self,
+        agent: Agent,
+        rank: int,
+        swept: bool,
+        arrived: bool,
+        left: int | None = None,
+        *,
+        ranks: tuple[int, ...] | list[int],
     ) -> RobotKey:
+        """The agent's part of a state; ``ranks``: every robot's priority rank. With
+        ``peers_above`` (every decision reads of ``blocked_peers`` only the robots of higher
+        priority than the deciding one, and nothing else reads it) the key keeps only those:
+        the others never change what the robot does, and ``_learn`` adds and forgets each
+        peer on its own, so the key stays exact."""
         m = agent.memory
+        peers: Iterable[tuple[int, Job | None]] = m.blocked_peers.items()
+        if self.peers_above:
+            peers = [(r, j) for r, j in peers if ranks[r] < rank]
         return (
             agent.state.name,
             tuple(msg_key(d) for d in agent.deferred),
@@ -134,7 +152,7 @@ class Codec:
             m.slot,
             tuple(m.partners),
             job_key(m.offered),
-            tuple(sorted((r, job_key(j)) for r, j in m.blocked_peers.items())),
+            tuple(sorted((r, job_key(j)) for r, j in peers)),
             tuple(sorted(m.replied_while_blocked)),
             rank,
             swept,

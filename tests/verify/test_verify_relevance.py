@@ -1,0 +1,114 @@
+"""Issue 12: ``verify`` stores of each robot's blocked peers (the robots it heard say they are
+blocked) only those of higher priority than itself, since M-resolution, the one decision that
+reads them, declares that it reads no other (``reads_blocked_peers = "above"``). The oracle is
+the exploration that keeps every peer (``relevance=False``): with the dropped peers cut out of
+its states by the brute-force projection written here, it must give exactly the reduced
+graph, state for state and edge for edge (the reduction is exact, a bisimulation), and the
+same verdicts."""
+
+from __future__ import annotations
+
+import pytest
+
+from protocols import load
+from protocols.catalog import default_catalog
+from protocols.strategies import DECISIONS, Resolution
+from protocols.verify.explore import explore, scenes
+from protocols.verify.model import System
+from protocols.verify.properties import check
+from protocols.verify.timed import TimedSystem
+
+BLOCKED, RANK = 6, 8  # places in a robot key (protocols.verify.world.Codec.robot_key)
+
+
+def _project(key):
+    """``key`` with each robot's blocked peers of lower priority (a larger rank) dropped."""
+    robots = key[2]
+    ranks = [rk[RANK] for rk in robots]
+    kept = tuple(
+        (*rk[:BLOCKED], tuple(p for p in rk[BLOCKED] if ranks[p[0]] < rk[RANK]), *rk[BLOCKED + 1 :])
+        for rk in robots
+    )
+    return (*key[:2], kept, *key[3:])
+
+
+def _system(script, robots, timing, relevance, symmetry="rank"):
+    if timing is None:
+        return System(load(script), robots, symmetry=symmetry, relevance=relevance)
+    return TimedSystem(load(script), robots, relevance=relevance, **timing)
+
+
+CASES = [
+    ("hcp", 2, 1, 2, None),
+    ("hcp", 2, 2, 2, {}),
+    ("hcp", 2, 1, 2, {"any_timing": True}),
+    ("hcp-literal", 2, 2, 2, {}),
+    pytest.param("hcp", 2, 2, 2, None, marks=pytest.mark.slow),
+    pytest.param("hcp", 3, 1, 2, {"any_timing": True}, marks=pytest.mark.slow),
+]
+
+
+def test_without_blocked_messages_there_is_nothing_to_cut():
+    """The script without deadlock handling never says it is blocked: the same graph."""
+    full = explore(_system("hcp-no-deadlock-handling", 2, None, False), scenes(2, 2, 2))
+    reduced = explore(_system("hcp-no-deadlock-handling", 2, None, True), scenes(2, 2, 2))
+    assert list(full.keys) == list(reduced.keys)
+
+
+@pytest.mark.parametrize(("script", "robots", "objects", "n_max", "timing"), CASES)
+def test_the_reduced_graph_is_the_full_graph_with_the_unread_peers_cut_out(
+    script, robots, objects, n_max, timing
+):
+    full_system = _system(script, robots, timing, relevance=False)
+    reduced_system = _system(script, robots, timing, relevance=True)
+    assert not full_system.stepper.peers_above and reduced_system.stepper.peers_above
+    full = explore(full_system, scenes(robots, objects, n_max))
+    reduced = explore(reduced_system, scenes(robots, objects, n_max))
+    assert not full.truncated and not reduced.truncated
+    # the full exploration does hold peers of lower priority, so there is something to cut
+    assert any(
+        any(full.keys[i][2][p[0]][RANK] > rk[RANK] for rk in full.keys[i][2] for p in rk[BLOCKED])
+        for i in range(0, len(full.keys), 7)
+    )
+    projected = [_project(full.keys[i]) for i in range(len(full.keys))]
+    assert set(projected) == set(reduced.keys)
+    assert len(reduced.keys) < len(full.keys)
+    index = {k: i for i, k in enumerate(reduced.keys)}
+    full_edges = {
+        (index[projected[i]], cls, index[projected[j]])
+        for i in range(len(full.keys))
+        for cls, j in full.edges[i]
+    }
+    reduced_edges = {(i, cls, j) for i in range(len(reduced.keys)) for cls, j in reduced.edges[i]}
+    assert full_edges == reduced_edges
+    assert [f.prop for f in check(full, full_system.behaviour)] == [
+        f.prop for f in check(reduced, reduced_system.behaviour)
+    ]
+
+
+def test_the_reduction_commutes_with_renaming_robots():
+    """Without the renaming (every priority order its own initial state) peers are cut by
+    their ranks, not their numbers: the same exactness holds."""
+    full_system = _system("hcp", 2, None, relevance=False, symmetry="none")
+    reduced_system = _system("hcp", 2, None, relevance=True, symmetry="none")
+    full = explore(full_system, scenes(2, 1, 2))
+    reduced = explore(reduced_system, scenes(2, 1, 2))
+    assert {_project(full.keys[i]) for i in range(len(full.keys))} == set(reduced.keys)
+
+
+class _ReadsEveryPeer(Resolution):
+    """M-resolution without the declaration: it counts as reading every peer."""
+
+    reads_blocked_peers = "all"
+
+
+def test_a_decision_that_may_read_every_peer_keeps_them_all(monkeypatch):
+    monkeypatch.setitem(DECISIONS, "resolution", _ReadsEveryPeer)
+    assert default_catalog().decisions["resolution"] is _ReadsEveryPeer
+    system = System(load("hcp"), 2)
+    assert not system.stepper.peers_above
+    graph = explore(system, scenes(2, 1, 2))
+    assert any(
+        graph.keys[i][2][p[0]][RANK] > rk[RANK] for i in range(len(graph.keys))
+        for rk in graph.keys[i][2] for p in rk[BLOCKED]
+    )  # fmt: skip
