@@ -11,14 +11,13 @@ from __future__ import annotations
 import pytest
 
 from protocols import load
-from protocols.catalog import default_catalog
-from protocols.strategies import DECISIONS, Resolution
+from protocols.strategies import Resolution
 from protocols.verify.explore import explore, scenes
 from protocols.verify.model import System
 from protocols.verify.properties import check
+from protocols.verify.step import R_BLOCKED as BLOCKED
+from protocols.verify.step import R_RANK as RANK
 from protocols.verify.timed import TimedSystem
-
-BLOCKED, RANK = 6, 8  # places in a robot key (protocols.verify.world.Codec.robot_key)
 
 
 def _project(key):
@@ -30,6 +29,12 @@ def _project(key):
         for rk in robots
     )
     return (*key[:2], kept, *key[3:])
+
+
+def _holds_a_lower_peer(key):
+    """Whether some robot in ``key`` holds a blocked peer of lower priority than itself."""
+    robots = key[2]
+    return any(robots[p[0]][RANK] > rk[RANK] for rk in robots for p in rk[BLOCKED])
 
 
 def _system(script, robots, timing, relevance, symmetry="rank"):
@@ -66,10 +71,7 @@ def test_the_reduced_graph_is_the_full_graph_with_the_unread_peers_cut_out(
     reduced = explore(reduced_system, scenes(robots, objects, n_max))
     assert not full.truncated and not reduced.truncated
     # the full exploration does hold peers of lower priority, so there is something to cut
-    assert any(
-        any(full.keys[i][2][p[0]][RANK] > rk[RANK] for rk in full.keys[i][2] for p in rk[BLOCKED])
-        for i in range(0, len(full.keys), 7)
-    )
+    assert any(_holds_a_lower_peer(full.keys[i]) for i in range(0, len(full.keys), 7))
     projected = [_project(full.keys[i]) for i in range(len(full.keys))]
     assert set(projected) == set(reduced.keys)
     assert len(reduced.keys) < len(full.keys)
@@ -96,19 +98,10 @@ def test_the_reduction_commutes_with_renaming_robots():
     assert {_project(full.keys[i]) for i in range(len(full.keys))} == set(reduced.keys)
 
 
-class _ReadsEveryPeer(Resolution):
-    """M-resolution without the declaration: it counts as reading every peer."""
-
-    reads_blocked_peers = "all"
-
-
 def test_a_decision_that_may_read_every_peer_keeps_them_all(monkeypatch):
-    monkeypatch.setitem(DECISIONS, "resolution", _ReadsEveryPeer)
-    assert default_catalog().decisions["resolution"] is _ReadsEveryPeer
+    """M-resolution without the declaration counts as reading every peer."""
+    monkeypatch.delattr(Resolution, "reads_blocked_peers")
     system = System(load("hcp"), 2)
     assert not system.stepper.peers_above
     graph = explore(system, scenes(2, 1, 2))
-    assert any(
-        graph.keys[i][2][p[0]][RANK] > rk[RANK] for i in range(len(graph.keys))
-        for rk in graph.keys[i][2] for p in rk[BLOCKED]
-    )  # fmt: skip
+    assert any(_holds_a_lower_peer(graph.keys[i]) for i in range(len(graph.keys)))
