@@ -36,6 +36,7 @@ from protocols.model import COMMITTED_BEHAVIOURS, CONDITION_ORDER, EventKind, Lo
 from protocols.protocol_set import ProtocolSet, Script
 from protocols.verify.step import (
     R_ARRIVED,
+    R_BLOCKED,
     R_JOB,
     R_LEFT,
     R_OFFERED,
@@ -383,7 +384,10 @@ class System:
         if kind in ("arrive", "swept"):
             rk = robots[robot]
             slot = R_ARRIVED if kind == "arrive" else R_SWEPT
-            new = self.stepper.intern((*rk[:slot], True, *rk[slot + 1 :]))
+            new = (*rk[:slot], True, *rk[slot + 1 :])
+            if kind == "swept" and rk[R_STATE] in self.codec.unread_once_swept:
+                new = (*new[:R_BLOCKED], (), *new[R_BLOCKED + 1 :])  # never read again
+            new = self.stepper.intern(new)
             nxt = (homes, needs, _replace(robots, robot, new), delivered, channels)
             return [Transition(cls, robot, what, nxt)]
         if kind == "deliver-o":

@@ -27,7 +27,13 @@ from protocols.catalog import GROUP_GUARDS, default_catalog
 from protocols.decisions import Option
 from protocols.engine import Engine, Firing
 from protocols.messages import Job
-from protocols.model import COMMITTED_BEHAVIOURS, CONDITION_ORDER, Event, EventKind
+from protocols.model import (
+    COMMITTED_BEHAVIOURS,
+    CONDITION_ORDER,
+    ActionKind,
+    Event,
+    EventKind,
+)
 from protocols.protocol_set import ProtocolSet
 from protocols.strategies import Decision, DecisionContext
 from protocols.strategies import Outcome as Chosen
@@ -77,9 +83,10 @@ class Stepper:
         catalog = default_catalog()
         # what the decisions read of memory.blocked_peers (the catalog's commands, guards and
         # effects never read it: only ``_learn`` writes it), see ``Codec.robot_key``
-        reads = {getattr(f, "reads_blocked_peers", "all") for f in catalog.decisions.values()}
-        self.peers_above = relevance and reads <= {"none", "above"}
-        self.codec = Codec(self.scene, protocol, self.peers_above)
+        reads = {n: getattr(f, "reads_blocked_peers", "all") for n, f in catalog.decisions.items()}
+        self.peers_above = relevance and set(reads.values()) <= {"none", "above"}
+        unread = _unread_once_swept(protocol, reads) if relevance else frozenset()
+        self.codec = Codec(self.scene, protocol, self.peers_above, unread)
         self.ranks = list(range(n_robots))
         branching = {n: _branching(f, self) for n, f in catalog.decisions.items()}
         self.engine = Engine(
@@ -242,6 +249,38 @@ class Stepper:
         fate = fate if not firings else ""
         out = Outcome(self.intern(key), tuple(sent), firings, undeclared, fate)
         return out, self._widths
+
+
+def _unread_once_swept(protocol: ProtocolSet, reads: dict[str, str]) -> frozenset[str]:
+    """The states from which no rule whose decision reads ``blocked_peers`` can be reached
+    without sensing an object: the abstract world raises no sense event for a robot that has
+    finished its sweep, so such a robot's peers are never read again. Every rule counts,
+    whatever its guard, with every state its decision may enter (an over-approximation of
+    where the robot can go, so the set is safe)."""
+    readers = {
+        r.state.name
+        for r in protocol.rules
+        if r.action.kind is ActionKind.DECIDE and reads.get(r.action.name, "all") != "none"
+    }
+    into: dict[str, set[str]] = {}
+    for r in protocol.rules:
+        if r.event.kind is EventKind.SENSED:
+            continue
+        targets = set(protocol.decision_targets.get(r.action.name, ()))
+        if r.action.kind is not ActionKind.DECIDE:
+            targets = set()
+        if r.next_state is not None:
+            targets.add(r.next_state)
+        for t in targets:
+            into.setdefault(t.name, set()).add(r.state.name)
+    reach = set(readers)
+    todo = list(readers)
+    while todo:
+        for s in into.get(todo.pop(), ()):
+            if s not in reach:
+                reach.add(s)
+                todo.append(s)
+    return frozenset(s.name for s in protocol.states) - reach
 
 
 def left_after(

@@ -89,11 +89,20 @@ class Codec:
     small tuples; message ids are fresh on every restore (the engine uses them only within
     one dispatch)."""
 
-    def __init__(self, scene: Scene, protocol: ProtocolSet, peers_above: bool = False) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        protocol: ProtocolSet,
+        peers_above: bool = False,
+        unread_once_swept: frozenset[str] = frozenset(),
+    ) -> None:
         self.scene = scene  # replaced by the explorer on every restore
         self.protocol = protocol
         # keep of ``blocked_peers`` only the robots of higher priority (``robot_key``)
         self.peers_above = peers_above
+        # the states from which a robot that has finished its sweep never again fires a rule
+        # whose decision reads ``blocked_peers`` (``Stepper``): there its peers are dropped
+        self.unread_once_swept = unread_once_swept
         self._jobs: dict[JobKey, Job] = {}
         self._keep = {
             s: frozenset(e for e, where in protocol.keep.items() if s in where)
@@ -140,10 +149,13 @@ class Codec:
         ``peers_above`` (every decision reads of ``blocked_peers`` only the robots of higher
         priority than the deciding one, and nothing else reads it) the key keeps only those:
         the others never change what the robot does, and ``_learn`` adds and forgets each
-        peer on its own, so the key stays exact."""
+        peer on its own, so the key stays exact. A robot that has finished its sweep
+        (``swept``) in a state of ``unread_once_swept`` keeps none: it will never read them."""
         m = agent.memory
         peers: Iterable[tuple[int, Job | None]] = m.blocked_peers.items()
-        if self.peers_above:
+        if swept and agent.state.name in self.unread_once_swept:
+            peers = ()
+        elif self.peers_above:
             peers = [(r, j) for r, j in peers if ranks[r] < rank]
         return (
             agent.state.name,

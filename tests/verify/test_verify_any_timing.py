@@ -118,12 +118,12 @@ def test_a_defect_one_timing_hid_is_found_without_choosing_a_timing(tmp_path):
 
 @pytest.mark.slow
 def test_hcp_is_clean_under_any_timing_where_x19_answers():
-    # the scene above explored to the end (335,110 states, ~45 s)
+    # the scene above explored to the end (244,976 states, ~35 s)
     verdict = verify(
         load("hcp"), robots=3, objects=2, n_max=2, timed={"any_timing": True},
         scene=[(0, 2), (1, 2)],
     )  # fmt: skip
-    assert verdict.findings == [] and not verdict.truncated and verdict.states == 335_110
+    assert verdict.findings == [] and not verdict.truncated and verdict.states == 244_976
 
 
 def test_any_timing_arguments_are_checked():

@@ -1,6 +1,8 @@
 """Issue 12: ``verify`` stores of each robot's blocked peers (the robots it heard say they are
 blocked) only those of higher priority than itself, since M-resolution, the one decision that
-reads them, declares that it reads no other (``reads_blocked_peers = "above"``). The oracle is
+reads them, declares that it reads no other (``reads_blocked_peers = "above"``), and none at
+all of a robot that has finished its sweep in a state from which no rule with that decision
+can be reached without sensing an object. The oracle is
 the exploration that keeps every peer (``relevance=False``): with the dropped peers cut out of
 its states by the brute-force projection written here, it must give exactly the reduced
 graph, state for state and edge for edge (the reduction is exact, a bisimulation), and the
@@ -17,18 +19,29 @@ from protocols.verify.model import System
 from protocols.verify.properties import check
 from protocols.verify.step import R_BLOCKED as BLOCKED
 from protocols.verify.step import R_RANK as RANK
+from protocols.verify.step import R_STATE as STATE
+from protocols.verify.step import R_SWEPT as SWEPT
 from protocols.verify.timed import TimedSystem
+
+# hcp's M-resolution fires in BLOCKED only (H17), entered from WAITING (H13), which a robot
+# enters from SEARCHING on sensing an object (H1): once its sweep is done it never senses one,
+# so outside these two states it never reads its peers again
+READ_AGAIN = {"WAITING", "BLOCKED"}
 
 
 def _project(key):
-    """``key`` with each robot's blocked peers of lower priority (a larger rank) dropped."""
+    """``key`` with each robot's blocked peers of lower priority (a larger rank) dropped, and
+    every peer of a robot that has finished its sweep outside ``READ_AGAIN``."""
     robots = key[2]
     ranks = [rk[RANK] for rk in robots]
-    kept = tuple(
-        (*rk[:BLOCKED], tuple(p for p in rk[BLOCKED] if ranks[p[0]] < rk[RANK]), *rk[BLOCKED + 1 :])
-        for rk in robots
-    )
-    return (*key[:2], kept, *key[3:])
+
+    def kept(rk):
+        if rk[SWEPT] and rk[STATE] not in READ_AGAIN:
+            return ()
+        return tuple(p for p in rk[BLOCKED] if ranks[p[0]] < rk[RANK])
+
+    cut = tuple((*rk[:BLOCKED], kept(rk), *rk[BLOCKED + 1 :]) for rk in robots)
+    return (*key[:2], cut, *key[3:])
 
 
 def _holds_a_lower_peer(key):
@@ -51,6 +64,14 @@ CASES = [
     pytest.param("hcp", 2, 2, 2, None, marks=pytest.mark.slow),
     pytest.param("hcp", 3, 1, 2, {"any_timing": True}, marks=pytest.mark.slow),
 ]
+
+
+@pytest.mark.parametrize("script", ["hcp", "hcp-literal"])
+def test_the_states_where_a_swept_robot_never_reads_its_peers_again(script):
+    system = System(load(script), 2)
+    names = {s.name for s in system.protocol.states}
+    assert system.codec.unread_once_swept == names - READ_AGAIN
+    assert System(load(script), 2, relevance=False).codec.unread_once_swept == frozenset()
 
 
 def test_without_blocked_messages_there_is_nothing_to_cut():
