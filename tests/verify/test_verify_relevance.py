@@ -10,6 +10,9 @@ same verdicts."""
 
 from __future__ import annotations
 
+import ast
+from pathlib import Path
+
 import pytest
 
 from protocols import load
@@ -126,3 +129,53 @@ def test_a_decision_that_may_read_every_peer_keeps_them_all(monkeypatch):
     assert not system.stepper.peers_above
     graph = explore(system, scenes(2, 1, 2))
     assert any(_holds_a_lower_peer(graph.keys[i]) for i in range(len(graph.keys)))
+
+
+def _uses_of_blocked_peers(path, root):
+    """Each ``.blocked_peers`` in the file, as (where, the names of the enclosing classes and
+    functions, whether the outermost class declares it reads some of it)."""
+    tree = ast.parse(path.read_text(), str(path))
+    declared = {
+        c.name
+        for c in ast.walk(tree)
+        if isinstance(c, ast.ClassDef)
+        for s in c.body
+        if isinstance(s, ast.Assign)
+        and any(isinstance(t, ast.Name) and t.id == "reads_blocked_peers" for t in s.targets)
+        and isinstance(s.value, ast.Constant)
+        and s.value.value != "none"
+    }
+    out = []
+
+    def walk(node, within):
+        for child in ast.iter_child_nodes(node):
+            here = within
+            if isinstance(child, ast.FunctionDef | ast.ClassDef):
+                here = (*within, child.name)
+            if isinstance(child, ast.Attribute) and child.attr == "blocked_peers":
+                where = f"{path.relative_to(root)}:{child.lineno}"
+                out.append((where, here, bool(here) and here[0] in declared))
+            walk(child, here)
+
+    walk(tree, ())
+    return out
+
+
+def test_only_decisions_that_declare_it_read_blocked_peers():
+    """The reductions are exact only while nothing but a decision that declares it reads
+    ``blocked_peers``, and only ``_learn`` writes it: every use of the attribute in the
+    engine's and the env's code is one of those (the verifier's own codec, which stores and
+    restores it, aside)."""
+    root = Path(__file__).resolve().parents[2]
+    uses = [
+        u
+        for path in sorted([*root.glob("protocols/*.py"), *root.glob("ost_env/**/*.py")])
+        for u in _uses_of_blocked_peers(path, root)
+    ]
+    other = [
+        f"{w} in {'.'.join(names)}" for w, names, ok in uses if not ok and names[-1:] != ("_learn",)
+    ]
+    assert other == []
+    # the scan sees the uses there are: M-resolution's read and _learn's two writes
+    assert [names for _, names, ok in uses if ok] == [("Resolution", "options")]
+    assert [names for _, names, _ in uses if names[-1:] == ("_learn",)] == [("_learn",)] * 2
