@@ -16,7 +16,7 @@ def _rows(capsys: pytest.CaptureFixture[str], *argv: str) -> list[list[str]]:
 def test_only_a_shipped_name_runs_that_script_alone(capsys: pytest.CaptureFixture[str]) -> None:
     rows = _rows(capsys, "--only", "hcp-literal", "--mode", "timed")
     assert [r[:5] for r in rows] == [["`hcp-literal`", "timed", "2", "2", "2"]]
-    assert rows[0][5] == "12,430" and rows[0][8].startswith("completion, progress")
+    assert rows[0][5] == "11,990" and rows[0][8].startswith("completion, progress")
 
 
 def test_size_picks_the_rows_of_those_sizes(capsys: pytest.CaptureFixture[str]) -> None:
