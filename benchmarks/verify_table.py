@@ -2,10 +2,11 @@
 fixtures' known-bad variants) on each scene size, with states explored, time and verdict.
 
 ``python -m benchmarks.verify_table [--max-states K] [--only SCRIPT]
-[--mode untimed|timed|any-timing] [--size N,M,K ...] [--jobs J]`` runs every case (or those of
-one script, one mode, the given sizes) and prints the Markdown table; a case with scenes
-past the state limit (per scene) is reported INCOMPLETE with how many, and the verdict of the
-others. ``--jobs``: scenes explored at once, as ``verify --jobs``.
+[--mode untimed|timed|any-timing] [--size N,M,K ...] [--jobs J] [--progress]`` runs every
+case (or those of one script, one mode, the given sizes) and prints the Markdown table; a
+case with scenes past the state limit (per scene) is reported INCOMPLETE with how many, and
+the verdict of the others. ``--jobs``: scenes explored at once, as ``verify --jobs``;
+``--progress``: each scene's line on stderr as it is done, as ``verify --progress``.
 """
 
 from __future__ import annotations
@@ -80,6 +81,10 @@ def _size(text: str) -> tuple[int, int, int]:
     return n, m, k
 
 
+def _to_stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.verify_table", description=__doc__)
     parser.add_argument("--max-states", type=int, default=8_000_000)
@@ -100,6 +105,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--jobs", type=int, default=1, help="scenes explored at once (worker processes)"
     )
+    parser.add_argument(
+        "--progress",
+        action="store_true",
+        help="print each scene's size and verdict to stderr as it is done (stdout: the table)",
+    )
     args = parser.parse_args(argv)
     print("| script | mode | N | M | n_max | states | cpu | wall | verdict |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -118,6 +128,7 @@ def main(argv: list[str] | None = None) -> int:
             limit=args.max_states,
             timed=TIMING[mode],
             jobs=args.jobs,
+            progress=_to_stderr if args.progress else None,
         )
         verdict = ", ".join(f.prop for f in v.findings) if v.findings else "ok"
         if v.truncated:

@@ -57,3 +57,19 @@ def test_a_finding_in_an_unfinished_scene_is_not_credited_to_the_finished_ones(
         "INCOMPLETE: 7 of 10 scenes passed the state limit, each explored whole to depth 14 or "
         "more; found: deadlock"
     )
+
+
+def test_progress_reports_each_scene_on_stderr_and_leaves_the_table_alone(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert (
+        verify_table.main(["--only", "hcp", "--mode", "timed", "--size", "2,1,2", "--progress"])
+        == 0
+    )
+    out, err = capsys.readouterr()
+    rows = [line for line in out.splitlines() if line.startswith("| `")]
+    assert len(rows) == 1 and "| 1,352 |" in rows[0]
+    scenes = [line for line in err.splitlines() if line.startswith("N=2;")]
+    # N = 2, one object, n <= 2: in subarea 0 or 1 (the renaming keeps both), n = 1 or 2
+    assert len(scenes) == 4 and all(line.endswith(": ok") for line in scenes)
+    assert sum(int(line.split(": ")[-2].split()[0]) for line in scenes) == 1_352
