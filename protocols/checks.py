@@ -95,10 +95,7 @@ def check_graph(ps: ProtocolSet, declared: Mapping[str, Location], add: Add) -> 
     """
     edges: dict[State, set[State]] = defaultdict(set)
     for rule in ps.rules:
-        if rule.next_state is not None:
-            edges[rule.state].add(rule.next_state)
-        if rule.action.kind is ActionKind.DECIDE:
-            edges[rule.state] |= ps.decision_targets.get(rule.action.name, frozenset())
+        edges[rule.state] |= ps.enters(rule)
     reached = {ps.initial}
     frontier = [ps.initial]
     while frontier:

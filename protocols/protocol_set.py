@@ -65,6 +65,14 @@ class ProtocolSet:
             out = self.emits.get(("command", act.name), frozenset())
         return out | self.emits.get(("effect", rule.event.label), frozenset())
 
+    def enters(self, rule: Rule) -> frozenset[State]:
+        """The states firing ``rule`` may take the robot to: its next state, and every state
+        its decision may enter instead (``decision M-d may enter``); empty when it stays."""
+        out = frozenset() if rule.next_state is None else frozenset({rule.next_state})
+        if rule.action.kind is ActionKind.DECIDE:
+            out |= self.decision_targets.get(rule.action.name, frozenset())
+        return out
+
     @property
     def rules(self) -> tuple[Rule, ...]:
         return tuple(r for m in self.module_sets for r in m.rules)

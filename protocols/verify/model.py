@@ -385,7 +385,7 @@ class System:
             rk = robots[robot]
             slot = R_ARRIVED if kind == "arrive" else R_SWEPT
             new = (*rk[:slot], True, *rk[slot + 1 :])
-            if kind == "swept" and rk[R_STATE] in self.codec.unread_once_swept:
+            if self.codec.forgets_peers(rk[R_STATE], new[R_SWEPT]):
                 new = (*new[:R_BLOCKED], (), *new[R_BLOCKED + 1 :])  # never read again
             new = self.stepper.intern(new)
             nxt = (homes, needs, _replace(robots, robot, new), delivered, channels)

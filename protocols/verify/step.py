@@ -264,15 +264,9 @@ def _unread_once_swept(protocol: ProtocolSet, reads: dict[str, str]) -> frozense
     }
     into: dict[str, set[str]] = {}
     for r in protocol.rules:
-        if r.event.kind is EventKind.SENSED:
-            continue
-        targets = set(protocol.decision_targets.get(r.action.name, ()))
-        if r.action.kind is not ActionKind.DECIDE:
-            targets = set()
-        if r.next_state is not None:
-            targets.add(r.next_state)
-        for t in targets:
-            into.setdefault(t.name, set()).add(r.state.name)
+        if r.event.kind is not EventKind.SENSED:
+            for t in protocol.enters(r):
+                into.setdefault(t.name, set()).add(r.state.name)
     reach = set(readers)
     todo = list(readers)
     while todo:

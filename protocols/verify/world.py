@@ -153,7 +153,7 @@ class Codec:
         (``swept``) in a state of ``unread_once_swept`` keeps none: it will never read them."""
         m = agent.memory
         peers: Iterable[tuple[int, Job | None]] = m.blocked_peers.items()
-        if swept and agent.state.name in self.unread_once_swept:
+        if self.forgets_peers(agent.state.name, swept):
             peers = ()
         elif self.peers_above:
             peers = [(r, j) for r, j in peers if ranks[r] < rank]
@@ -171,6 +171,10 @@ class Codec:
             arrived,
             left,
         )
+
+    def forgets_peers(self, state: str, swept: bool) -> bool:
+        """Whether a robot in ``state`` keeps no blocked peer (see ``unread_once_swept``)."""
+        return swept and state in self.unread_once_swept
 
     def restore(self, agent: Agent, key: RobotKey) -> None:
         state = self._states[str(key[0])]
