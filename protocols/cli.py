@@ -71,6 +71,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "with it)",
     )
     verify.add_argument(
+        "--results",
+        help="keep each scene's result in this file as it is done (JSON Lines, rewritten "
+        "atomically); a rerun with the same file takes the scenes it holds from it and explores "
+        "the rest (same script, robots and variant, else an error)",
+    )
+    verify.add_argument(
         "--timed",
         action="store_true",
         help="the timed variant: integer clocks, and no blocked broadcast unless every robot "

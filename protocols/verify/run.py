@@ -22,6 +22,7 @@ from protocols.verify.counterexample import records, table, trace
 from protocols.verify.explore import Graph, explore, scenes
 from protocols.verify.model import System
 from protocols.verify.properties import Finding, check
+from protocols.verify.results import ResultsFile, Stored, settings
 from protocols.verify.timed import TimedSystem
 from protocols.verify.world import Scene
 
@@ -70,6 +71,8 @@ class Verdict:
     # timed: the env's latency, wait_timeout and blocked_timeout the model ran with (any
     # timing: the least timeouts, 2 x latency + 1), which a replay of a finding uses
     timing: dict[str, int] | None = None
+    reused: int = 0  # scenes taken from the results file (``results``), not explored again
+    results: str | None = None  # that file
 
     @property
     def graph(self) -> Graph:
@@ -109,8 +112,9 @@ class Verdict:
         verdict = "FAIL: " + ", ".join(f.prop for f in self.findings) if self.findings else "ok"
         if self.truncated:
             verdict = f"INCOMPLETE ({self.unfinished()})"
+        reused = f"; {self.reused} of them from {self.results}" if self.reused else ""
         return (
-            f"{self.script}: {size}: {self.states} states in {self.scenes} scenes, "
+            f"{self.script}: {size}: {self.states} states in {self.scenes} scenes{reused}, "
             f"{self.seconds:.1f} s (cpu {self.cpu_seconds:.1f} s): {verdict}"
         )
 
@@ -166,6 +170,7 @@ def verify(
     timed: dict[str, Any] | None = None,
     scene: Sequence[tuple[int, int]] | None = None,
     jobs: int = 1,
+    results: str | Path | None = None,
 ) -> Verdict:
     """Explore every scene of the given size (or only ``scene``: per object, its subarea and
     n) and check every property; a scene stops at ``limit`` states (``progress``, if given,
@@ -174,7 +179,10 @@ def verify(
     ``any_timing``; see
     :class:`~protocols.verify.timed.TimedSystem`). ``jobs`` > 1 explores that many scenes at
     once in spawned worker processes (the verdict is the same; ``graphs`` is then empty: the
-    graphs stay in the workers; call it under ``if __name__ == "__main__":``)."""
+    graphs stay in the workers; call it under ``if __name__ == "__main__":``). ``results``: a
+    file that keeps each scene's result as it is done (:mod:`protocols.verify.results`); the
+    scenes it already holds for this setting are taken from it, not explored again (their
+    cpu time counts in ``cpu_seconds``; ``seconds`` is this run's)."""
     _check_size("robots", robots, 1)
     _check_size("objects", objects, 1)
     _check_size("n_max", n_max, 1)
@@ -189,30 +197,52 @@ def verify(
         raise ValueError(f"jobs must be an int >= 1 (worker processes), got {jobs!r}")
     wall, cpu = time.perf_counter(), time.process_time()
     system = _system(script, robots, approach_failures, timed)  # checks the script and timing
-    results: list[_SceneResult] = []
-    in_workers = jobs > 1 and len(chosen_scenes) > 1
+    book = (
+        None
+        if results is None
+        else ResultsFile(results, settings(script, robots, approach_failures, _resolved(system)))
+    )
+    done: dict[int, _SceneResult] = {}
+    todo: list[tuple[int, Scene]] = []
+    for k, one in enumerate(chosen_scenes):
+        stored = None if book is None else book.reusable(str(one), limit)
+        if stored is None:
+            todo.append((k, one))
+        else:
+            done[k] = _SceneResult.of(stored)
+            _tell(progress, done[k], f" (from {results})")
+    reused = sum(r.cpu for r in done.values())
+
+    def keep(k: int, r: _SceneResult) -> None:
+        done[k] = r
+        if book is not None:
+            book.add(r.stored(limit))
+        _tell(progress, r)
+
+    in_workers = jobs > 1 and len(todo) > 1
     if not in_workers:
-        for k, one in enumerate(chosen_scenes):
+        for k, one in todo:
             r = _scene_result(system, script.name, one, limit, keep=True)
             if not r.found and k < len(chosen_scenes) - 1:
                 r.graph = None  # kept only where a finding refers to it, and the last
-            results.append(r)
-            _tell(progress, r)
+            keep(k, r)
     else:
         context = multiprocessing.get_context("spawn")  # no state of this process is shared
-        tasks = [(script, robots, approach_failures, timed, limit, one) for one in chosen_scenes]
         with ProcessPoolExecutor(
-            min(jobs, len(tasks)),
+            min(jobs, len(todo)),
             mp_context=context,
             initializer=_follow_parent,
             initargs=(os.getpid(),),
         ) as pool:
-            futures = [pool.submit(_in_worker, task) for task in tasks]
+            futures = {
+                pool.submit(_in_worker, (script, robots, approach_failures, timed, limit, one)): k
+                for k, one in todo
+            }
             for done_future in as_completed(futures):
-                _tell(progress, done_future.result())
-            results = [f.result() for f in futures]  # in scene order, as one process has them
+                keep(futures[done_future], done_future.result())
+    results_list = [done[k] for k in range(len(chosen_scenes))]  # in scene order
     best: dict[str, tuple[int, Finding, str, list[dict[str, object]], Graph | None]] = {}
-    for r in results:
+    for r in results_list:
         for d, f, report, recs in r.found:
             if f.prop not in best or d < best[f.prop][0]:
                 best[f.prop] = (d, f, report, recs, r.graph)
@@ -225,13 +255,18 @@ def verify(
         n_max,
         [f for _, f, _, _, _ in chosen],
         [g for *_, g in chosen if g is not None],
-        sum(r.states for r in results),
+        sum(r.states for r in results_list),
         time.perf_counter() - wall,
-        time.process_time() - cpu + (sum(r.cpu for r in results) if in_workers else 0.0),
-        [r.scene for r in results if r.truncated],
-        len(results),
-        results[-1].graph or Graph(),
+        time.process_time()
+        - cpu
+        + reused
+        + (sum(done[k].cpu for k, _ in todo) if in_workers else 0.0),
+        [r.scene for r in results_list if r.truncated],
+        len(results_list),
+        results_list[-1].graph or Graph(),
     )
+    verdict.reused = len(chosen_scenes) - len(todo)
+    verdict.results = None if results is None else str(results)
     verdict.reports = [report for _, _, report, _, _ in chosen]
     verdict.traces = [recs for _, _, _, recs, _ in chosen]
     if isinstance(system, TimedSystem):
@@ -245,7 +280,7 @@ def verify(
             )
             if system.timeouts[event] >= system.least_timeout
         }
-    unfinished = [r.depth for r in results if r.truncated]
+    unfinished = [r.depth for r in results_list if r.truncated]
     verdict.complete_depth = min(unfinished) if unfinished else None
     return verdict
 
@@ -264,6 +299,22 @@ class _SceneResult:
     graph: Graph | None
     depth: int  # explored whole to this depth (``Graph.complete_depth``)
 
+    @classmethod
+    def of(cls, s: Stored) -> _SceneResult:
+        return cls(s.scene, s.states, s.seconds, s.cpu, s.truncated, s.found, None, s.depth)
+
+    def stored(self, limit: int) -> Stored:
+        return Stored(
+            self.scene,
+            self.states,
+            self.seconds,
+            self.cpu,
+            limit,
+            self.truncated,
+            self.depth,
+            self.found,
+        )
+
 
 def _system(
     script: Script, robots: int, approach_failures: bool, timed: dict[str, Any] | None
@@ -271,6 +322,20 @@ def _system(
     if timed is None:
         return System(script, robots, approach_failures)
     return TimedSystem(script, robots, approach_failures, **timed)
+
+
+def _resolved(system: System) -> dict[str, Any] | None:
+    """The timed variant's settings as the system runs them (defaults filled in), or None."""
+    if not isinstance(system, TimedSystem):
+        return None
+    return {
+        "latency": system.latency,
+        "any_timing": system.any_timing,
+        "wait_timeout": system.timeouts["wait-timeout"],
+        "blocked_timeout": system.timeouts["blocked-timeout"],
+        "travel": system.travel,
+        "calm": sorted(system.calm),
+    }
 
 
 def _scene_result(system: System, name: str, one: Scene, limit: int, keep: bool) -> _SceneResult:
@@ -323,13 +388,13 @@ def _in_worker(task: tuple[Any, ...]) -> _SceneResult:
     return _scene_result(system, script.name, one, limit, keep=False)
 
 
-def _tell(progress: Callable[[str], None] | None, r: _SceneResult) -> None:
+def _tell(progress: Callable[[str], None] | None, r: _SceneResult, where: str = "") -> None:
     if progress is not None:
         mark = " (state limit: unfinished)" if r.truncated else ""
         found = ", ".join(f.prop for _, f, _, _ in r.found)
         so_far = f"ok so far (explored whole to depth {r.depth})"
         verdict = f"FAIL: {found}" if found else (so_far if r.truncated else "ok")
-        progress(f"{r.scene}: {r.states} states, {r.seconds:.1f} s{mark}: {verdict}")
+        progress(f"{r.scene}: {r.states} states, {r.seconds:.1f} s{mark}{where}: {verdict}")
 
 
 def write_traces(verdict: Verdict, folder: Path) -> list[Path]:
@@ -365,6 +430,7 @@ def main(args: argparse.Namespace) -> int:
             _timing(args),
             scene,
             args.jobs,
+            args.results,
         )
     except (ScriptError, ValueError) as exc:
         print(exc)

@@ -1,0 +1,186 @@
+"""A verification's results kept scene by scene in a file (``verify --results FILE``), so that a
+run that stops (killed, out of time, the machine gone) goes on where it stopped.
+
+The file is JSON Lines: a header with what decides a scene's result (the script's protocol
+set, digested; the number of robots; approach failures; the timed variant's settings), then
+one line per scene done (its name, states, times, the state limit it ran under, whether it
+passed it, and its findings with their reports and trace records). It is rewritten whole and
+atomically after each scene, so a reader sees every scene done so far or the file as it was.
+A run given a file whose header differs refuses it before exploring anything; a scene the
+file holds is taken from it if it finished, or if it passed the same state limit, and
+explored again otherwise. The objects and n_max are not in the header: a scene names its
+objects, so one file serves every size of one setting (N = 3, M = 3 with n <= 2, then n <= 3).
+One run writes a file at a time: two runs on one file each keep only their own scenes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import hashlib
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from protocols.model import Location
+from protocols.protocol_set import Script
+from protocols.verify.properties import Finding
+
+FORMAT = "ost-verify-results/1"
+
+Found = tuple[int, Finding, str, list[dict[str, object]]]  # depth, finding, report, records
+
+
+def _plain(x: Any) -> Any:
+    """``x`` as JSON values, sets and mappings sorted, so that equal values give equal text;
+    where a construct was written (``Location``) is left out: a comment moved changes no
+    result."""
+    if isinstance(x, Location):
+        return None
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        fields = dataclasses.fields(x)
+        return [type(x).__name__, {f.name: _plain(getattr(x, f.name)) for f in fields}]
+    if isinstance(x, enum.Enum):
+        return [type(x).__name__, x.name]
+    if isinstance(x, Mapping):
+        items = [[_plain(k), _plain(v)] for k, v in x.items()]
+        return sorted(items, key=lambda kv: json.dumps(kv, sort_keys=True))
+    if isinstance(x, set | frozenset):
+        return sorted((_plain(v) for v in x), key=lambda v: json.dumps(v, sort_keys=True))
+    if isinstance(x, tuple | list):
+        return [_plain(v) for v in x]
+    if x is None or isinstance(x, str | int | float):
+        return x
+    raise TypeError(f"cannot digest a {type(x).__name__} of a script")
+
+
+def script_digest(script: Script) -> str:
+    """A SHA-256 of the protocol set the verifier runs (its rules, declarations, behaviours),
+    the same for the same script in any process."""
+    text = json.dumps(_plain(script.default), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def settings(
+    script: Script, robots: int, approach_failures: bool, timed: Mapping[str, Any] | None
+) -> dict[str, Any]:
+    """The header of a results file: what, besides the scene, decides a scene's result."""
+    return {
+        "format": FORMAT,
+        "script": script.name,
+        "script_sha256": script_digest(script),
+        "robots": robots,
+        "approach_failures": approach_failures,
+        "timed": None if timed is None else {k: _plain(v) for k, v in sorted(timed.items())},
+    }
+
+
+@dataclasses.dataclass
+class Stored:
+    """One scene's result as the file keeps it."""
+
+    scene: str
+    states: int
+    seconds: float
+    cpu: float
+    limit: int
+    truncated: bool
+    depth: int
+    found: list[Found]
+
+
+def _finding(d: Mapping[str, Any]) -> Finding:
+    def tup(v: Any) -> Any:
+        return tuple(tup(x) for x in v) if isinstance(v, list) else v
+
+    return Finding(
+        str(d["prop"]),
+        str(d["message"]),
+        int(d["state"]),
+        tuple(int(s) for s in d["cycle"]),
+        tup(d["cycle_classes"]),
+        int(d["step"]),
+    )
+
+
+def _line(r: Stored) -> str:
+    found = [
+        {"depth": d, "finding": dataclasses.asdict(f), "report": report, "records": recs}
+        for d, f, report, recs in r.found
+    ]
+    body = dataclasses.asdict(r) | {"found": found}
+    return json.dumps(body, sort_keys=True)
+
+
+def _stored(d: Mapping[str, Any]) -> Stored:
+    found: list[Found] = [
+        (int(x["depth"]), _finding(x["finding"]), str(x["report"]), list(x["records"]))
+        for x in d["found"]
+    ]
+    return Stored(
+        str(d["scene"]),
+        int(d["states"]),
+        float(d["seconds"]),
+        float(d["cpu"]),
+        int(d["limit"]),
+        bool(d["truncated"]),
+        int(d["depth"]),
+        found,
+    )
+
+
+class ResultsFile:
+    """The scenes done so far under one setting (``header``), kept in ``path``."""
+
+    def __init__(self, path: str | Path, header: dict[str, Any]) -> None:
+        self.path = Path(path)
+        self.header = header
+        self.done: dict[str, Stored] = {}
+        if self.path.exists():
+            self._read()
+
+    def _read(self) -> None:
+        lines = self.path.read_text(encoding="utf-8").splitlines()
+        where = f"results file {self.path}"
+        try:
+            head = json.loads(lines[0]) if lines else None
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{where}, line 1: not a results header ({exc})") from None
+        if not isinstance(head, dict) or head.get("format") != FORMAT:
+            raise ValueError(
+                f"{where}, line 1: not a results file of this verifier (format {FORMAT}); "
+                "give another path, or remove it"
+            )
+        differ = [k for k in self.header if head.get(k) != self.header[k]]
+        if differ:
+            said = "; ".join(
+                f"{k}: the file has {json.dumps(head.get(k))}, this run "
+                f"{json.dumps(self.header[k])}"
+                for k in differ
+            )
+            raise ValueError(
+                f"{where} was written by another setting ({said}); give another path, or remove it"
+            )
+        for n, text in enumerate(lines[1:], start=2):
+            try:
+                r = _stored(json.loads(text))
+            except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+                raise ValueError(f"{where}, line {n}: not a scene's result ({exc!r})") from None
+            self.done[r.scene] = r
+
+    def reusable(self, scene: str, limit: int) -> Stored | None:
+        """The stored result of ``scene`` if it stands for a run at ``limit``: finished, or
+        stopped at the same limit."""
+        r = self.done.get(scene)
+        if r is None or (r.truncated and r.limit != limit):
+            return None
+        return r
+
+    def add(self, r: Stored) -> None:
+        """Keep ``r`` and rewrite the file atomically."""
+        from ost_env.atomic import write_text  # the one atomic writer of the project
+
+        self.done[r.scene] = r
+        lines = [json.dumps(self.header, sort_keys=True)] + [_line(x) for x in self.done.values()]
+        write_text(self.path, "\n".join(lines) + "\n")

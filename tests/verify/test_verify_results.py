@@ -1,0 +1,189 @@
+"""``verify --results FILE``: a run that stops keeps every scene it finished, and a rerun with
+the file takes those scenes from it and explores only the rest, to the verdict a run without
+the file gives."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import protocols.verify.run as run
+from protocols import load
+from protocols.cli import main
+from protocols.loader import shipped_dir
+from protocols.verify.results import script_digest
+from protocols.verify.run import verify
+
+SCRIPT = "hcp-no-deadlock-handling"  # 10 scenes at N = 2, M = 2; deadlock and completion fail
+
+
+def _same(a, b):
+    """The verdicts agree on everything a run reports."""
+    assert [f.prop for f in a.findings] == [f.prop for f in b.findings]
+    assert [f.message for f in a.findings] == [f.message for f in b.findings]
+    assert a.reports == b.reports
+    assert json.dumps(a.traces, sort_keys=True) == json.dumps(b.traces, sort_keys=True)
+    assert (a.states, a.scenes, a.incomplete, a.complete_depth) == (
+        b.states,
+        b.scenes,
+        b.incomplete,
+        b.complete_depth,
+    )
+
+
+class _Stop(Exception):
+    pass
+
+
+def _explored(monkeypatch, stop_after=None):
+    """Count the scenes explored; raise _Stop on the one after ``stop_after``."""
+    seen: list[str] = []
+    real = run._scene_result
+
+    def counting(system, name, one, limit, keep):
+        if stop_after is not None and len(seen) == stop_after:
+            raise _Stop
+        seen.append(str(one))
+        return real(system, name, one, limit, keep)
+
+    monkeypatch.setattr(run, "_scene_result", counting)
+    return seen
+
+
+def test_a_stopped_run_goes_on_where_it_stopped(tmp_path, monkeypatch):
+    fresh = verify(load(SCRIPT), 2, 2, 2)
+    path = tmp_path / "results.jsonl"
+    seen = _explored(monkeypatch, stop_after=4)
+    with pytest.raises(_Stop):
+        verify(load(SCRIPT), 2, 2, 2, results=path)
+    lines = path.read_text().splitlines()
+    assert len(lines) == 1 + 4  # the header and the four scenes finished before the stop
+    assert [json.loads(x)["scene"] for x in lines[1:]] == seen
+    monkeypatch.undo()
+    rest = _explored(monkeypatch)
+    again = verify(load(SCRIPT), 2, 2, 2, results=path)
+    assert len(rest) == fresh.scenes - 4 and not set(rest) & set(seen)
+    assert again.reused == 4
+    _same(again, fresh)
+    # a third run explores nothing and still reports the findings, traces included
+    rest.clear()
+    third = verify(load(SCRIPT), 2, 2, 2, results=path)
+    assert rest == [] and third.reused == fresh.scenes
+    _same(third, fresh)
+    assert "10 of them from" in third.summary()
+
+
+def test_the_scenes_of_a_smaller_size_serve_a_larger_one(tmp_path, monkeypatch):
+    path = tmp_path / "results.jsonl"
+    small = verify(load("hcp"), 2, 1, 2, results=path)
+    seen = _explored(monkeypatch)
+    one = verify(load("hcp"), 2, 1, 2, results=path, scene=[(1, 2)])
+    assert seen == [] and one.reused == 1 and one.ok and small.ok
+    assert one.states == next(
+        json.loads(x)["states"]
+        for x in path.read_text().splitlines()[1:]
+        if json.loads(x)["scene"] == "N=2; o0: n=2 in subarea 1"
+    )
+
+
+def test_workers_keep_the_file_too(tmp_path):
+    path = tmp_path / "results.jsonl"
+    fresh = verify(load(SCRIPT), 2, 2, 2)
+    parallel = verify(load(SCRIPT), 2, 2, 2, jobs=2, results=path)
+    assert len(path.read_text().splitlines()) == 1 + fresh.scenes
+    _same(parallel, fresh)
+    _same(verify(load(SCRIPT), 2, 2, 2, results=path), fresh)
+
+
+def test_an_unfinished_scene_is_taken_only_at_its_own_limit(tmp_path, monkeypatch):
+    path = tmp_path / "results.jsonl"
+    scene = [(0, 2), (1, 2)]
+    first = verify(load("hcp"), 2, 2, 2, limit=500, scene=scene, results=path)
+    assert first.truncated
+    seen = _explored(monkeypatch)
+    same = verify(load("hcp"), 2, 2, 2, limit=500, scene=scene, results=path)
+    assert seen == [] and same.reused == 1 and same.truncated
+    assert same.complete_depth == first.complete_depth
+    whole = verify(load("hcp"), 2, 2, 2, limit=5_000_000, scene=scene, results=path)
+    assert len(seen) == 1 and whole.reused == 0 and whole.ok  # explored again, to the end
+    finished = verify(load("hcp"), 2, 2, 2, limit=500, scene=scene, results=path)
+    assert finished.reused == 1 and finished.ok  # a finished scene stands for any limit
+
+
+@pytest.mark.parametrize(
+    ("change", "named"),
+    [
+        ({"script": load("hcp")}, "script_sha256"),
+        ({"robots": 3, "objects": 1}, "robots"),
+        ({"approach_failures": True}, "approach_failures"),
+        ({"timed": {"calm": ("WAITING",)}}, "timed"),
+    ],
+)
+def test_a_file_of_another_setting_is_refused_untouched(tmp_path, change, named):
+    path = tmp_path / "results.jsonl"
+    verify(load(SCRIPT), 2, 1, 2, results=path)
+    before = path.read_bytes()
+    args = {"script": load(SCRIPT), "robots": 2, "objects": 1, "n_max": 2} | change
+    with pytest.raises(ValueError, match=named) as err:
+        verify(**args, results=path)
+    assert "give another path, or remove it" in str(err.value)
+    assert path.read_bytes() == before
+
+
+def test_the_timed_defaults_written_or_not_are_one_setting(tmp_path):
+    path = tmp_path / "results.jsonl"
+    verify(load("hcp"), 2, 1, 2, timed={}, results=path)
+    again = verify(load("hcp"), 2, 1, 2, timed={"latency": 1, "wait_timeout": 6}, results=path)
+    assert again.reused == again.scenes
+    with pytest.raises(ValueError, match="timed"):
+        verify(load("hcp"), 2, 1, 2, timed={"wait_timeout": 7}, results=path)
+
+
+@pytest.mark.parametrize(
+    ("text", "said"),
+    [
+        ("", "line 1: not a results file"),
+        ("{not json\n", "line 1: not a results header"),
+        ('{"format": "other/1"}\n', "line 1: not a results file"),
+    ],
+)
+def test_a_file_that_is_not_results_is_refused(tmp_path, text, said):
+    path = tmp_path / "results.jsonl"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=said):
+        verify(load(SCRIPT), 2, 1, 2, results=path)
+    assert path.read_text() == text
+
+
+def test_a_torn_scene_line_is_named(tmp_path):
+    path = tmp_path / "results.jsonl"
+    verify(load(SCRIPT), 2, 1, 2, results=path)
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([*lines[:2], lines[2][:40]]) + "\n")
+    with pytest.raises(ValueError, match="line 3: not a scene's result"):
+        verify(load(SCRIPT), 2, 1, 2, results=path)
+
+
+def test_the_digest_follows_the_rules_not_the_layout(tmp_path):
+    text = (shipped_dir() / "hcp.ost").read_text()
+    moved = tmp_path / "moved.ost"
+    moved.write_text("# a comment moves every line down\n\n" + text)
+    edited = tmp_path / "edited.ost"
+    x19 = "  X19: (WAITING, R-isblocked, S-notblocked, -) if not-waiting-at-job\n"
+    assert text.count(x19) == 1
+    edited.write_text(text.replace(x19, ""))
+    assert script_digest(load(moved)) == script_digest(load("hcp"))
+    assert script_digest(load(edited)) != script_digest(load("hcp"))
+
+
+def test_the_command_line_takes_results(tmp_path, capsys):
+    path = tmp_path / "results.jsonl"
+    args = ["verify", SCRIPT, "--robots", "2", "--objects", "1", "--results", str(path)]
+    assert main(args) == 0
+    assert main([*args, "--progress"]) == 0
+    out = capsys.readouterr()
+    assert f"(from {path}): ok" in out.err
+    assert f"4 of them from {path}" in out.out
+    assert main(["verify", "hcp", "--robots", "2", "--objects", "1", "--results", str(path)]) == 2
+    assert "written by another setting" in capsys.readouterr().out
