@@ -2,11 +2,14 @@
 fixtures' known-bad variants) on each scene size, with states explored, time and verdict.
 
 ``python -m benchmarks.verify_table [--max-states K] [--only SCRIPT]
-[--mode untimed|timed|any-timing] [--size N,M,K ...] [--jobs J] [--progress]`` runs every
-case (or those of one script, one mode, the given sizes) and prints the Markdown table; a
-case with scenes past the state limit (per scene) is reported INCOMPLETE with how many, and
-the verdict of the others. ``--jobs``: scenes explored at once, as ``verify --jobs``;
-``--progress``: each scene's line on stderr as it is done, as ``verify --progress``.
+[--mode untimed|timed|any-timing] [--size N,M,K ...] [--jobs J] [--progress] [--results DIR]``
+runs every case (or those of one script, one mode, the given sizes) and prints the Markdown
+table; a case with scenes past the state limit (per scene) is reported INCOMPLETE with how
+many, and the verdict of the others. ``--jobs``: scenes explored at once, as ``verify --jobs``;
+``--progress``: each scene's line on stderr as it is done, as ``verify --progress``;
+``--results DIR``: each case keeps its scenes' results in DIR (one file per script, mode and
+N, as ``verify --results``), so a rerun of a stopped table explores only what is missing (a
+row's cpu then counts the stored scenes' time too; its wall is this run's).
 """
 
 from __future__ import annotations
@@ -110,6 +113,14 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="print each scene's size and verdict to stderr as it is done (stdout: the table)",
     )
+    parser.add_argument(
+        "--results",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="keep each case's scene results in DIR (one file per script, mode and N) and take "
+        "the scenes already there from it",
+    )
     args = parser.parse_args(argv)
     print("| script | mode | N | M | n_max | states | cpu | wall | verdict |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -129,6 +140,9 @@ def main(argv: list[str] | None = None) -> int:
             timed=TIMING[mode],
             jobs=args.jobs,
             progress=_to_stderr if args.progress else None,
+            results=None
+            if args.results is None
+            else args.results / f"{Path(script).stem}-{mode}-N{n}.jsonl",
         )
         verdict = ", ".join(f.prop for f in v.findings) if v.findings else "ok"
         if v.truncated:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from benchmarks import verify_table
@@ -73,3 +75,20 @@ def test_progress_reports_each_scene_on_stderr_and_leaves_the_table_alone(
     # N = 2, one object, n <= 2: in subarea 0 or 1 (the renaming keeps both), n = 1 or 2
     assert len(scenes) == 4 and all(line.endswith(": ok") for line in scenes)
     assert sum(int(line.split(": ")[-2].split()[0]) for line in scenes) == 1_352
+
+
+def test_results_keep_each_case_and_a_rerun_takes_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["--only", "hcp", "--mode", "timed", "--size", "2,1,2", "--size", "2,2,2"]
+    assert verify_table.main([*args, "--results", str(tmp_path)]) == 0
+    first = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| `")]
+    (only,) = tmp_path.iterdir()  # one file per script, mode and N: both sizes share it
+    assert only.name == "hcp-timed-N2.jsonl"
+    assert len(only.read_text().splitlines()) == 1 + 4 + 10  # header, M = 1's and M = 2's
+    assert verify_table.main([*args, "--results", str(tmp_path), "--progress"]) == 0
+    out, err = capsys.readouterr()
+    again = [line for line in out.splitlines() if line.startswith("| `")]
+    assert [r.split("|")[6] for r in again] == [r.split("|")[6] for r in first]  # states
+    scenes = [line for line in err.splitlines() if line.startswith("N=2;")]
+    assert len(scenes) == 14 and all(f"(from {only})" in line for line in scenes)
