@@ -18,7 +18,7 @@ from typing import Any
 from protocols.verify.explore import Graph
 from protocols.verify.model import System, Transition
 from protocols.verify.properties import Finding
-from protocols.verify.world import Scene
+from protocols.verify.world import Scene, least_renaming, rename_objects
 
 
 @dataclass
@@ -39,7 +39,13 @@ def path_to(g: Graph, state: int) -> list[tuple[int, int]]:
 
 def trace(system: System, g: Graph, finding: Finding) -> tuple[Scene, list[Step], int]:
     """The steps to the witness (then round its cycle); returns the scene (trace names), the
-    steps, and the index of the first step of the cycle (len(steps) when there is none)."""
+    steps, and the index of the first step of the cycle (len(steps) when there is none).
+
+    The graph holds one key per renaming of interchangeable objects, so the path is walked
+    with the objects' own names: each step is the transition of the graph's step renamed back
+    (the model's successors are the same up to renaming). A cycle of the graph may then end
+    at a renaming of where it began; it is walked round again until a round starts where an
+    earlier one did, the rounds before that one joining the path to the cycle."""
     hops = path_to(g, finding.state)
     if finding.step >= 0:
         hops.append((finding.state, finding.step))  # the step that breaks the property
@@ -56,15 +62,50 @@ def trace(system: System, g: Graph, finding: Finding) -> tuple[Scene, list[Step]
     steps: list[Step] = []
     key0 = g.keys[start]
     scene = Scene(system.n, tuple(names[h] for h in key0[0]), key0[1])
-    for tick, (i, t_index) in enumerate([*hops, *cycle_hops], start=1):
-        t = list(system.successors(g.keys[i]))[t_index]
-        steps.append(Step(tick, t, names))
-        _, p = system.canonical_with(t.key)
+    here = key0  # the state as the trace names its objects (robots: as the graph does)
+
+    def walk(hop: tuple[int, int]) -> None:
+        nonlocal here, names
+        i, t_index = hop
+        t = _own_names(system, g.keys[i], here, list(system.successors(g.keys[i]))[t_index])
+        steps.append(Step(len(steps) + 1, t, names))
+        here, p = system.canonical_robots_with(t.key)
         inverse = [0] * system.n
         for r, q in enumerate(p):
             inverse[q] = r
         names = tuple(names[inverse[c]] for c in range(system.n))
-    return scene, steps, len(hops)
+
+    for hop in hops:
+        walk(hop)
+    rounds: list[tuple[Any, tuple[int, ...], int]] = []  # (start, names, first step) per round
+    while cycle_hops and not any(k == here and n == names for k, n, _ in rounds):
+        rounds.append((here, names, len(steps)))
+        for hop in cycle_hops:
+            walk(hop)
+    if not cycle_hops:
+        return scene, steps, len(steps)
+    # the steps from the round that began where the walk now stands form a cycle
+    first = next(at for k, n, at in rounds if k == here and n == names)
+    return scene, steps, first
+
+
+def _own_names(system: System, rep: Any, here: Any, t: Transition) -> Transition:
+    """Transition ``t`` of the graph's state ``rep`` as the step of ``here`` (a renaming of
+    ``rep``'s interchangeable objects) that it stands for."""
+    if here == rep:
+        return t
+    s = least_renaming(here, system.object_groups(here))
+    if s is None:
+        raise RuntimeError("a trace's state is no renaming of the graph's")
+    back = [0] * len(s)
+    for o, x in enumerate(s):
+        back[x] = o
+    want = rename_objects(t.key, tuple(back))
+    for u in system.successors(here):
+        same = u.cls == t.cls or u.cls[0] == t.cls[0] == "transport"  # which object: its key
+        if same and u.key == want:
+            return u
+    raise RuntimeError(f"no step of the trace's state stands for the graph's {t.label}")
 
 
 def _rename(names: tuple[int, ...], r: int) -> int:

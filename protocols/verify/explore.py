@@ -276,8 +276,8 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
             nxt = t.key if as_is else system.canonical(t.key)
             if t.flag:
                 g.flagged.append((i, t_index, t.flag))
-            if nxt == key:
-                continue  # nothing changed: not a step
+            if t.key == key:
+                continue  # nothing changed: not a step (one that only renames is a step)
             j, new = g.add(nxt, (i, t_index))
             out.append((t.cls, j))
             if t.undeclared:

@@ -47,7 +47,7 @@ from protocols.verify.step import (
     SENSED,
     Stepper,
 )
-from protocols.verify.world import MsgKey, RobotKey, Scene, permute
+from protocols.verify.world import MsgKey, RobotKey, Scene, least_renaming, permute, rename_objects
 
 CONDITIONS = CONDITION_ORDER
 """The condition events the abstract world raises, in the env's order within a tick."""
@@ -132,6 +132,7 @@ class System:
         symmetry: str = "rank",
         memo: bool = True,
         relevance: bool = True,
+        objects: bool | None = None,
     ) -> None:
         if len({name for _, name in script.assignment}) > 1:
             raise ScriptError.at(
@@ -147,14 +148,25 @@ class System:
         if symmetry not in ("rank", "min", "none"):
             raise ValueError(f"symmetry must be rank, min or none, got {symmetry!r}")
         self.symmetry = symmetry
+        # objects: rename interchangeable objects of a scene (same subarea and n) too; by
+        # default with any symmetry reduction (``symmetry="none"`` renames nothing)
+        if objects is not None and not isinstance(objects, bool):
+            raise ValueError(f"objects must be a bool or None, got {objects!r}")
+        self.objects = symmetry != "none" if objects is None else objects
+        self._groups: dict[
+            tuple[tuple[int, ...], tuple[int, ...]], tuple[tuple[int, ...], ...]
+        ] = {}
         # relevance: store of each robot's blocked peers only what its decisions read
         # (``Codec.robot_key``); False keeps them all (to test the reduction against)
         self.stepper = Stepper(self.protocol, n_robots, memo, relevance)
+        # what the stored states leave out, which changes their count (not a verdict)
+        self.reductions = {"symmetry": symmetry, "objects": self.objects, "relevance": relevance}
         self.behaviour = self.stepper.behaviour
         self.codec = self.stepper.codec
         identity = self._identity = tuple(range(n_robots))
-        # every step keeps the ranks, so with "rank" only initial states need renaming
-        self.steps_canonical = symmetry == "rank"
+        # every step keeps the ranks, so with "rank" only initial states need renaming (and,
+        # with interchangeable objects, a step may need its objects renamed)
+        self.steps_canonical = symmetry == "rank" and not self.objects
         self.perms = list(itertools.permutations(identity)) if symmetry == "min" else [identity]
         self._info: dict[int, Info] = {}
         table = self.protocol.table
@@ -206,7 +218,14 @@ class System:
         return self.canonical_with(key)[0]
 
     def canonical_with(self, key: Key) -> tuple[Key, tuple[int, ...]]:
-        """The canonical key and the renaming p (robot r becomes p[r]) that gives it.
+        """The canonical key and the renaming p (robot r becomes p[r]) that gives it: the
+        robots renamed (:meth:`canonical_robots_with`), then, with ``objects``, the
+        interchangeable objects (:meth:`canonical_objects`)."""
+        key, p = self.canonical_robots_with(key)
+        return (self.canonical_objects(key) if self.objects else key), p
+
+    def canonical_robots_with(self, key: Key) -> tuple[Key, tuple[int, ...]]:
+        """``key`` with its robots renamed, and the renaming p (robot r becomes p[r]).
 
         The ranks are a permutation of 0..N-1, so renaming each robot to its rank picks one
         member of every class of renamings; the least key over all renamings (the textbook
@@ -218,6 +237,31 @@ class System:
             return permute(key, p), p
         best = min((repr(k), k, p) for p in self.perms for k in (permute(key, p),))
         return best[1], best[2]
+
+    def object_groups(self, key: Key) -> tuple[tuple[int, ...], ...]:
+        """The groups of two or more interchangeable objects of ``key``'s scene (the same
+        subarea and n), each ascending."""
+        scene = (key[0], key[1])
+        found = self._groups.get(scene)
+        if found is None:
+            kinds: dict[tuple[int, int], list[int]] = {}
+            for o, kind in enumerate(zip(*scene, strict=True)):
+                kinds.setdefault(kind, []).append(o)
+            found = self._groups[scene] = tuple(tuple(g) for g in kinds.values() if len(g) > 1)
+        return found
+
+    def canonical_objects(self, key: Key) -> Key:
+        """``key`` with its interchangeable objects renamed to the one form all renamings of
+        them share (robot keys interned)."""
+        groups = self.object_groups(key)
+        if not groups:
+            return key
+        s = least_renaming(key, groups)
+        if s is None:
+            return key
+        out = rename_objects(key, s)
+        intern = self.stepper.intern
+        return (*out[:2], tuple(intern(rk) for rk in out[2]), *out[3:])
 
     # -- world facts, read off a key -----------------------------------------------------------
     def info(self, needs: tuple[int, ...], r: int, rk: RobotKey) -> Info:

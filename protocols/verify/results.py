@@ -2,7 +2,8 @@
 run that stops (killed, out of time, the machine gone) goes on where it stopped.
 
 The file is JSON Lines: a header with what decides a scene's result (the script's protocol
-set, digested; the number of robots; approach failures; the timed variant's settings), then
+set, digested; the number of robots; approach failures; the timed variant's settings; the
+verifier's reductions, which change a scene's count of states), then
 one line per scene done (its name, states, times, the state limit it ran under, whether it
 passed it, and its findings with their reports and trace records). It is rewritten whole and
 atomically after each scene, so a reader sees every scene done so far or the file as it was.
@@ -63,9 +64,14 @@ def script_digest(script: Script) -> str:
 
 
 def settings(
-    script: Script, robots: int, approach_failures: bool, timed: Mapping[str, Any] | None
+    script: Script,
+    robots: int,
+    approach_failures: bool,
+    timed: Mapping[str, Any] | None,
+    reductions: Mapping[str, Any],
 ) -> dict[str, Any]:
-    """The header of a results file: what, besides the scene, decides a scene's result."""
+    """The header of a results file: what, besides the scene, decides a scene's result (the
+    reductions change its count of states, not its verdict)."""
     return {
         "format": FORMAT,
         "script": script.name,
@@ -73,6 +79,7 @@ def settings(
         "robots": robots,
         "approach_failures": approach_failures,
         "timed": None if timed is None else {k: _plain(v) for k, v in sorted(timed.items())},
+        "reductions": dict(sorted(reductions.items())),
     }
 
 

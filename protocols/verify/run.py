@@ -200,7 +200,10 @@ def verify(
     book = (
         None
         if results is None
-        else ResultsFile(results, settings(script, robots, approach_failures, _resolved(system)))
+        else ResultsFile(
+            results,
+            settings(script, robots, approach_failures, _resolved(system), system.reductions),
+        )
     )
     done: dict[int, _SceneResult] = {}
     todo: list[tuple[int, Scene]] = []

@@ -73,7 +73,7 @@ class TimedSystem(System):
     to); ``calm``: the states every robot must be in when ``blocked`` is broadcast, unless it
     stands at a job it joined (:meth:`stuck`). ``any_timing``: every timeout above the round
     trip and every journey length at once (see the module's text); the three lengths are then
-    not given. ``relevance``: as for :class:`System`."""
+    not given. ``relevance``, ``objects``: as for :class:`System`."""
 
     def __init__(
         self,
@@ -87,6 +87,7 @@ class TimedSystem(System):
         calm: tuple[str, ...] = CALM,
         any_timing: bool = False,
         relevance: bool = True,
+        objects: bool | None = None,
     ) -> None:
         if not isinstance(any_timing, bool):
             raise ValueError(f"any_timing must be a bool, got {any_timing!r}")
@@ -104,7 +105,7 @@ class TimedSystem(System):
         for name, value in {"latency": latency, **given}.items():
             if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= LIMIT:
                 raise ValueError(f"{name} must be an int in 1..{LIMIT} (ticks), got {value!r}")
-        super().__init__(script, n_robots, approach_failures, relevance=relevance)
+        super().__init__(script, n_robots, approach_failures, relevance=relevance, objects=objects)
         names = {st.name for st in self.protocol.states}
         unknown = sorted(set(calm) - names)
         if unknown or not calm:
@@ -136,12 +137,12 @@ class TimedSystem(System):
         base = super().initial_canonical(scene, ranks)[:5]  # clocks stand for the barriers
         return (*base, self.blank_timing(base))
 
-    def canonical_with(self, key: Key) -> tuple[Key, tuple[int, ...]]:
+    def canonical_robots_with(self, key: Key) -> tuple[Key, tuple[int, ...]]:
         if len(key) == 5:
-            return super().canonical_with(key)
+            return super().canonical_robots_with(key)
         # ranks are kept by every step, so only an initial state (all clocks 0, nothing in
         # flight) is ever renamed: its timing part is the same under any renaming
-        base, p = super().canonical_with(key[:5])
+        base, p = super().canonical_robots_with(key[:5])
         if p != self._identity and (key[4] or any(key[5][0])):
             raise ValueError("a timed state is renamed only before anything happened")
         return (*base, key[5]), p

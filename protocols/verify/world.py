@@ -254,3 +254,96 @@ def permute(key: tuple[Any, ...], p: tuple[int, ...]) -> tuple[Any, ...]:
     for r, b in enumerate(key[5]):  # each robot's barrier (the untimed model's sixth part)
         timers[p[r]] = tuple(sorted((p[s], p[q], n) for s, q, n in b))
     return (*out, tuple(timers))
+
+
+# -- renaming objects (symmetry) ------------------------------------------------------------
+# Objects of one scene that lie in the same subarea and need the same n are interchangeable:
+# nothing the engine or the world does depends on an object's number beyond telling objects
+# apart (decisions rank by distance and sender, group by object, guards compare objects).
+# A key names objects in fixed places, in an order that no object number changes (robots in
+# order, their fields in order, blocked peers sorted by robot, channels by pair): renaming
+# objects leaves that skeleton alone and maps the names in it, so a key is its skeleton plus
+# the names in order (``object_names``) and whether each object is delivered.
+def _jobs_of(rk: RobotKey) -> Iterable[JobKey | None]:
+    for m in rk[1]:
+        yield m[3]
+    yield rk[2]
+    yield rk[5]
+    for _, j in rk[6]:
+        yield j
+
+
+def object_names(key: tuple[Any, ...]) -> list[int]:
+    """The objects ``key`` names, in the order of the places that name them (with repeats)."""
+    out: list[int] = []
+    for rk in key[2]:
+        out += [j[0] for j in _jobs_of(rk) if j is not None]
+        if rk[11] is not None:
+            out.append(rk[11])
+    for _, _, q in key[4]:
+        out += [m[3][0] for m in q if m[3] is not None]
+    return out
+
+
+def _sj(s: tuple[int, ...], j: JobKey | None) -> JobKey | None:
+    return None if j is None else (s[j[0]], j[1])
+
+
+def _sm(s: tuple[int, ...], m: MsgKey) -> MsgKey:
+    return m if m[3] is None else (m[0], m[1], m[2], (s[m[3][0]], m[3][1]), m[4])
+
+
+def rename_robot_objects(s: tuple[int, ...], rk: RobotKey) -> RobotKey:
+    """Robot key ``rk`` with object o renamed s[o]."""
+    return (
+        rk[0],
+        tuple(_sm(s, m) for m in rk[1]),
+        _sj(s, rk[2]),
+        *rk[3:5],
+        _sj(s, rk[5]),
+        tuple((r, _sj(s, j)) for r, j in rk[6]),  # sorted by robot, which renaming keeps
+        *rk[7:11],
+        None if rk[11] is None else s[rk[11]],
+    )
+
+
+def rename_objects(key: tuple[Any, ...], s: tuple[int, ...]) -> tuple[Any, ...]:
+    """``key`` with object o renamed s[o] everywhere, where s maps objects to objects of the
+    same subarea and n (so the homes and needs stay as they are); the parts past the fifth
+    (timers, clocks) name no object."""
+    homes, needs, robots, delivered, channels = key[:5]
+    moved = [False] * len(delivered)
+    for o, d in enumerate(delivered):
+        moved[s[o]] = d
+    chans = tuple((a, b, tuple(_sm(s, m) for m in q)) for a, b, q in channels)
+    robots = tuple(rename_robot_objects(s, rk) for rk in robots)
+    return (homes, needs, robots, tuple(moved), chans, *key[5:])
+
+
+def least_renaming(
+    key: tuple[Any, ...], groups: tuple[tuple[int, ...], ...]
+) -> tuple[int, ...] | None:
+    """The renaming s (within each group of interchangeable objects) that gives the least
+    ``(object_names, delivered)`` of all renamings of ``key``, or None where that is no
+    renaming at all. Each group's objects take its numbers in the order the key first names
+    them, and those it never names take the rest, the ones not delivered first: two keys that
+    are renamings of each other get the same renamed key (unnamed objects of one group with
+    the same delivered flag are alike in every place)."""
+    n = len(key[0])
+    s = [-1] * n
+    free: dict[int, list[int]] = {}
+    group_of = [-1] * n
+    for g, members in enumerate(groups):
+        free[g] = list(members)  # ascending
+        for o in members:
+            group_of[o] = g
+    for o in object_names(key):
+        if s[o] < 0 and group_of[o] >= 0:
+            s[o] = free[group_of[o]].pop(0)
+    delivered = key[3]
+    for o in sorted(
+        (o for o in range(n) if s[o] < 0 and group_of[o] >= 0), key=delivered.__getitem__
+    ):
+        s[o] = free[group_of[o]].pop(0)
+    out = tuple(o if x < 0 else x for o, x in enumerate(s))
+    return None if out == tuple(range(n)) else out

@@ -18,7 +18,7 @@ def _rows(capsys: pytest.CaptureFixture[str], *argv: str) -> list[list[str]]:
 def test_only_a_shipped_name_runs_that_script_alone(capsys: pytest.CaptureFixture[str]) -> None:
     rows = _rows(capsys, "--only", "hcp-literal", "--mode", "timed")
     assert [r[:5] for r in rows] == [["`hcp-literal`", "timed", "2", "2", "2"]]
-    assert rows[0][5] == "11,990" and rows[0][8].startswith("completion, progress")
+    assert rows[0][5] == "10,362" and rows[0][8].startswith("completion, progress")
 
 
 def test_size_picks_the_rows_of_those_sizes(capsys: pytest.CaptureFixture[str]) -> None:
@@ -41,7 +41,7 @@ def test_a_row_past_the_state_limit_says_how_deep_it_was_explored_whole(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     rows = _rows(capsys, "--only", "hcp-literal", "--mode", "timed", "--max-states", "300")
-    assert rows[0][5] == "3,012"  # every scene stopped just past 300 states
+    assert rows[0][5] == "3,011"  # every scene stopped just past 300 states
     assert rows[0][8] == (
         "INCOMPLETE: 10 of 10 scenes passed the state limit, each explored whole to depth 6 or more"
     )

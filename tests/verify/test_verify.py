@@ -269,7 +269,7 @@ def test_a_late_reply_strands_its_sender_in_the_env_without_x10(tmp_path, script
 
 
 def test_a_scene_past_the_state_limit_is_left_unfinished_and_the_others_are_explored():
-    limit = 10_000
+    limit = 5_000
     verdict = verify(load("hcp"), robots=2, objects=2, n_max=2, limit=limit)
     # the oracle: each scene explored alone without a limit
     system = System(load("hcp"), 2)
@@ -293,7 +293,7 @@ def test_a_scene_past_the_state_limit_is_left_unfinished_and_the_others_are_expl
 def test_a_stopped_scene_is_explored_whole_to_its_complete_depth():
     system = System(load("hcp"), 2)
     scene = Scene(2, (0, 0), (2, 2))
-    g = explore(system, [scene], 10_000)
+    g = explore(system, [scene], 3_000)
     full = explore(system, [scene], 10**7)  # the oracle: the scene explored to the end
     assert (
         g.truncated
@@ -360,11 +360,11 @@ def test_worker_processes_give_the_same_verdict():
     script = load("hcp-no-deadlock-handling")
     one, two = (verify(script, robots=2, objects=2, n_max=2, jobs=j) for j in (1, 2))
     assert [f.prop for f in two.findings] == [f.prop for f in one.findings]
-    assert two.findings == one.findings and two.states == one.states == 4384
+    assert two.findings == one.findings and two.states == one.states == 3648
     assert two.reports == one.reports and two.traces == one.traces
     assert one.graphs and not two.graphs  # the graphs stay in the workers
     hcp = load("hcp")
-    capped = [verify(hcp, robots=2, objects=2, n_max=2, limit=10_000, jobs=j) for j in (1, 2)]
+    capped = [verify(hcp, robots=2, objects=2, n_max=2, limit=5_000, jobs=j) for j in (1, 2)]
     assert capped[0].incomplete == capped[1].incomplete and len(capped[0].incomplete) == 3
     assert capped[0].states == capped[1].states
     with pytest.raises(ValueError, match="jobs must be an int >= 1"):

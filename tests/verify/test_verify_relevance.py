@@ -54,9 +54,11 @@ def _holds_a_lower_peer(key):
 
 
 def _system(script, robots, timing, relevance, symmetry="rank"):
+    # objects named as they are: the projection of a state may be a renaming of another's
+    # (test_verify_objects tests the renaming of objects on its own)
     if timing is None:
-        return System(load(script), robots, symmetry=symmetry, relevance=relevance)
-    return TimedSystem(load(script), robots, relevance=relevance, **timing)
+        return System(load(script), robots, symmetry=symmetry, relevance=relevance, objects=False)
+    return TimedSystem(load(script), robots, relevance=relevance, objects=False, **timing)
 
 
 CASES = [
