@@ -173,13 +173,15 @@ def test_a_timed_finding_is_replayed_with_the_timing_it_was_found_with(monkeypat
 
 @pytest.mark.slow
 def test_any_timing_finds_a_blocked_robot_offering_help_to_two_owners(tmp_path):
-    # N = 3, three n = 2 objects in subarea 0 (each explored to 2,000,000 states, ~3 min), hcp
+    # N = 3, three n = 2 objects in subarea 0 (explored whole: 862,056 states, ~1 min; the
+    # exploration that renames no object, 4,921,687 states, gives the same six findings), hcp
     # without its offer guards: robots 1 and 2 time out first, robot 0 later (each timeout its
     # own length); robot 2, BLOCKED, answers robot 1's blocked broadcast with a reply to robot
     # 1 and then its own with a reply to robot 0, whose isblocked came in between; robots 0 and
-    # 1, back in WAITING, both accept it. The exact timing (6, 3, journeys <= 2; and 3, 3) has
-    # no such state: every robot's timeouts have one length there. hcp, whose BLOCKED robot
-    # with an offer out holds it until answered, has neither finding to the same bound.
+    # 1, back in WAITING, both accept it, and what follows deadlocks. The exact timing (6, 3,
+    # journeys <= 2; and 3, 3) has no such state: every robot's timeouts have one length
+    # there. hcp, whose BLOCKED robot with an offer out holds it until answered, is clean on
+    # the whole scene (612,061 states).
     scene = [(0, 2), (0, 2), (0, 2)]
     path = tmp_path / "hcp-double-offer.ost"
     path.write_text(WITHOUT_OFFER_GUARDS.text((shipped_dir() / "hcp.ost").read_text()))
@@ -187,7 +189,10 @@ def test_any_timing_finds_a_blocked_robot_offering_help_to_two_owners(tmp_path):
         load(path), robots=3, objects=3, n_max=2, limit=2_000_000,
         timed={"any_timing": True}, scene=scene,
     )  # fmt: skip
-    assert [f.prop for f in verdict.findings] == ["safety", "early-blocked"]
+    assert not verdict.truncated
+    assert [f.prop for f in verdict.findings] == [
+        "safety", "deadlock", "completion", "progress", "unanswered", "early-blocked"
+    ]  # fmt: skip
     assert verdict.findings[0].message == "robot 2 is a partner of 0 and 1"
     replies = [
         r for r in verdict.traces[0]
@@ -198,4 +203,4 @@ def test_any_timing_finds_a_blocked_robot_offering_help_to_two_owners(tmp_path):
         load("hcp"), robots=3, objects=3, n_max=2, limit=2_000_000,
         timed={"any_timing": True}, scene=scene,
     )  # fmt: skip
-    assert fixed.findings == [] and fixed.truncated and fixed.states > 2_000_000
+    assert fixed.findings == [] and not fixed.truncated and fixed.states == 612_061
