@@ -190,9 +190,9 @@ class Carrying:
         # robots pinned to them or to delivered ones (within the grip tolerance), where they
         # are now; and those that move: carried objects and their holders.
         pos, rob = self._obj_pos.tolist(), self._rob_pos.tolist()
-        still: list[Disc] = [(*pos[j], radius[j], j) for j, s in enumerate(status)
+        still: list[Disc] = [(pos[j][0], pos[j][1], radius[j], j) for j, s in enumerate(status)
                              if s == AT_ORIGIN]  # fmt: skip
-        still += [(*rob[i], rr, j) for i, j in holding if j not in slot]
+        still += [(rob[i][0], rob[i][1], rr, j) for i, j in holding if j not in slot]
         still.sort()
         self._still, self._still_xs = still, [d[0] for d in still]
         self._moving_objs = [(j, radius[j]) for j in carried]
@@ -223,10 +223,10 @@ class Carrying:
             pos = self._obj_pos.tolist()
             rob = self._rob_pos.tolist()
             rr = self.params.robot_radius
-            moving_discs: list[Disc] = [(*pos[j], r, j) for j, r in self._moving_objs]
-            moving_discs += [(*rob[i], rr, j) for i, j in self._moving_holders]
+            moving_discs: list[Disc] = [(pos[j][0], pos[j][1], r, j) for j, r in self._moving_objs]
+            moving_discs += [(rob[i][0], rob[i][1], rr, j) for i, j in self._moving_holders]
             moving_discs.sort()
-            groups: list[Group] = [(j, *pos[j], gx, gy, mem, ext, box)
+            groups: list[Group] = [(j, pos[j][0], pos[j][1], gx, gy, mem, ext, box)
                                    for j, gx, gy, mem, ext, box in self._carried]  # fmt: skip
             free = [rob[i] for i in self._free]
             w, h = self.params.area_width, self.params.area_height
