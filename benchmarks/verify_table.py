@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
             verdict = f"INCOMPLETE: {v.unfinished()}"
         print(
             f"| {_name(script, what)} | {SHOWN[mode]} | {n} | {m} | {k} | "
-            f"{v.states:,} | {v.cpu_seconds:.1f} s | {v.seconds:.1f} s | {verdict} |",
+            f"{v.states:,} | {v.cpu_seconds:,.1f} s | {v.seconds:,.1f} s | {verdict} |",
             flush=True,
         )
     return 0
