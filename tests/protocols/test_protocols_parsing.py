@@ -276,7 +276,7 @@ def test_hcp_literal_is_the_paper_plus_the_documented_rows():
     assert len(_by_label(ps, "H14")) == len(ALL_STATES) - 1
 
 
-def test_hcp_differs_from_literal_exactly_in_h12_to_h17_and_x11_x12_x16_to_x21():
+def test_hcp_differs_from_literal_exactly_in_h12_to_h17_and_x11_x12_x16_to_x23():
     literal, fixed = _rows(load("hcp-literal").default), _rows(load("hcp").default)
     h12_literal = ("H12", "WAITING", "R-reply", "M-select-partner", "-")
     h12_fixed = ("H12", "WAITING", "R-reply", "M-select-partner", "WAITING")  # re-enters
@@ -289,13 +289,22 @@ def test_hcp_differs_from_literal_exactly_in_h12_to_h17_and_x11_x12_x16_to_x21()
     x19 = ("X19", "WAITING", "R-isblocked", "S-notblocked", "-")
     x20 = ("X20", "BLOCKED", "R-isblocked", "S-notblocked", "-")
     x21 = ("X21", "BLOCKED", "R-withdraw", "S-help", "-")
+    x22 = ("X22", "CARRYING", "R-reject", "release", "RETURNING")
+    x23 = ("X23", "CARRYING", "R-reject", "release", "I-RETURNING")
     assert literal - fixed == {h12_literal, h14_literal}
-    assert fixed - literal == {h12_fixed, h14_fixed, x11, x12, x17, x18, x19, x20, x21}
+    assert fixed - literal == {
+        *(h12_fixed, h14_fixed, x11, x12, x17, x18, x19, x20, x21, x22, x23),
+    }
     hcp = load("hcp").default
     answering = {r.state for r in _by_label(hcp, "H14")}
     assert State("BLOCKED") not in answering and State("HELPING") not in answering
     assert len(answering) == len(ALL_STATES) - 3
     assert [r.guard for r in hcp.table[State("HELPING")][Event.parse("R-reject")]] == [
+        "subarea-unfinished",
+        None,
+    ]
+    # and so does a carrying helper (X22, X23), letting go of the object
+    assert [r.guard for r in hcp.table[State("CARRYING")][Event.parse("R-reject")]] == [
         "subarea-unfinished",
         None,
     ]

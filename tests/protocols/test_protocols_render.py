@@ -78,7 +78,7 @@ def test_table_of_one_module_lists_only_its_rows():
     rows = _table_rows(result.stdout)
     assert {row[-1] for row in rows} == {"cooperation"}
     labels = [row[0] for row in rows]
-    ours = ["X10", "X11", "X12", "X15", "X16", "X21", "X17", "X18", "X19", "X20"]
+    ours = ["X10", "X11", "X12", "X22", "X23", "X15", "X16", "X21", "X17", "X18", "X19", "X20"]
     assert labels == [f"H{i}" for i in range(2, 20)] + ours
     assert "kept" not in result.stdout  # the keep lines belong to the whole protocol set
 
@@ -154,7 +154,7 @@ def test_check_hcp_exits_0():
     assert (result.returncode, result.stderr) == (0, "")
     assert result.stdout == (
         "hcp: protocol set hcp: ok (3 module sets search, motion, cooperation; "
-        "65 rules after expansion; 12 states)\n"
+        "67 rules after expansion; 12 states)\n"
     )
 
 

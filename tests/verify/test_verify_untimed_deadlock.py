@@ -1,16 +1,23 @@
-"""Issue 12: the untimed model's deadlock of ``hcp`` at N = 3, two n = 2 objects in subarea 0
+"""Issue 12: the untimed model's deadlock at N = 3, two n = 2 objects in subarea 0
 (``docs/verify/hcp-untimed-deadlock-N3.md``, found by ``verify`` at depth 49 of a 22,000,001-
-state exploration, too long for a test). The oracle: the plainest model (no renaming of robots
-or objects, every blocked peer kept) walked step by step along the document's table, each
-tick's rows matching exactly one successor's rows, ends in a state without a step out and not
-every object delivered, and a table changed in one row is no run of it. (The timed models are
-clean on this scene: ``test_hcp_verifies_clean_timed_on_the_readme_sizes[3-2-3]``, slow.)"""
+state exploration of ``hcp`` before X22 and X23, too long for a test). The oracle: the plainest
+model (no renaming of robots or objects, every blocked peer kept) walked step by step along the
+document's table, each tick's rows matching exactly one successor's rows. In hcp without X22,
+X23 (``variants.WITHOUT_CARRY_REJECT``) the walk ends in a state without a step out and not
+every object delivered, and a table changed in one row is no run of it. In ``hcp`` the walk
+parts from the table where the reject reaches the carrying helper: X22 lets go there, and every
+object can still be delivered from the state it leads to. (The timed models are clean on this
+scene: ``test_hcp_verifies_clean_timed_on_the_readme_sizes[3-2-3]``, slow.)"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+from variants import WITHOUT_CARRY_REJECT
+
 from protocols import load
+from protocols.loader import shipped_dir
 from protocols.verify.counterexample import Step, table
 from protocols.verify.model import System
 from protocols.verify.properties import done
@@ -31,9 +38,17 @@ def _ticks() -> list[tuple[int, list[str]]]:
     return sorted(groups.items())
 
 
-def _plain() -> System:
+@pytest.fixture(scope="module")
+def before(tmp_path_factory) -> Path:
+    """hcp without X22 and X23, as a script file."""
+    path = tmp_path_factory.mktemp("variant") / f"{WITHOUT_CARRY_REJECT.name}.ost"
+    path.write_text(WITHOUT_CARRY_REJECT.text((shipped_dir() / "hcp.ost").read_text()))
+    return path
+
+
+def _plain(script: str | Path) -> System:
     """The model that renames neither robots nor objects and keeps every blocked peer."""
-    return System(load("hcp"), 3, symmetry="none", relevance=False, objects=False)
+    return System(load(script), 3, symmetry="none", relevance=False, objects=False)
 
 
 def _rows(tick: int, t) -> list[str]:
@@ -51,19 +66,58 @@ def _walk(system: System, ticks: list[tuple[int, list[str]]]) -> tuple[object, i
     return here, len(ticks)
 
 
-def test_the_documented_untimed_deadlock_is_a_run_of_the_plain_model():
+def test_the_documented_untimed_deadlock_is_a_run_of_hcp_without_x22_x23(before):
     ticks = _ticks()
     assert [t for t, _ in ticks] == list(range(1, 50))
-    plain = _plain()
+    plain = _plain(before)
     end, followed = _walk(plain, ticks)
     assert followed == 49
     assert [t.label for t in plain.successors(end) if t.key != end] == []  # no step out
     assert not done(end)  # o1 is not delivered
 
 
-def test_a_changed_row_is_no_run_of_the_model():
+def test_a_changed_row_is_no_run_of_the_model(before):
     # robot 1's blocked broadcast (tick 18) told as robot 0's: the walk stops there
     ticks = _ticks()
     tick, rows = ticks[17]
     ticks[17] = (tick, [r.replace("| 18 | 1 |", "| 18 | 0 |") for r in rows])
-    assert _walk(_plain(), ticks)[1] == 17
+    assert _walk(_plain(before), ticks)[1] == 17
+
+
+def test_in_hcp_the_carrying_helper_lets_go_and_every_object_can_still_be_delivered():
+    ticks = _ticks()
+    assert "R-reject from 1 reaches 2: no rule there, dropped" in ticks[26][1][0]
+    plain = _plain("hcp")
+    here, followed = _walk(plain, ticks)
+    assert followed == 26  # the document's run, up to the reject reaching robot 2
+    (reject,) = [t for t in plain.successors(here) if t.what[:3] == ("msg", 1, 2)]
+    # X22: it lets go of o1 and turns back, where robot 0's queued help request (tick 7)
+    # takes it (H3): it offers to help with o0
+    assert [f.rule for f in reject.firings] == ["X22", "H3"]
+    robot2 = reject.key[2][2]
+    assert (robot2[0], robot2[2], robot2[5]) == ("R-REPLY", None, (0, 0))
+    assert _delivers_all(plain, reject.key)
+
+
+def test_without_x22_x23_no_state_after_the_dropped_reject_delivers_every_object(before):
+    plain = _plain(before)
+    here, followed = _walk(plain, _ticks()[:27])
+    assert followed == 27
+    assert not _delivers_all(plain, here)  # every state reachable from there searched
+
+
+def _delivers_all(system: System, start, limit: int = 200_000) -> bool:
+    """Whether some state reachable from ``start`` has every object delivered: depth-first,
+    the model's first successor first, until one is found or every reachable state is seen."""
+    seen = {start}
+    stack = [start]
+    while stack:
+        here = stack.pop()
+        if done(here):
+            return True
+        nxt = [t.key for t in system.successors(here) if t.key not in seen]
+        seen.update(nxt)
+        stack += reversed(nxt)
+        if len(seen) > limit:
+            raise AssertionError(f"more than {limit} states reachable: search not finished")
+    return False

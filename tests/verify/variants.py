@@ -74,3 +74,19 @@ WITHOUT_OFFER_GUARDS = Variant(
 )
 """hcp as it was before a BLOCKED robot with an offer out was held until answered: its
 M-resolution may offer help twice in one blocked stay, to two owners."""
+
+
+WITHOUT_CARRY_REJECT = Variant(
+    "hcp-carry-keeps-holding",
+    "hcp without X22, X23: a carrying helper drops its requester's reject",
+    ("hcp: a helper that has grasped ignores the reject of a requester that left its job",),
+    (
+        (
+            "  X22: (CARRYING, R-reject, release, RETURNING) if subarea-unfinished\n"
+            "  X23: (CARRYING, R-reject, release, I-RETURNING)\n",
+            "",
+        ),
+    ),
+)
+"""hcp as it was before X22 and X23: the untimed model's deadlock at N = 3 with two n = 2
+objects in subarea 0 (``docs/verify/hcp-untimed-deadlock-N3.md``) is a run of it."""
