@@ -481,6 +481,30 @@ def test_resolution_leaving_own_job_rejects_accepted_partners(host: FakeHost):
     assert helper.memory.job is None
 
 
+@pytest.mark.parametrize(
+    ("unfinished", "after", "label"), [(True, "RETURNING", "X22"), (False, "I-RETURNING", "X23")]
+)
+def test_a_carrying_helper_rejected_by_its_requester_lets_go(
+    host: FakeHost, unfinished: bool, after: str, label: str
+):
+    # X22, X23: robot 3 has grasped robot 1's object (X5) when robot 1 leaves the job (H18)
+    manager = make(host)
+    j1 = job(1, (10.0, 0.0))
+    helper = manager.agents[3]
+    helper.enter(State("HELPING"), 0)
+    helper.memory.job = j1
+    assert manager.engine.raise_event(helper, Event.parse("C-group-complete"))
+    assert state(manager, 3) == "CARRYING"
+    assert host.grasps == [(3, j1)]
+    rules(manager)
+    host.unfinished = unfinished
+    deliver(manager, 3, msg("reject", 1, 3, j1))
+    assert rules(manager) == [(3, label)]
+    assert state(manager, 3) == after
+    assert host.releases == [3]
+    assert helper.memory.job is None
+
+
 def test_resolution_with_priority_by_object_size(host: FakeHost):
     manager = make(host, priority="object-size")
     j0, j1 = job(0, (0.0, 0.0), n_required=2), job(1, (10.0, 0.0), n_required=3)
