@@ -6,8 +6,11 @@ document's table, each tick's rows matching exactly one successor's rows. In hcp
 X23 (``variants.WITHOUT_CARRY_REJECT``) the walk ends in a state without a step out and not
 every object delivered, and a table changed in one row is no run of it. In ``hcp`` the walk
 parts from the table where the reject reaches the carrying helper: X22 lets go there, and every
-object can still be delivered from the state it leads to. (The timed models are clean on this
-scene: ``test_hcp_verifies_clean_timed_on_the_readme_sizes[3-2-3]``, slow.)"""
+object can still be delivered from the state it leads to. ``hcp`` deadlocks on the scene all the
+same, later (``docs/verify/hcp-untimed-deadlock-N3-sweep.md``, the whole scene: 27,126,568
+states): that table is a run of the plain model of ``hcp`` to a state without a step out. (The
+timed models are clean on this scene: ``test_hcp_verifies_clean_timed_on_the_readme_sizes
+[3-2-3]``, slow.)"""
 
 from __future__ import annotations
 
@@ -23,15 +26,17 @@ from protocols.verify.model import System
 from protocols.verify.properties import done
 from protocols.verify.world import Scene
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "verify" / "hcp-untimed-deadlock-N3.md"
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "verify"
+DOC = DOCS / "hcp-untimed-deadlock-N3.md"
+SWEEP_DOC = DOCS / "hcp-untimed-deadlock-N3-sweep.md"  # the one hcp with X22, X23 has
 SCENE = Scene(3, (0, 0), (2, 2))
 IDENTITY = (0, 1, 2)
 
 
-def _ticks() -> list[tuple[int, list[str]]]:
+def _ticks(doc: Path = DOC) -> list[tuple[int, list[str]]]:
     """The table's rows, grouped by tick (a step that fires two rules prints two rows)."""
     groups: dict[int, list[str]] = {}
-    for line in DOC.read_text(encoding="utf-8").splitlines():
+    for line in doc.read_text(encoding="utf-8").splitlines():
         cells = line.split("|")
         if len(cells) > 2 and cells[1].strip().isdigit():
             groups.setdefault(int(cells[1]), []).append(line)
@@ -97,6 +102,27 @@ def test_in_hcp_the_carrying_helper_lets_go_and_every_object_can_still_be_delive
     robot2 = reject.key[2][2]
     assert (robot2[0], robot2[2], robot2[5]) == ("R-REPLY", None, (0, 0))
     assert _delivers_all(plain, reject.key)
+
+
+def test_the_documented_deadlock_of_hcp_is_a_run_of_the_plain_model():
+    # robot 1 leaves o1 while its helper is on its way; the reject reaches the helper only
+    # after both other sweeps have ended, so nobody senses o1 again
+    ticks = _ticks(SWEEP_DOC)
+    assert [t for t, _ in ticks] == list(range(1, 52))
+    plain = _plain("hcp")
+    end, followed = _walk(plain, ticks)
+    assert followed == 51
+    assert [t.label for t in plain.successors(end) if t.key != end] == []  # no step out
+    assert end[3] == (True, False)  # o0 delivered, o1 not
+    assert [rk[0] for rk in end[2]] == ["IDLE"] * 3
+
+    # with robot 2's reject arriving before robot 1 ends its sweep (ticks 44 and 45 swapped),
+    # o1 lies again and robot 1, which gave it up, cannot end its sweep: the walk stops there
+    def retick(rows: list[str], tick: int) -> list[str]:
+        return [r.replace(r.split("|")[1], f" {tick} ", 1) for r in rows]
+
+    swapped = [(44, retick(ticks[44][1], 44)), (45, retick(ticks[43][1], 45))]
+    assert _walk(plain, ticks[:43] + swapped + ticks[45:])[1] == 44
 
 
 def test_without_x22_x23_no_state_after_the_dropped_reject_delivers_every_object(before):
