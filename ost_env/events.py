@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 
 from ost_env.modules import BY_NAME, CooperationModule, MotionModule, SearchModule
-from ost_env.modules.behaviour import Behaviour
+from ost_env.modules.behaviour import COMMITTED, Behaviour
 from protocols.agent import Agent
 from protocols.errors import ScriptError
 from protocols.model import CONDITION_ORDER, Event, EventKind, Location, State
@@ -36,11 +36,26 @@ def condition_table(
         job = agent.memory.job
         return job is not None and motion.group_ready(job.object_id, robots, behaviour)
 
+    def left_job_held(robot: int) -> bool:
+        # another robot still committed to a job this robot owns, with its object not
+        # delivered: the robot left that job (H18) and its reject is still on its way
+        return any(
+            b.robot != robot
+            and b.memory.job is not None
+            and b.memory.job.owner == robot
+            and behaviour[b.state] in COMMITTED
+            and not motion.delivered(b)
+            for b in robots
+        )
+
+    def at_resume(robot: int, agent: Agent) -> bool:
+        return motion.at(robot, search.resume[robot]) and not left_job_held(robot)
+
     coop = cooperation
     names: dict[str, ConditionFn] = {
         "subarea-searched": lambda r, a: search.finished(r),
         "at-home": lambda r, a: motion.at(r, search.home[r]),
-        "at-resume-point": lambda r, a: motion.at(r, search.resume[r]),
+        "at-resume-point": at_resume,
         "partners-arrived": group,
         "group-complete": group,
         "delivered": lambda r, a: motion.delivered(a),

@@ -39,7 +39,8 @@ BEHAVIOURS: dict[str, str] = {
     "sweep": "search the robot's own subarea (the search module's sweep); it senses objects",
     "to-job": "go to its place around its job's object and stay there (committed to the job)",
     "carry": "go to its place, grasp, and move with the object (committed to the job)",
-    "to-resume": "go back to the point of its own subarea where its sweep stopped",
+    "to-resume": "go back to the point of its own subarea where its sweep stopped; it is there "
+    "(C-at-resume-point) once no other robot is committed to a job it owns, one it has left",
     "to-home": "go to the home point of its own subarea and stay there",
     "stand": "stand still (awaiting an answer)",
 }

@@ -304,7 +304,9 @@ class System:
         if name == "at-home":
             return me.dest == ("home",) and me.arrived
         if name == "at-resume-point":
-            return me.dest == ("resume",) and me.arrived
+            # it counts as there once no robot still works on a job it left (the behaviour
+            # ``to-resume``): its reject is on its way to them, the object still theirs
+            return me.dest == ("resume",) and me.arrived and not self._left_job_held(key, infos, r)
         if name in ("partners-arrived", "group-complete"):
             if job is None:
                 return False
@@ -319,6 +321,14 @@ class System:
         # the timeouts exceed the message latency: one expires only once every message that
         # was in flight when the robot's timer started has been delivered
         return None if not key[5][r] else False
+
+    def _left_job_held(self, key: Key, infos: list[Info], r: int) -> bool:
+        """Whether another robot is committed to a job robot r owns, its object not delivered."""
+        for x in infos:
+            job = x.rk[R_JOB]
+            if x.robot != r and x.committed is not None and job[1] == r and not key[3][job[0]]:
+                return True
+        return False
 
     def waiting(self, key: Key, infos: list[Info], r: int) -> bool:
         """Whether robot r stands at its job's object waiting for its group (the guard

@@ -1,16 +1,19 @@
-"""Issue 12: the untimed model's deadlock at N = 3, two n = 2 objects in subarea 0
-(``docs/verify/hcp-untimed-deadlock-N3.md``, found by ``verify`` at depth 49 of a 22,000,001-
-state exploration of ``hcp`` before X22 and X23, too long for a test). The oracle: the plainest
-model (no renaming of robots or objects, every blocked peer kept) walked step by step along the
-document's table, each tick's rows matching exactly one successor's rows. In hcp without X22,
-X23 (``variants.WITHOUT_CARRY_REJECT``) the walk ends in a state without a step out and not
-every object delivered, and a table changed in one row is no run of it. In ``hcp`` the walk
-parts from the table where the reject reaches the carrying helper: X22 lets go there, and every
-object can still be delivered from the state it leads to. ``hcp`` deadlocks on the scene all the
-same, later (``docs/verify/hcp-untimed-deadlock-N3-sweep.md``, the whole scene: 27,126,568
-states): that table is a run of the plain model of ``hcp`` to a state without a step out. (The
-timed models are clean on this scene: ``test_hcp_verifies_clean_timed_on_the_readme_sizes
-[3-2-3]``, slow.)"""
+"""Issue 12: the untimed model's deadlocks at N = 3, two n = 2 objects in subarea 0, each found
+by ``verify`` on the whole scene (too long for a test) and kept in ``docs/verify/``:
+
+- ``hcp-untimed-deadlock-N3.md`` (``hcp`` before X22 and X23): robot 1 leaves its job (H18)
+  after its helper, robot 2, has grasped, and the reject reaching the CARRYING helper is
+  dropped. X22, X23 make the helper let go.
+- ``hcp-untimed-deadlock-N3-sweep.md`` (``hcp`` with them, when a robot was at its resume point
+  on arriving there): robot 1 leaves while robot 2 is on its way, and the reject reaches robot 2
+  only after every sweep has ended over o1, which robot 2 still claimed. The behaviour
+  ``to-resume`` now counts a robot at its resume point only once no other robot is committed
+  to a job it owns, so robot 1 waits there for robot 2 to let go and then senses o1 again.
+
+The oracle: the plainest model (no renaming of robots or objects, every blocked peer kept)
+walked step by step along a document's table, each tick's rows matching exactly one
+successor's rows, and a depth-first search of what can follow. (The timed models are clean on
+this scene: ``test_hcp_verifies_clean_timed_on_the_readme_sizes[3-2-3]``, slow.)"""
 
 from __future__ import annotations
 
@@ -71,14 +74,18 @@ def _walk(system: System, ticks: list[tuple[int, list[str]]]) -> tuple[object, i
     return here, len(ticks)
 
 
-def test_the_documented_untimed_deadlock_is_a_run_of_hcp_without_x22_x23(before):
+def test_without_x22_x23_the_first_documented_run_still_deadlocks(before):
+    # the table up to robot 1's arrival at its resume point (tick 44): robot 2 holds o1 and
+    # never lets go, so robot 1 waits there for good
     ticks = _ticks()
     assert [t for t, _ in ticks] == list(range(1, 50))
     plain = _plain(before)
     end, followed = _walk(plain, ticks)
-    assert followed == 49
+    assert followed == 44
     assert [t.label for t in plain.successors(end) if t.key != end] == []  # no step out
-    assert not done(end)  # o1 is not delivered
+    robots = end[2]
+    assert (robots[1][0], robots[2][0]) == ("RETURNING", "CARRYING")
+    assert end[3] == (True, False)  # o1 is not delivered
 
 
 def test_a_changed_row_is_no_run_of_the_model(before):
@@ -87,6 +94,13 @@ def test_a_changed_row_is_no_run_of_the_model(before):
     tick, rows = ticks[17]
     ticks[17] = (tick, [r.replace("| 18 | 1 |", "| 18 | 0 |") for r in rows])
     assert _walk(_plain(before), ticks)[1] == 17
+
+
+def test_without_x22_x23_no_state_after_the_dropped_reject_delivers_every_object(before):
+    plain = _plain(before)
+    here, followed = _walk(plain, _ticks()[:27])
+    assert followed == 27
+    assert not _delivers_all(plain, here)  # every state reachable from there searched
 
 
 def test_in_hcp_the_carrying_helper_lets_go_and_every_object_can_still_be_delivered():
@@ -104,32 +118,26 @@ def test_in_hcp_the_carrying_helper_lets_go_and_every_object_can_still_be_delive
     assert _delivers_all(plain, reject.key)
 
 
-def test_the_documented_deadlock_of_hcp_is_a_run_of_the_plain_model():
-    # robot 1 leaves o1 while its helper is on its way; the reject reaches the helper only
-    # after both other sweeps have ended, so nobody senses o1 again
+def test_in_hcp_the_robot_that_left_waits_at_its_resume_point_for_its_old_helper():
+    # the second table: robot 1 arrives at its resume point (tick 42) while robot 2, whose
+    # reject is on its way, still has robot 1's job o1; C-at-resume-point (tick 43) waits
     ticks = _ticks(SWEEP_DOC)
     assert [t for t, _ in ticks] == list(range(1, 52))
+    assert "C-at-resume-point" in ticks[42][1][0] and "| 43 | 1 |" in ticks[42][1][0]
     plain = _plain("hcp")
-    end, followed = _walk(plain, ticks)
-    assert followed == 51
-    assert [t.label for t in plain.successors(end) if t.key != end] == []  # no step out
-    assert end[3] == (True, False)  # o0 delivered, o1 not
-    assert [rk[0] for rk in end[2]] == ["IDLE"] * 3
-
-    # with robot 2's reject arriving before robot 1 ends its sweep (ticks 44 and 45 swapped),
-    # o1 lies again and robot 1, which gave it up, cannot end its sweep: the walk stops there
-    def retick(rows: list[str], tick: int) -> list[str]:
-        return [r.replace(r.split("|")[1], f" {tick} ", 1) for r in rows]
-
-    swapped = [(44, retick(ticks[44][1], 44)), (45, retick(ticks[43][1], 45))]
-    assert _walk(plain, ticks[:43] + swapped + ticks[45:])[1] == 44
-
-
-def test_without_x22_x23_no_state_after_the_dropped_reject_delivers_every_object(before):
-    plain = _plain(before)
-    here, followed = _walk(plain, _ticks()[:27])
-    assert followed == 27
-    assert not _delivers_all(plain, here)  # every state reachable from there searched
+    here, followed = _walk(plain, ticks)
+    assert followed == 42
+    robots = here[2]
+    assert (robots[1][0], robots[1][10]) == ("RETURNING", True)  # arrived at the point
+    assert (robots[2][0], robots[2][2]) == ("HELPING", (1, 1))  # o1, robot 1's job
+    # what may happen: the reject reaches robot 2, or robot 2 reaches o1; robot 1 waits
+    reject, arrive = plain.successors(here)
+    assert reject.what == ("msg", 1, 2, ("reject", 1, 2, (1, 1), 0))
+    assert arrive.what == ("arrive", 2)
+    # after the reject the wait ends, and every object can still be delivered
+    after = [t for t in plain.successors(reject.key) if t.what == ("cond", 1, "at-resume-point")]
+    assert len(after) == 1
+    assert _delivers_all(plain, reject.key)
 
 
 def _delivers_all(system: System, start, limit: int = 200_000) -> bool:
