@@ -22,7 +22,7 @@
 from __future__ import annotations
 
 from array import array
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 from protocols.model import COMMITTED_BEHAVIOURS
@@ -101,16 +101,19 @@ def _reaches_done(g: Graph, finished: list[bool]) -> list[bool]:
     return reach
 
 
-def sccs(g: Graph, nodes: set[int]) -> list[list[int]]:
-    """Tarjan's strongly connected components of the subgraph on ``nodes`` (iterative)."""
-    index: dict[int, int] = {}
-    low: dict[int, int] = {}
-    on: set[int] = set()
+def sccs(g: Graph, nodes: set[int] | range) -> Iterator[list[int]]:
+    """Tarjan's strongly connected components of the subgraph on ``nodes`` (iterative), each
+    yielded as it is found (a graph of millions of states has about as many components: kept
+    all at once, they would take more memory than the graph)."""
+    n = len(g.keys)
+    # per state of the graph (8 + 8 + 1 bytes a state, not a dict entry and an int each)
+    index = array("q", [-1]) * n
+    low = array("q", [0]) * n
+    on = bytearray(n)
     stack: list[int] = []
-    out: list[list[int]] = []
     counter = 0
-    for root in sorted(nodes):
-        if root in index:
+    for root in nodes if isinstance(nodes, range) else sorted(nodes):
+        if index[root] >= 0:
             continue
         work = [(root, 0)]
         while work:
@@ -119,30 +122,29 @@ def sccs(g: Graph, nodes: set[int]) -> list[list[int]]:
                 index[v] = low[v] = counter
                 counter += 1
                 stack.append(v)
-                on.add(v)
+                on[v] = 1
             succ = [j for j in g.targets(v) if j in nodes]
             for k in range(pos, len(succ)):
                 w = succ[k]
-                if w not in index:
+                if index[w] < 0:
                     work.append((v, k + 1))
                     work.append((w, 0))
                     break
-                if w in on:
+                if on[w]:
                     low[v] = min(low[v], index[w])
             else:
                 if low[v] == index[v]:
                     comp = []
                     while True:
                         w = stack.pop()
-                        on.discard(w)
+                        on[w] = 0
                         comp.append(w)
                         if w == v:
                             break
-                    out.append(comp)
+                    yield comp
                 if work:
                     parent = work[-1][0]
                     low[parent] = min(low[parent], low[v])
-    return out
 
 
 def _fair_cycles(g: Graph, finished: list[bool]) -> list[Finding]:
@@ -282,7 +284,7 @@ def _safety(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
 
 
 def _unanswered(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
-    nodes = set(range(len(g.keys)))
+    nodes = range(len(g.keys))
     found: list[Finding] = []
     for comp in sccs(g, nodes):
         members = set(comp)
