@@ -101,15 +101,37 @@ def _reaches_done(g: Graph, finished: list[bool]) -> list[bool]:
     return reach
 
 
-def sccs(g: Graph, nodes: set[int] | range) -> Iterator[list[int]]:
+class Marks:
+    """Tarjan's marks per state of a graph (8 + 8 + 1 bytes a state, not a dict entry and an
+    int each), made once and reused by every :func:`sccs` call given them: each call clears
+    the marks of its own nodes when it ends, so a call on a small part costs its part only."""
+
+    def __init__(self, n: int) -> None:
+        self.index = array("q", [-1]) * n
+        self.low = array("q", [0]) * n
+        self.on = bytearray(n)
+
+
+def sccs(g: Graph, nodes: set[int] | range, marks: Marks | None = None) -> Iterator[list[int]]:
     """Tarjan's strongly connected components of the subgraph on ``nodes`` (iterative), each
     yielded as it is found (a graph of millions of states has about as many components: kept
     all at once, they would take more memory than the graph)."""
-    n = len(g.keys)
-    # per state of the graph (8 + 8 + 1 bytes a state, not a dict entry and an int each)
-    index = array("q", [-1]) * n
-    low = array("q", [0]) * n
-    on = bytearray(n)
+    m = Marks(len(g.keys)) if marks is None else marks
+    index, low, on = m.index, m.low, m.on
+    if marks is None:
+        yield from _tarjan(g, nodes, index, low, on)
+        return
+    try:
+        yield from _tarjan(g, nodes, index, low, on)
+    finally:  # also when the caller stops early: the marks are clean for the next call
+        for v in nodes:
+            index[v] = -1
+            on[v] = 0
+
+
+def _tarjan(
+    g: Graph, nodes: set[int] | range, index: array[int], low: array[int], on: bytearray
+) -> Iterator[list[int]]:
     stack: list[int] = []
     counter = 0
     for root in nodes if isinstance(nodes, range) else sorted(nodes):
@@ -172,9 +194,10 @@ def _fair_component(g: Graph, nodes: set[int]) -> list[int] | None:
     an edge inside it; the states where such a class is enabled are then left out and what is
     left is searched again (Emerson-Lei)."""
     work = [nodes]
+    marks = Marks(len(g.keys))
     while work:
         part = work.pop()
-        for comp in sccs(g, part):
+        for comp in sccs(g, part, marks):
             members = set(comp)
             if len(comp) == 1 and comp[0] not in g.targets(comp[0]):
                 continue
