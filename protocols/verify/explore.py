@@ -16,7 +16,6 @@ from __future__ import annotations
 import itertools
 import time
 from array import array
-from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar, overload
 
@@ -69,6 +68,66 @@ class _View(Sequence[T]):
 Edge = tuple[tuple[object, ...], int]  # (fairness class, next state)
 
 
+class _StateIndex:
+    """The states by their rows of part numbers: an open-addressing hash table (linear
+    probing, at most half full) whose slots hold state numbers + 1 (0: empty), 8 to 16 bytes a
+    state; the rows themselves stay in the graph's ``rows`` (``width`` numbers a state). A dict
+    from each row's bytes to its number takes about 150 bytes a state: most of a graph."""
+
+    __slots__ = ("count", "mask", "rows", "slots", "width")
+
+    def __init__(self, rows: array[int]) -> None:
+        self.rows = rows
+        self.width = 0
+        self.count = 0
+        self.mask = 15
+        self.slots = array("I", bytes(4 * 16))
+
+    def _slot(self, ids: array[int]) -> tuple[int, int]:
+        """(state, slot): the state whose row is ``ids`` (-1 if none) and the slot that holds
+        it or would."""
+        rows, w, slots, mask = self.rows, self.width, self.slots, self.mask
+        h = hash(ids.tobytes()) & mask
+        while True:
+            s = slots[h]
+            if s == 0:
+                return -1, h
+            s -= 1
+            if rows[w * s : w * s + w] == ids:
+                return s, h
+            h = (h + 1) & mask
+
+    def find(self, ids: array[int]) -> int:
+        """The state whose row is ``ids``, or -1."""
+        return self._slot(ids)[0] if self.width == len(ids) else -1
+
+    def add(self, ids: array[int], state: int) -> int:
+        """The state whose row is ``ids``; if none, ``state`` (whose row the caller then
+        appends to ``rows``) becomes it."""
+        self.width = len(ids)
+        found, h = self._slot(ids)
+        if found >= 0:
+            return found
+        self.slots[h] = state + 1
+        self.count += 1
+        if 2 * self.count > self.mask:
+            self._grow(state, ids)
+        return state
+
+    def _grow(self, newest: int, ids: array[int]) -> None:
+        """Twice the slots, every state placed again (the newest one's row is not in
+        ``rows`` yet: ``ids``)."""
+        self.mask = 2 * self.mask + 1
+        slots = self.slots = array("I", bytes(4 * (self.mask + 1)))
+        rows, w, mask = self.rows, self.width, self.mask
+        for s in range(self.count):
+            row = ids if s == newest else rows[w * s : w * s + w]
+            h = hash(row.tobytes()) & mask
+            while slots[h]:
+                h = (h + 1) & mask
+            slots[h] = s + 1
+
+
 class Graph:
     """The explored state graph: state i is ``keys[i]`` (canonical); ``edges[i]`` lists
     ``(class, j)`` for each transition out of it (``targets(i)``: the j alone);
@@ -93,7 +152,7 @@ class Graph:
         self.expanded = 0  # states 0..expanded-1 have their edges
         self._parts: list[_Interned] = []
         self._rows = array("I")  # per state, its parts' numbers
-        self._index: dict[bytes, int] = {}  # the numbers, as bytes -> state
+        self._index = _StateIndex(self._rows)  # the numbers -> state
         self._pstate = array("q")
         self._pstep = array("i")
         self._start = array("q", [0])
@@ -166,7 +225,8 @@ class Graph:
             if x is None:
                 return None
             ids.append(x)
-        return self._index.get(ids.tobytes())
+        found = self._index.find(ids)
+        return None if found < 0 else found
 
     def key(self, i: int) -> Key:
         w = len(self._parts)
@@ -196,12 +256,10 @@ class Graph:
 
     def add(self, key: Key, parent: tuple[int, int] | None) -> tuple[int, bool]:
         ids = self._code(key)
-        packed = ids.tobytes()
-        found = self._index.get(packed)
-        if found is not None:
-            return found, False
         i = self.size
-        self._index[packed] = i
+        found = self._index.add(ids, i)
+        if found != i:
+            return found, False
         self._rows.extend(ids)
         self._pstate.append(-1 if parent is None else parent[0])
         self._pstep.append(0 if parent is None else parent[1])
@@ -251,7 +309,6 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
     """Every state reachable from the scenes' initial states (stopping at ``limit`` states)."""
     start = time.perf_counter()
     g = Graph()
-    queue: deque[int] = deque()
     # with a symmetry reduction, the identity order suffices: scene S under priority order p
     # is scene p(S) under the identity, and the scene list holds p(S) for every p (it lists
     # every multiset of (subarea, n)); without one, every order is explored
@@ -266,10 +323,11 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
             i, new = g.add(key, None)
             if new:
                 g.initial.append(i)
-                queue.append(i)
     as_is = system.steps_canonical
-    while queue:
-        i = queue.popleft()
+    # states are numbered as found and expanded in that order: the breadth-first queue is
+    # the states from ``expanded`` to ``size``
+    while g.expanded < g.size:
+        i = g.expanded
         key = g.near(i)
         out: list[tuple[tuple[object, ...], int]] = []
         for t_index, t in enumerate(system.successors(key)):
@@ -284,8 +342,6 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
                 g.undeclared.append((i, t_index, t.undeclared))
             for f in t.firings:
                 g.fired.add((f.state, f.event, f.rule, f.next_state))
-            if new:
-                queue.append(j)
         g.expand(i, out)
         if len(g.keys) > limit:
             g.truncated = True
