@@ -22,7 +22,7 @@
 from __future__ import annotations
 
 from array import array
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 from protocols.model import COMMITTED_BEHAVIOURS
@@ -54,11 +54,13 @@ def check(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
             out.append(Finding("deadlock", "no transition, and not every object delivered", i))
             break
     reach = _reaches_done(g, finished)
-    stuck = [i for i in range(len(g.keys)) if not reach[i]]
+    stuck = reach.count(0)
     if stuck:
         out.append(
             Finding(
-                "completion", f"{len(stuck)} states from which completion is unreachable", stuck[0]
+                "completion",
+                f"{stuck} states from which completion is unreachable",
+                reach.index(0),
             )
         )
     out += _fair_cycles(g, finished)
@@ -70,12 +72,13 @@ def check(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
     return out
 
 
-def _finished(g: Graph) -> list[bool]:
-    """Per state, whether every object is delivered (``done``)."""
-    return [all(g.part(i, 3)) for i in range(len(g.keys))]
+def _finished(g: Graph) -> bytearray:
+    """Per state, 1 if every object is delivered (``done``), else 0."""
+    return bytearray(all(g.part(i, 3)) for i in range(len(g.keys)))
 
 
-def _reaches_done(g: Graph, finished: list[bool]) -> list[bool]:
+def _reaches_done(g: Graph, finished: bytearray) -> bytearray:
+    """Per state, 1 if some path from it reaches a finished state, else 0."""
     n = len(g.keys)
     out_start, to = g.adjacency()
     # the edges reversed, in flat arrays: back[start[j]:start[j + 1]] come into j
@@ -90,13 +93,13 @@ def _reaches_done(g: Graph, finished: list[bool]) -> list[bool]:
         for j in to[out_start[i] : out_start[i + 1]]:
             back[count[j]] = i
             count[j] += 1
-    reach = list(finished)
+    reach = bytearray(finished)
     stack = [i for i, r in enumerate(reach) if r]
     while stack:
         j = stack.pop()
         for i in back[start[j] : start[j + 1]]:
             if not reach[i]:
-                reach[i] = True
+                reach[i] = 1
                 stack.append(i)
     return reach
 
@@ -112,17 +115,24 @@ class Marks:
         self.on = bytearray(n)
 
 
-def sccs(g: Graph, nodes: set[int] | range, marks: Marks | None = None) -> Iterator[list[int]]:
-    """Tarjan's strongly connected components of the subgraph on ``nodes`` (iterative), each
-    yielded as it is found (a graph of millions of states has about as many components: kept
-    all at once, they would take more memory than the graph)."""
+def sccs(
+    g: Graph,
+    nodes: Sequence[int],
+    inside: bytearray | None = None,
+    marks: Marks | None = None,
+) -> Iterator[list[int]]:
+    """Tarjan's strongly connected components of the subgraph on ``nodes`` (ascending; iterative),
+    each yielded as it is found (a graph of millions of states has about as many components:
+    kept all at once, they would take more memory than the graph). ``inside``: per state of
+    the graph, 1 if it is one of ``nodes`` (a byte a state, where a set of them would take
+    about 70); None: ``nodes`` is every state."""
     m = Marks(len(g.keys)) if marks is None else marks
     index, low, on = m.index, m.low, m.on
     if marks is None:
-        yield from _tarjan(g, nodes, index, low, on)
+        yield from _tarjan(g, nodes, inside, index, low, on)
         return
     try:
-        yield from _tarjan(g, nodes, index, low, on)
+        yield from _tarjan(g, nodes, inside, index, low, on)
     finally:  # also when the caller stops early: the marks are clean for the next call
         for v in nodes:
             index[v] = -1
@@ -130,11 +140,16 @@ def sccs(g: Graph, nodes: set[int] | range, marks: Marks | None = None) -> Itera
 
 
 def _tarjan(
-    g: Graph, nodes: set[int] | range, index: array[int], low: array[int], on: bytearray
+    g: Graph,
+    nodes: Sequence[int],
+    inside: bytearray | None,
+    index: array[int],
+    low: array[int],
+    on: bytearray,
 ) -> Iterator[list[int]]:
     stack: list[int] = []
     counter = 0
-    for root in nodes if isinstance(nodes, range) else sorted(nodes):
+    for root in nodes:
         if index[root] >= 0:
             continue
         work = [(root, 0)]
@@ -145,7 +160,7 @@ def _tarjan(
                 counter += 1
                 stack.append(v)
                 on[v] = 1
-            succ = [j for j in g.targets(v) if j in nodes]
+            succ = g.targets(v) if inside is None else [j for j in g.targets(v) if inside[j]]
             for k in range(pos, len(succ)):
                 w = succ[k]
                 if index[w] < 0:
@@ -169,8 +184,8 @@ def _tarjan(
                     low[parent] = min(low[parent], low[v])
 
 
-def _fair_cycles(g: Graph, finished: list[bool]) -> list[Finding]:
-    comp = _fair_component(g, {i for i, f in enumerate(finished) if not f})
+def _fair_cycles(g: Graph, finished: bytearray) -> list[Finding]:
+    comp = _fair_component(g, array("i", (i for i, f in enumerate(finished) if not f)))
     if comp is None:
         return []
     members = set(comp)
@@ -187,28 +202,44 @@ def _fair_cycles(g: Graph, finished: list[bool]) -> list[Finding]:
     ]
 
 
-def _fair_component(g: Graph, nodes: set[int]) -> list[int] | None:
-    """A strongly connected set of states a strongly fair run can stay in forever, or None.
+def _fair_component(g: Graph, nodes: array[int]) -> list[int] | None:
+    """A strongly connected set of states a strongly fair run can stay in forever, or None
+    (``nodes``: the states to search, ascending).
 
     A component fails fairness if some class enabled in one of its states is never taken on
     an edge inside it; the states where such a class is enabled are then left out and what is
-    left is searched again (Emerson-Lei)."""
+    left is searched again (Emerson-Lei). Parts and components are marked in per-state bytes."""
     work = [nodes]
     marks = Marks(len(g.keys))
+    inside = bytearray(len(g.keys))  # the part being searched
+    member = bytearray(len(g.keys))  # the component being looked at
     while work:
         part = work.pop()
-        for comp in sccs(g, part, marks):
-            members = set(comp)
+        for v in part:
+            inside[v] = 1
+        found = None
+        rests: list[array[int]] = []
+        for comp in sccs(g, part, inside, marks):
             if len(comp) == 1 and comp[0] not in g.targets(comp[0]):
                 continue
+            for i in comp:
+                member[i] = 1
             enabled = {c for i in comp for c, _ in g.edges[i]}
-            taken = {c for i in comp for c, j in g.edges[i] if j in members}
+            taken = {c for i in comp for c, j in g.edges[i] if member[j]}
+            for i in comp:
+                member[i] = 0
             bad = enabled - taken
             if not bad:
-                return comp
-            rest = {i for i in comp if not any(c in bad for c, _ in g.edges[i])}
+                found = comp
+                break
+            rest = sorted(i for i in comp if not any(c in bad for c, _ in g.edges[i]))
             if rest:
-                work.append(rest)
+                rests.append(array("i", rest))
+        for v in part:
+            inside[v] = 0
+        if found is not None:
+            return found
+        work += rests
     return None
 
 
@@ -309,9 +340,14 @@ def _safety(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
 def _unanswered(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
     nodes = range(len(g.keys))
     found: list[Finding] = []
+    member = bytearray(len(g.keys))  # the component being looked at
     for comp in sccs(g, nodes):
-        members = set(comp)
-        if any(j not in members for i in comp for j in g.targets(i)):
+        for i in comp:
+            member[i] = 1
+        bottom = all(member[j] for i in comp for j in g.targets(i))
+        for i in comp:
+            member[i] = 0
+        if not bottom:
             continue  # not a bottom component: the run can still move on
         for i in comp:
             key = g.keys[i]
