@@ -56,7 +56,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=5_000_000,
         help="leave a scene unfinished (verdict INCOMPLETE, with the depth to which it was "
         "explored whole) beyond this many states and go on with the next (default 5,000,000: "
-        "~3 GB)",
+        "under 1 GB)",
     )
     verify.add_argument(
         "--progress",

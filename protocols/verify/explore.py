@@ -134,9 +134,10 @@ class Graph:
     ``parent[i]`` is ``(i', transition index)`` on a shortest path from an initial state
     (None for an initial state).
 
-    Stored compactly (a few hundred bytes a state): each part of a key is numbered once
-    (robot keys, channels and timers repeat across many states), a state is its parts'
-    numbers, and the edges of the states, expanded in order, lie in flat arrays."""
+    Stored compactly (about 90 bytes a state untimed, most of it edges): each part of a key is
+    numbered once (robot keys, channels and timers repeat across many states), a state is its
+    parts' numbers, found again through an index of 4-byte slots (``_StateIndex``), and the
+    edges of the states, expanded in order, lie in flat arrays."""
 
     def __init__(self) -> None:
         self.initial: list[int] = []
