@@ -63,8 +63,9 @@ def check(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
                 reach.index(0),
             )
         )
-    out += _fair_cycles(g, finished)
-    out += _unanswered(g, behaviour)
+    fair, unanswered = _components(g, finished, behaviour)
+    out += fair
+    out += unanswered
     for i, t_index, kinds in g.undeclared[:1]:
         out.append(Finding("declared-sends", f"transition {t_index} sends undeclared {kinds}", i))
     for i, t_index, what in g.flagged[:1]:  # breadth-first: the first is the nearest
@@ -184,8 +185,58 @@ def _tarjan(
                     low[parent] = min(low[parent], low[v])
 
 
-def _fair_cycles(g: Graph, finished: bytearray) -> list[Finding]:
-    comp = _fair_component(g, array("i", (i for i, f in enumerate(finished) if not f)))
+def _components(
+    g: Graph, finished: bytearray, behaviour: dict[str, str]
+) -> tuple[list[Finding], list[Finding]]:
+    """The progress and unanswered findings, from one pass of Tarjan's algorithm over every
+    state. Delivered objects stay delivered, so no finished state reaches an unfinished one:
+    the components of the whole graph are those of its unfinished part (where progress looks
+    for a fair one, in the same order) and those of its finished part."""
+    n = len(g.keys)
+    member = bytearray(n)  # the component being looked at
+    fair: list[int] | None = None
+    rests: list[array[int]] = []
+    unanswered: Finding | None = None
+    for comp in sccs(g, range(n)):
+        for i in comp:
+            member[i] = 1
+        bottom = all(member[j] for i in comp for j in g.targets(i))
+        if any(finished[i] != finished[comp[0]] for i in comp):
+            raise ValueError(
+                f"state {comp[0]} and a state of another delivery status reach each other: "
+                "a delivered object became undelivered"
+            )
+        if fair is None and not finished[comp[0]]:
+            fair, rest = _fairness(g, comp, member)
+            if rest:
+                rests.append(rest)
+        for i in comp:
+            member[i] = 0
+        if bottom:  # the run cannot move on from here
+            found = _unanswered_in(g, comp, behaviour)
+            if found is not None and (unanswered is None or found.state < unanswered.state):
+                unanswered = found
+    if fair is None:
+        fair = _fair_component(g, rests)
+    # states are numbered in breadth-first order: the least is the nearest witness
+    return _fair_cycles(g, fair), [] if unanswered is None else [unanswered]
+
+
+def _fairness(g: Graph, comp: list[int], member: bytearray) -> tuple[list[int] | None, array[int]]:
+    """(``comp`` if a strongly fair run can stay in it forever, else None; the states of it
+    where no class is enabled that is never taken inside it, ascending: what is left to search
+    when it is not). ``member`` marks ``comp``'s states."""
+    if len(comp) == 1 and comp[0] not in g.targets(comp[0]):
+        return None, array("i")
+    enabled = {c for i in comp for c, _ in g.edges[i]}
+    taken = {c for i in comp for c, j in g.edges[i] if member[j]}
+    bad = enabled - taken
+    if not bad:
+        return comp, array("i")
+    return None, array("i", sorted(i for i in comp if not any(c in bad for c, _ in g.edges[i])))
+
+
+def _fair_cycles(g: Graph, comp: list[int] | None) -> list[Finding]:
     if comp is None:
         return []
     members = set(comp)
@@ -202,14 +253,15 @@ def _fair_cycles(g: Graph, finished: bytearray) -> list[Finding]:
     ]
 
 
-def _fair_component(g: Graph, nodes: array[int]) -> list[int] | None:
+def _fair_component(g: Graph, work: list[array[int]]) -> list[int] | None:
     """A strongly connected set of states a strongly fair run can stay in forever, or None
-    (``nodes``: the states to search, ascending).
+    (``work``: the parts to search, each ascending, the last first).
 
     A component fails fairness if some class enabled in one of its states is never taken on
     an edge inside it; the states where such a class is enabled are then left out and what is
     left is searched again (Emerson-Lei). Parts and components are marked in per-state bytes."""
-    work = [nodes]
+    if not work:
+        return None
     marks = Marks(len(g.keys))
     inside = bytearray(len(g.keys))  # the part being searched
     member = bytearray(len(g.keys))  # the component being looked at
@@ -220,21 +272,15 @@ def _fair_component(g: Graph, nodes: array[int]) -> list[int] | None:
         found = None
         rests: list[array[int]] = []
         for comp in sccs(g, part, inside, marks):
-            if len(comp) == 1 and comp[0] not in g.targets(comp[0]):
-                continue
             for i in comp:
                 member[i] = 1
-            enabled = {c for i in comp for c, _ in g.edges[i]}
-            taken = {c for i in comp for c, j in g.edges[i] if member[j]}
+            found, rest = _fairness(g, comp, member)
             for i in comp:
                 member[i] = 0
-            bad = enabled - taken
-            if not bad:
-                found = comp
+            if found is not None:
                 break
-            rest = sorted(i for i in comp if not any(c in bad for c, _ in g.edges[i]))
             if rest:
-                rests.append(array("i", rest))
+                rests.append(rest)
         for v in part:
             inside[v] = 0
         if found is not None:
@@ -337,33 +383,24 @@ def _safety(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
     return []
 
 
-def _unanswered(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
-    nodes = range(len(g.keys))
-    found: list[Finding] = []
-    member = bytearray(len(g.keys))  # the component being looked at
-    for comp in sccs(g, nodes):
-        for i in comp:
-            member[i] = 1
-        bottom = all(member[j] for i in comp for j in g.targets(i))
-        for i in comp:
-            member[i] = 0
-        if not bottom:
-            continue  # not a bottom component: the run can still move on
-        for i in comp:
-            key = g.keys[i]
-            waiting = set()
-            for r, rk in enumerate(key[2]):
-                if behaviour[rk[R_STATE]] == "stand" and rk[R_OFFERED] is not None:
-                    waiting.add(r)
-            inflight = {r for _, r, q in key[4] if q}
-            left = sorted(waiting - inflight)
-            if left:
-                found.append(
-                    Finding(
-                        "unanswered",
-                        f"robot {left[0]} replied and waits for an answer that never comes",
-                        i,
-                    )
-                )
-    # states are numbered in breadth-first order: the least is the nearest witness
-    return [min(found, key=lambda f: f.state)] if found else []
+def _unanswered_in(g: Graph, comp: list[int], behaviour: dict[str, str]) -> Finding | None:
+    """In a bottom component (a deadlock, or states the run cannot leave): the least state where
+    a robot that replied still stands awaiting the answer with no message in flight to it."""
+    found = None
+    for i in comp:
+        if found is not None and i > found.state:
+            continue
+        key = g.keys[i]
+        waiting = set()
+        for r, rk in enumerate(key[2]):
+            if behaviour[rk[R_STATE]] == "stand" and rk[R_OFFERED] is not None:
+                waiting.add(r)
+        inflight = {r for _, r, q in key[4] if q}
+        left = sorted(waiting - inflight)
+        if left:
+            found = Finding(
+                "unanswered",
+                f"robot {left[0]} replied and waits for an answer that never comes",
+                i,
+            )
+    return found

@@ -118,3 +118,84 @@ def test_a_replier_left_standing_in_a_bottom_component_is_unanswered():
     other = key("SUB-FIN", "S-REPLY", delivered=True, offered=(0, 0))
     f = found(graph([stuck, other], {0: [(1, 1)], 1: [(1, 0)]}))["unanswered"]
     assert f.state == 0
+
+
+def _brute_fair_set_exists(n, edges, finished):
+    """Brute force: some set of unfinished states, strongly connected by edges inside it and
+    with one at least, in which every class enabled in a member is taken on an edge inside."""
+    for mask in range(1, 1 << n):
+        s = {i for i in range(n) if mask >> i & 1}
+        if any(finished[i] for i in s):
+            continue
+        inner = [(i, c, j) for i in s for c, j in edges.get(i, []) if j in s]
+        if not inner:
+            continue
+        reach = {i: {i} for i in s}
+        for _ in s:  # transitive closure inside s
+            for i, _c, j in inner:
+                reach[i] |= reach[j]
+        if any(not (reach[i] >= s) for i in s):
+            continue
+        enabled = {c for i in s for c, _ in edges.get(i, [])}
+        if enabled <= {c for _, c, _ in inner}:
+            return True
+    return False
+
+
+def _brute_unanswered(n, edges, stuck_states):
+    """Brute force: the least stuck state from which no other state than those that reach it
+    back can be reached (its bottom component), or None."""
+    reach = {i: {i} | {j for _, j in edges.get(i, [])} for i in range(n)}
+    for _ in range(n):
+        for i in range(n):
+            reach[i] = set().union(*(reach[j] for j in reach[i]))
+    bottom = [i for i in range(n) if all(i in reach[j] for j in reach[i])]
+    hits = [i for i in bottom if i in stuck_states]
+    return min(hits) if hits else None
+
+
+def test_progress_and_unanswered_agree_with_brute_force_on_random_graphs():
+    import random
+
+    rng = random.Random(7)
+    names = ["WAITING", "BLOCKED", "HELPING", "SEARCHING"]
+    checked = {"fair": 0, "unfair": 0, "unanswered": 0}
+    for _ in range(400):
+        n = rng.randint(2, 8)
+        finished = [rng.random() < 0.25 for _ in range(n)]
+        stuck = {i for i in range(n) if rng.random() < 0.3}
+        keys = []
+        for i in range(n):
+            base = key(
+                rng.choice(names),
+                "S-REPLY" if i in stuck else "SEARCHING",
+                delivered=finished[i],
+                offered=(0, 0) if i in stuck else None,
+            )
+            keys.append(((i,), *base[1:]))  # distinct keys: the scene part numbers them
+        edges = {}
+        for i in range(n):
+            for _ in range(rng.randint(0, 3)):
+                j = rng.randrange(n)
+                if finished[i] and not finished[j]:
+                    continue  # delivered objects stay delivered
+                edges.setdefault(i, []).append((rng.randint(1, 3), j))
+        f = found(graph(keys, edges))
+        fair = _brute_fair_set_exists(
+            n, {i: [(("c", c), j) for c, j in e] for i, e in edges.items()}, finished
+        )
+        assert ("progress" in f) == fair
+        if fair:
+            checked["fair"] += 1
+            cyc = f["progress"]
+            hops = list(zip(cyc.cycle, cyc.cycle[1:], cyc.cycle_classes, strict=False))
+            g = graph(keys, edges)
+            assert all((cls, j) in g.edges[i] for i, j, cls in hops)
+            assert {c for i in cyc.cycle for c, _ in g.edges[i]} <= set(cyc.cycle_classes)
+            assert not any(finished[i] for i in cyc.cycle)
+        else:
+            checked["unfair"] += 1
+        want = _brute_unanswered(n, edges, stuck)
+        assert (f["unanswered"].state if "unanswered" in f else None) == want
+        checked["unanswered"] += want is not None
+    assert min(checked.values()) > 40, checked  # every outcome met often
