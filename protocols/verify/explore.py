@@ -101,28 +101,26 @@ class _StateIndex:
         """The state whose row is ``ids``, or -1."""
         return self._slot(ids)[0] if self.width == len(ids) else -1
 
-    def add(self, ids: array[int], state: int) -> int:
-        """The state whose row is ``ids``; if none, ``state`` (whose row the caller then
-        appends to ``rows``) becomes it."""
+    def add(self, ids: array[int]) -> tuple[int, bool]:
+        """(state, new): the state whose row is ``ids``, or, if none, the next number (whose
+        row the caller then appends to ``rows``)."""
         self.width = len(ids)
+        if 2 * (self.count + 1) > self.mask:
+            self._grow()
         found, h = self._slot(ids)
         if found >= 0:
-            return found
-        self.slots[h] = state + 1
+            return found, False
+        self.slots[h] = self.count + 1
         self.count += 1
-        if 2 * self.count > self.mask:
-            self._grow(state, ids)
-        return state
+        return self.count - 1, True
 
-    def _grow(self, newest: int, ids: array[int]) -> None:
-        """Twice the slots, every state placed again (the newest one's row is not in
-        ``rows`` yet: ``ids``)."""
+    def _grow(self) -> None:
+        """Twice the slots, every state placed again."""
         self.mask = 2 * self.mask + 1
         slots = self.slots = array("I", bytes(4 * (self.mask + 1)))
         rows, w, mask = self.rows, self.width, self.mask
         for s in range(self.count):
-            row = ids if s == newest else rows[w * s : w * s + w]
-            h = hash(row.tobytes()) & mask
+            h = hash(rows[w * s : w * s + w].tobytes()) & mask
             while slots[h]:
                 h = (h + 1) & mask
             slots[h] = s + 1
@@ -257,10 +255,9 @@ class Graph:
 
     def add(self, key: Key, parent: tuple[int, int] | None) -> tuple[int, bool]:
         ids = self._code(key)
-        i = self.size
-        found = self._index.add(ids, i)
-        if found != i:
-            return found, False
+        i, new = self._index.add(ids)
+        if not new:
+            return i, False
         self._rows.extend(ids)
         self._pstate.append(-1 if parent is None else parent[0])
         self._pstep.append(0 if parent is None else parent[1])
@@ -337,7 +334,7 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
                 g.flagged.append((i, t_index, t.flag))
             if t.key == key:
                 continue  # nothing changed: not a step (one that only renames is a step)
-            j, new = g.add(nxt, (i, t_index))
+            j, _ = g.add(nxt, (i, t_index))
             out.append((t.cls, j))
             if t.undeclared:
                 g.undeclared.append((i, t_index, t.undeclared))

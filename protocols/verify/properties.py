@@ -206,12 +206,12 @@ def _components(
                 f"state {comp[0]} and a state of another delivery status reach each other: "
                 "a delivered object became undelivered"
             )
+        for i in comp:
+            member[i] = 0
         if fair is None and not finished[comp[0]]:
             fair, rest = _fairness(g, comp, member)
             if rest:
                 rests.append(rest)
-        for i in comp:
-            member[i] = 0
         if bottom:  # the run cannot move on from here
             found = _unanswered_in(g, comp, behaviour)
             if found is not None and (unanswered is None or found.state < unanswered.state):
@@ -225,11 +225,15 @@ def _components(
 def _fairness(g: Graph, comp: list[int], member: bytearray) -> tuple[list[int] | None, array[int]]:
     """(``comp`` if a strongly fair run can stay in it forever, else None; the states of it
     where no class is enabled that is never taken inside it, ascending: what is left to search
-    when it is not). ``member`` marks ``comp``'s states."""
+    when it is not). ``member``: a per-state byte, 0 everywhere, used to mark ``comp``."""
     if len(comp) == 1 and comp[0] not in g.targets(comp[0]):
         return None, array("i")
+    for i in comp:
+        member[i] = 1
     enabled = {c for i in comp for c, _ in g.edges[i]}
     taken = {c for i in comp for c, j in g.edges[i] if member[j]}
+    for i in comp:
+        member[i] = 0
     bad = enabled - taken
     if not bad:
         return comp, array("i")
@@ -272,11 +276,7 @@ def _fair_component(g: Graph, work: list[array[int]]) -> list[int] | None:
         found = None
         rests: list[array[int]] = []
         for comp in sccs(g, part, inside, marks):
-            for i in comp:
-                member[i] = 1
             found, rest = _fairness(g, comp, member)
-            for i in comp:
-                member[i] = 0
             if found is not None:
                 break
             if rest:
