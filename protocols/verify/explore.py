@@ -303,9 +303,18 @@ def scenes(n_robots: int, n_objects: int, n_max: int) -> list[Scene]:
     return out
 
 
-def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> Graph:
-    """Every state reachable from the scenes' initial states (stopping at ``limit`` states)."""
+def explore(
+    system: System,
+    scene_list: list[Scene],
+    limit: int = 2_000_000,
+    report: Callable[[Graph, float], None] | None = None,
+    every: float = 60.0,
+) -> Graph:
+    """Every state reachable from the scenes' initial states (stopping at ``limit`` states).
+    ``report``, if given, is called with the graph so far and the seconds since the start
+    about every ``every`` seconds while it grows (looked at every 16,384 states expanded)."""
     start = time.perf_counter()
+    last = start
     g = Graph()
     # with a symmetry reduction, the identity order suffices: scene S under priority order p
     # is scene p(S) under the identity, and the scene list holds p(S) for every p (it lists
@@ -341,6 +350,11 @@ def explore(system: System, scene_list: list[Scene], limit: int = 2_000_000) -> 
             for f in t.firings:
                 g.fired.add((f.state, f.event, f.rule, f.next_state))
         g.expand(i, out)
+        if report is not None and not g.expanded & 0x3FFF:
+            now = time.perf_counter()
+            if now - last >= every:
+                last = now
+                report(g, now - start)
         if len(g.keys) > limit:
             g.truncated = True
             break

@@ -119,6 +119,8 @@ class Verdict:
         )
 
 
+PROGRESS_SECONDS = 60.0  # how often a scene being explored tells its states so far
+CHECK_NOTICE = 1 << 20  # the states from which a scene says that checking them has begun
 UNFINISHED_UNKNOWN = frozenset({"completion", "progress", "unanswered"})
 """Properties an unfinished scene cannot decide: reachability and cycles need the whole graph
 (a deadlock is checked among its expanded states only: ``properties.check``)."""
@@ -174,9 +176,10 @@ def verify(
 ) -> Verdict:
     """Explore every scene of the given size (or only ``scene``: per object, its subarea and
     n) and check every property; a scene stops at ``limit`` states (``progress``, if given,
-    is told each scene's size as it is done). ``timed``: the timed variant's keyword
-    arguments (``latency``, ``wait_timeout``, ``blocked_timeout``, ``travel``, ``calm``,
-    ``any_timing``; see
+    is told each scene's size as it is done, and, while a scene is explored, its states so
+    far about once a minute; with ``jobs`` > 1 a worker prints those lines on stderr).
+    ``timed``: the timed variant's keyword arguments (``latency``, ``wait_timeout``,
+    ``blocked_timeout``, ``travel``, ``calm``, ``any_timing``; see
     :class:`~protocols.verify.timed.TimedSystem`). ``jobs`` > 1 explores that many scenes at
     once in spawned worker processes (the verdict is the same; ``graphs`` is then empty: the
     graphs stay in the workers; call it under ``if __name__ == "__main__":``). ``results``: a
@@ -225,7 +228,7 @@ def verify(
     in_workers = jobs > 1 and len(todo) > 1
     if not in_workers:
         for k, one in todo:
-            r = _scene_result(system, script.name, one, limit, keep=True)
+            r = _scene_result(system, script.name, one, limit, True, progress)
             if not r.found and k < len(chosen_scenes) - 1:
                 r.graph = None  # kept only where a finding refers to it, and the last
             keep(k, r)
@@ -238,7 +241,10 @@ def verify(
             initargs=(os.getpid(),),
         ) as pool:
             futures = {
-                pool.submit(_in_worker, (script, robots, approach_failures, timed, limit, one)): k
+                pool.submit(
+                    _in_worker,
+                    (script, robots, approach_failures, timed, limit, one, progress is not None),
+                ): k
                 for k, one in todo
             }
             for done_future in as_completed(futures):
@@ -341,9 +347,24 @@ def _resolved(system: System) -> dict[str, Any] | None:
     }
 
 
-def _scene_result(system: System, name: str, one: Scene, limit: int, keep: bool) -> _SceneResult:
+def _scene_result(
+    system: System,
+    name: str,
+    one: Scene,
+    limit: int,
+    keep: bool,
+    progress: Callable[[str], None] | None = None,
+) -> _SceneResult:
     cpu = time.process_time()
-    g = explore(system, [one], limit)
+
+    def so_far(g: Graph, seconds: float) -> None:
+        if progress is not None:
+            depth = g.depth(min(g.expanded, g.size - 1))  # the level being expanded
+            progress(f"{one}: {g.size} states so far, depth {depth}, {seconds:.0f} s")
+
+    g = explore(system, [one], limit, so_far if progress is not None else None, PROGRESS_SECONDS)
+    if progress is not None and len(g.keys) >= CHECK_NOTICE:  # checking takes a while too
+        progress(f"{one}: {len(g.keys)} states explored in {g.seconds:.0f} s; checking them")
     best: dict[str, tuple[int, Finding]] = {}
     # an unfinished scene's findings hold for the states explored, except the ones that need
     # every successor: deadlocks, completion and bottom components are not known
@@ -386,9 +407,15 @@ def _follow_parent(parent: int) -> None:
 
 
 def _in_worker(task: tuple[Any, ...]) -> _SceneResult:
-    script, robots, approach_failures, timed, limit, one = task
+    script, robots, approach_failures, timed, limit, one, tell = task
     system = _system(script, robots, approach_failures, timed)
-    return _scene_result(system, script.name, one, limit, keep=False)
+    return _scene_result(system, script.name, one, limit, False, _to_stderr if tell else None)
+
+
+def _to_stderr(line: str) -> None:
+    """A worker's progress: its own lines on stderr (the caller's callback stays in the
+    caller's process)."""
+    print(line, file=sys.stderr, flush=True)
 
 
 def _tell(progress: Callable[[str], None] | None, r: _SceneResult, where: str = "") -> None:
