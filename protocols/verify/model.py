@@ -169,6 +169,8 @@ class System:
         self.steps_canonical = symmetry == "rank" and not self.objects
         self.perms = list(itertools.permutations(identity)) if symmetry == "min" else [identity]
         self._info: dict[int, Info] = {}
+        self._last_infos: tuple[Key | None, list[Info]] = (None, [])
+        self._last_ranks: tuple[tuple[RobotKey, ...] | None, tuple[int, ...]] = (None, ())
         table = self.protocol.table
         self.timed_states = frozenset(
             st.name for st, row in table.items() if any(e.name in TIMEOUTS for e in row)
@@ -359,8 +361,15 @@ class System:
         return ops + self.world_ops(key, infos)
 
     def infos(self, key: Key) -> list[Info]:
+        """Every robot's :class:`Info` in ``key`` (the last key's kept: a state's operations
+        and steps ask for the same key, the same object, over and over)."""
+        last, found = self._last_infos
+        if key is last and self.stepper.memo:
+            return found
         needs = key[1]
-        return [self.info(needs, r, rk) for r, rk in enumerate(key[2])]
+        found = [self.info(needs, r, rk) for r, rk in enumerate(key[2])]
+        self._last_infos = (key, found)
+        return found
 
     def cond_ops(self, key: Key, infos: list[Info], r: int) -> list[Op]:
         """Robot r's conditions that may be raised now: in the env's order, each that holds
@@ -416,7 +425,7 @@ class System:
         what = t.what
         if what[0] == "msg" and any(barrier):
             pair = (what[1], what[2])
-            barrier = tuple(_pop(b, pair) for b in barrier)
+            barrier = tuple(_pop(b, pair) if b else b for b in barrier)
         r = t.robot
         if r >= 0 and t.firings:
             state = t.key[2][r][R_STATE]
@@ -453,7 +462,10 @@ class System:
                 for rk in robots
             )
             return [Transition(cls, robot, what, (homes, needs, robots, done, channels))]
-        ranks = tuple(rk[R_RANK] for rk in robots)
+        last, ranks = self._last_ranks
+        if robots is not last:
+            ranks = tuple(rk[R_RANK] for rk in robots)
+            self._last_ranks = (robots, ranks)
         pop: tuple[int, int] | None = None
         if kind == "msg":
             pop = (what[1], what[2])
@@ -480,8 +492,12 @@ class System:
 
 def _pop(barrier: tuple[tuple[int, int, int], ...], pair: tuple[int, int]) -> Any:
     """A robot's barrier after the head of ``pair``'s queue is delivered."""
-    if not any((s, r) == pair for s, r, _ in barrier):
-        return barrier
+    s0, r0 = pair
+    for s, r, _ in barrier:
+        if s == s0 and r == r0:
+            break
+    else:
+        return barrier  # it waits for nothing of that queue
     return tuple(
         (s, r, n - 1 if (s, r) == pair else n) for s, r, n in barrier if (s, r) != pair or n > 1
     )

@@ -41,11 +41,11 @@ def _explored(monkeypatch, stop_after=None):
     seen: list[str] = []
     real = run._scene_result
 
-    def counting(system, name, one, limit, keep):
+    def counting(system, name, one, limit, keep, progress=None):
         if stop_after is not None and len(seen) == stop_after:
             raise _Stop
         seen.append(str(one))
-        return real(system, name, one, limit, keep)
+        return real(system, name, one, limit, keep, progress)
 
     monkeypatch.setattr(run, "_scene_result", counting)
     return seen
