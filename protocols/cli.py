@@ -36,7 +36,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     verify.add_argument(
         "--scene",
-        help="explore this scene only: per object subarea:n, comma-separated (e.g. 0:2,1:2)",
+        action="append",
+        help="explore this scene only: per object subarea:n, comma-separated (e.g. 0:2,1:2); "
+        "again for more scenes, each with the same number of objects (--jobs explores them "
+        "at once)",
     )
     verify.add_argument(
         "--approach-failures",

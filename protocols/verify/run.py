@@ -143,6 +143,31 @@ def _scene(objects: Sequence[tuple[int, int]], robots: int, m: int, n_max: int) 
     return Scene(robots, tuple(h for h, _ in ordered), tuple(n for _, n in ordered))
 
 
+def _chosen(
+    robots: int,
+    objects: int,
+    n_max: int,
+    scene: Sequence[tuple[int, int]] | None,
+    scene_list: Sequence[Sequence[tuple[int, int]]] | None,
+) -> list[Scene]:
+    """The scenes to explore: every one of the size, ``scene`` alone, or ``scene_list``'s."""
+    if scene is not None and scene_list is not None:
+        raise ValueError("give scene or scene_list, not both")
+    if scene_list is None:
+        if scene is None:
+            return scenes(robots, objects, n_max)
+        return [_scene(scene, robots, objects, n_max)]
+    if isinstance(scene_list, str | bytes) or not scene_list:
+        raise ValueError(f"scene_list must be a non-empty list of scenes, got {scene_list!r}")
+    out: list[Scene] = []
+    for one in scene_list:
+        found = _scene(one, robots, objects, n_max)
+        if found in out:
+            raise ValueError(f"scene_list holds the scene {found} twice (objects in any order)")
+        out.append(found)
+    return out
+
+
 def parse_scene(text: str) -> list[tuple[int, int]]:
     """``"0:2,1:2"`` (per object, subarea:n) as [(0, 2), (1, 2)]."""
     out = []
@@ -173,9 +198,11 @@ def verify(
     scene: Sequence[tuple[int, int]] | None = None,
     jobs: int = 1,
     results: str | Path | None = None,
+    scene_list: Sequence[Sequence[tuple[int, int]]] | None = None,
 ) -> Verdict:
     """Explore every scene of the given size (or only ``scene``: per object, its subarea and
-    n) and check every property; a scene stops at ``limit`` states (``progress``, if given,
+    n; or only the scenes of ``scene_list``, each given as ``scene`` is, in that order) and
+    check every property; a scene stops at ``limit`` states (``progress``, if given,
     is told each scene's size as it is done, and, while a scene is explored, its states so
     far about once a minute; with ``jobs`` > 1 a worker prints those lines on stderr).
     ``timed``: the timed variant's keyword arguments (``latency``, ``wait_timeout``,
@@ -193,9 +220,7 @@ def verify(
         raise ValueError(f"n_max ({n_max}) must not exceed robots ({robots}): unsolvable scenes")
     if isinstance(limit, bool) or not isinstance(limit, int) or limit < 1:
         raise ValueError(f"limit must be an int >= 1 (states per scene), got {limit!r}")
-    chosen_scenes = (
-        scenes(robots, objects, n_max) if scene is None else [_scene(scene, robots, objects, n_max)]
-    )
+    chosen_scenes = _chosen(robots, objects, n_max, scene, scene_list)
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be an int >= 1 (worker processes), got {jobs!r}")
     wall, cpu = time.perf_counter(), time.process_time()
@@ -444,10 +469,12 @@ def main(args: argparse.Namespace) -> int:
 
     try:
         script = load(args.script)
-        scene = None if args.scene is None else parse_scene(args.scene)
-        objects = args.objects if args.objects is not None else len(scene or ()) or 2
+        given = [parse_scene(text) for text in args.scene or ()]
+        objects = args.objects if args.objects is not None else len(given[0]) if given else 2
         n_max = (
-            args.n_max if args.n_max is not None else max((n for _, n in scene or ()), default=2)
+            args.n_max
+            if args.n_max is not None
+            else max((n for one in given for _, n in one), default=2)
         )
         verdict = verify(
             script,
@@ -458,9 +485,10 @@ def main(args: argparse.Namespace) -> int:
             args.max_states,
             (lambda line: print(line, file=sys.stderr, flush=True)) if args.progress else None,
             _timing(args),
-            scene,
+            None,
             args.jobs,
             args.results,
+            given or None,
         )
     except (ScriptError, ValueError) as exc:
         print(exc)

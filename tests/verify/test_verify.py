@@ -345,6 +345,27 @@ def test_one_scene_can_be_verified_alone():
             verify(script, robots=2, objects=2, n_max=2, scene=bad)
 
 
+def test_several_chosen_scenes_are_verified_as_each_alone():
+    script = load("hcp-no-deadlock-handling")
+    chosen = [[(0, 1), (1, 2)], [(1, 2), (0, 2)]]  # clean; deadlocks
+    both = verify(script, robots=2, objects=2, n_max=2, scene_list=chosen)
+    alone = [verify(script, robots=2, objects=2, n_max=2, scene=one) for one in chosen]
+    assert both.scenes == 2 and both.states == alone[0].states + alone[1].states
+    assert both.findings == alone[1].findings and both.reports == alone[1].reports
+    assert [f.prop for f in both.findings] == ["deadlock", "completion"]
+    everything = verify(script, robots=2, objects=2, n_max=2)
+    assert both.states < everything.states and everything.scenes == 10
+    for bad, match in [
+        ([], "scene_list must be a non-empty list of scenes"),
+        ([[(0, 2), (1, 2)], [(1, 2), (0, 2)]], "holds the scene N=2; o0: n=2 in subarea 0, "),
+        ([[(0, 2), (1, 2)], [(0, 2)]], "the scene has 1 objects, but objects=2"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            verify(script, robots=2, objects=2, n_max=2, scene_list=bad)
+    with pytest.raises(ValueError, match="give scene or scene_list, not both"):
+        verify(script, robots=2, objects=2, n_max=2, scene=chosen[0], scene_list=chosen)
+
+
 def test_cli_scene_option():
     one = run("hcp-no-deadlock-handling", "--scene", "0:2,1:2")
     assert one.returncode == 1, one.stdout + one.stderr
@@ -354,6 +375,13 @@ def test_cli_scene_option():
     )
     bad = run("hcp", "--scene", "0-2")
     assert bad.returncode == 2 and "--scene takes subarea:n per object" in bad.stdout
+    two = run("hcp-no-deadlock-handling", "--scene", "0:1,1:2", "--scene", "0:2,1:2")
+    assert two.returncode == 1, two.stdout + two.stderr
+    last = two.stdout.strip().splitlines()[-1]
+    assert last.startswith("hcp-no-deadlock-handling: N=2 M=2 n<=2: ") and "in 2 scenes" in last
+    assert "FAIL: deadlock, completion" in last
+    mixed = run("hcp", "--scene", "0:1,1:2", "--scene", "0:1")
+    assert mixed.returncode == 2 and "the scene has 1 objects, but objects=2" in mixed.stdout
 
 
 def test_worker_processes_give_the_same_verdict():
