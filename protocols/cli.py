@@ -64,8 +64,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     verify.add_argument(
         "--progress",
         action="store_true",
-        help="print each scene's states and verdict on stderr when done, and, while a scene "
-        "is explored, its states so far about once a minute",
+        help="print on stderr how many scenes there are to explore, each scene's states and "
+        "verdict when done, and, while a scene is explored, its states so far about once a "
+        "minute",
     )
     verify.add_argument(
         "--jobs",

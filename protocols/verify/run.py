@@ -202,9 +202,10 @@ def verify(
 ) -> Verdict:
     """Explore every scene of the given size (or only ``scene``: per object, its subarea and
     n; or only the scenes of ``scene_list``, each given as ``scene`` is, in that order) and
-    check every property; a scene stops at ``limit`` states (``progress``, if given,
-    is told each scene's size as it is done, and, while a scene is explored, its states so
-    far about once a minute; with ``jobs`` > 1 a worker prints those lines on stderr).
+    check every property; a scene stops at ``limit`` states (``progress``, if given, is told
+    first how many scenes there are to explore, then each scene's size as it is done, and,
+    while a scene is explored, its states so far about once a minute; with ``jobs`` > 1 a
+    worker prints those lines on stderr).
     ``timed``: the timed variant's keyword arguments (``latency``, ``wait_timeout``,
     ``blocked_timeout``, ``travel``, ``calm``, ``any_timing``; see
     :class:`~protocols.verify.timed.TimedSystem`). ``jobs`` > 1 explores that many scenes at
@@ -241,8 +242,12 @@ def verify(
             todo.append((k, one))
         else:
             done[k] = _SceneResult.of(stored)
-            _tell(progress, done[k], f" (from {results})")
     reused = sum(r.cpu for r in done.values())
+    if progress is not None:
+        taken = f", {len(done)} taken from {results}" if done else ""
+        progress(f"{script.name}: {len(todo)} of {len(chosen_scenes)} scenes to explore{taken}")
+        for r in done.values():
+            _tell(progress, r, f" (from {results})")
 
     def keep(k: int, r: _SceneResult) -> None:
         done[k] = r

@@ -62,3 +62,15 @@ def test_a_scene_result_prints_its_lines_through_progress(monkeypatch) -> None:
         assert 16_384 < states <= r.states and depth > 0
     assert checking.startswith(f"{one}: {r.states} states explored in ")
     assert checking.endswith("; checking them")
+
+
+def test_a_run_first_says_how_many_scenes_it_has_to_explore(tmp_path) -> None:
+    path = tmp_path / "results.jsonl"
+    chosen = [[(0, 1), (1, 2)], [(0, 2), (1, 2)], [(1, 1), (1, 1)]]
+    first: list[str] = []
+    run.verify(load("hcp"), 2, 2, 2, progress=first.append, scene_list=chosen[:2], results=path)
+    assert first[0] == "hcp: 2 of 2 scenes to explore" and len(first) == 3
+    again: list[str] = []
+    run.verify(load("hcp"), 2, 2, 2, progress=again.append, scene_list=chosen, results=path)
+    assert again[0] == f"hcp: 1 of 3 scenes to explore, 2 taken from {path}"
+    assert [line.endswith(f"(from {path}): ok") for line in again[1:]] == [True, True, False]

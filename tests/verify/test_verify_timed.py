@@ -268,6 +268,8 @@ def test_each_progress_line_says_its_scenes_verdict():
     verdict = verify(
         load("hcp-literal"), robots=2, objects=2, n_max=2, timed={}, progress=lines.append
     )
+    plan, *lines = lines
+    assert plan == "hcp-literal: 10 of 10 scenes to explore"
     assert len(lines) == verdict.scenes == 10
     failing = [line for line in lines if line.endswith(": FAIL: completion, progress")]
     assert failing and len(failing) < len(lines)  # some scenes fail, the others say ok
