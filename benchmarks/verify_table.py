@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 from protocols import load
-from protocols.verify.run import verify
+from protocols.verify.run import to_stderr, verify
 
 FIXTURES = Path(__file__).resolve().parents[1] / "tests" / "verify" / "fixtures"
 
@@ -84,10 +84,6 @@ def _size(text: str) -> tuple[int, int, int]:
     return n, m, k
 
 
-def _to_stderr(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.verify_table", description=__doc__)
     parser.add_argument("--max-states", type=int, default=8_000_000)
@@ -139,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
             limit=args.max_states,
             timed=TIMING[mode],
             jobs=args.jobs,
-            progress=_to_stderr if args.progress else None,
+            progress=to_stderr if args.progress else None,
             results=None
             if args.results is None
             else args.results / f"{Path(script).stem}-{mode}-N{n}.jsonl",

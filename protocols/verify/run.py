@@ -151,12 +151,12 @@ def _chosen(
     scene_list: Sequence[Sequence[tuple[int, int]]] | None,
 ) -> list[Scene]:
     """The scenes to explore: every one of the size, ``scene`` alone, or ``scene_list``'s."""
-    if scene is not None and scene_list is not None:
-        raise ValueError("give scene or scene_list, not both")
+    if scene is not None:
+        if scene_list is not None:
+            raise ValueError("give scene or scene_list, not both")
+        scene_list = [scene]
     if scene_list is None:
-        if scene is None:
-            return scenes(robots, objects, n_max)
-        return [_scene(scene, robots, objects, n_max)]
+        return scenes(robots, objects, n_max)
     if isinstance(scene_list, str | bytes) or not scene_list:
         raise ValueError(f"scene_list must be a non-empty list of scenes, got {scene_list!r}")
     out: list[Scene] = []
@@ -392,7 +392,7 @@ def _scene_result(
             depth = g.depth(min(g.expanded, g.size - 1))  # the level being expanded
             progress(f"{one}: {g.size} states so far, depth {depth}, {seconds:.0f} s")
 
-    g = explore(system, [one], limit, so_far if progress is not None else None, PROGRESS_SECONDS)
+    g = explore(system, [one], limit, so_far, PROGRESS_SECONDS)
     if progress is not None and len(g.keys) >= CHECK_NOTICE:  # checking takes a while too
         progress(f"{one}: {len(g.keys)} states explored in {g.seconds:.0f} s; checking them")
     best: dict[str, tuple[int, Finding]] = {}
@@ -439,12 +439,12 @@ def _follow_parent(parent: int) -> None:
 def _in_worker(task: tuple[Any, ...]) -> _SceneResult:
     script, robots, approach_failures, timed, limit, one, tell = task
     system = _system(script, robots, approach_failures, timed)
-    return _scene_result(system, script.name, one, limit, False, _to_stderr if tell else None)
+    # a worker prints its own lines: the caller's callback stays in the caller's process
+    return _scene_result(system, script.name, one, limit, False, to_stderr if tell else None)
 
 
-def _to_stderr(line: str) -> None:
-    """A worker's progress: its own lines on stderr (the caller's callback stays in the
-    caller's process)."""
+def to_stderr(line: str) -> None:
+    """A progress line on stderr, at once (the CLI's ``--progress``)."""
     print(line, file=sys.stderr, flush=True)
 
 
@@ -488,7 +488,7 @@ def main(args: argparse.Namespace) -> int:
             n_max,
             args.approach_failures,
             args.max_states,
-            (lambda line: print(line, file=sys.stderr, flush=True)) if args.progress else None,
+            to_stderr if args.progress else None,
             _timing(args),
             None,
             args.jobs,
