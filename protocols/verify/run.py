@@ -7,11 +7,12 @@ import argparse
 import json
 import multiprocessing
 import os
+import queue
 import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -204,8 +205,8 @@ def verify(
     n; or only the scenes of ``scene_list``, each given as ``scene`` is, in that order) and
     check every property; a scene stops at ``limit`` states (``progress``, if given, is told
     first how many scenes there are to explore, then each scene's size as it is done, and,
-    while a scene is explored, its states so far about once a minute; with ``jobs`` > 1 a
-    worker prints those lines on stderr).
+    while a scene is explored, its states so far about once a minute; with ``jobs`` > 1 the
+    workers' lines come back to it through a queue, in this process).
     ``timed``: the timed variant's keyword arguments (``latency``, ``wait_timeout``,
     ``blocked_timeout``, ``travel``, ``calm``, ``any_timing``; see
     :class:`~protocols.verify.timed.TimedSystem`). ``jobs`` > 1 explores that many scenes at
@@ -264,21 +265,29 @@ def verify(
             keep(k, r)
     else:
         context = multiprocessing.get_context("spawn")  # no state of this process is shared
+        lines = None if progress is None else context.Queue()  # the workers' progress lines
         with ProcessPoolExecutor(
             min(jobs, len(todo)),
             mp_context=context,
-            initializer=_follow_parent,
-            initargs=(os.getpid(),),
+            initializer=_start_worker,
+            initargs=(os.getpid(), lines),
         ) as pool:
-            futures = {
+            told = (PROGRESS_SECONDS, CHECK_NOTICE)
+            futures: dict[Future[_SceneResult], int] = {
                 pool.submit(
-                    _in_worker,
-                    (script, robots, approach_failures, timed, limit, one, progress is not None),
+                    _in_worker, (script, robots, approach_failures, timed, limit, k, one, told)
                 ): k
                 for k, one in todo
             }
-            for done_future in as_completed(futures):
-                keep(futures[done_future], done_future.result())
+            pending, ended = set(futures), set[int]()
+            while pending:
+                finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                for done_future in finished:
+                    r = done_future.result()
+                    k = futures[done_future]
+                    _pass_on(lines, progress, ended, k)  # its own lines before its result's
+                    keep(k, r)
+                _pass_on(lines, progress, ended)
     results_list = [done[k] for k in range(len(chosen_scenes))]  # in scene order
     best: dict[str, tuple[int, Finding, str, list[dict[str, object]], Graph | None]] = {}
     for r in results_list:
@@ -384,7 +393,11 @@ def _scene_result(
     limit: int,
     keep: bool,
     progress: Callable[[str], None] | None = None,
+    told: tuple[float, int] | None = None,
 ) -> _SceneResult:
+    """Explore and check one scene. ``told``: how often its states so far are told and from
+    how many states its checking is (``PROGRESS_SECONDS``, ``CHECK_NOTICE`` when None)."""
+    every, notice = (PROGRESS_SECONDS, CHECK_NOTICE) if told is None else told
     cpu = time.process_time()
 
     def so_far(g: Graph, seconds: float) -> None:
@@ -392,8 +405,8 @@ def _scene_result(
             depth = g.depth(min(g.expanded, g.size - 1))  # the level being expanded
             progress(f"{one}: {g.size} states so far, depth {depth}, {seconds:.0f} s")
 
-    g = explore(system, [one], limit, so_far, PROGRESS_SECONDS)
-    if progress is not None and len(g.keys) >= CHECK_NOTICE:  # checking takes a while too
+    g = explore(system, [one], limit, so_far, every)
+    if progress is not None and len(g.keys) >= notice:  # checking takes a while too
         progress(f"{one}: {len(g.keys)} states explored in {g.seconds:.0f} s; checking them")
     best: dict[str, tuple[int, Finding]] = {}
     # an unfinished scene's findings hold for the states explored, except the ones that need
@@ -424,9 +437,16 @@ def _scene_result(
     )
 
 
-def _follow_parent(parent: int) -> None:
-    """A worker's initializer: the worker exits once the process that started it is gone (a
-    parent killed by a signal would otherwise leave its workers exploring)."""
+_worker_lines: Any = None
+"""In a worker process, the queue its progress lines go back on (None: nobody listens)."""
+
+
+def _start_worker(parent: int, lines: Any) -> None:
+    """A worker's initializer: keep the queue of progress lines (a queue reaches a spawned
+    process only this way), and exit once the process that started it is gone (a parent killed
+    by a signal would otherwise leave its workers exploring)."""
+    global _worker_lines
+    _worker_lines = lines
 
     def watch() -> None:
         while os.getppid() == parent:
@@ -437,10 +457,36 @@ def _follow_parent(parent: int) -> None:
 
 
 def _in_worker(task: tuple[Any, ...]) -> _SceneResult:
-    script, robots, approach_failures, timed, limit, one, tell = task
+    script, robots, approach_failures, timed, limit, k, one, told = task
     system = _system(script, robots, approach_failures, timed)
-    # a worker prints its own lines: the caller's callback stays in the caller's process
-    return _scene_result(system, script.name, one, limit, False, to_stderr if tell else None)
+    lines = _worker_lines
+    if lines is None:
+        return _scene_result(system, script.name, one, limit, False, None, told)
+    # each line goes to the caller's callback in its process, then (k, None): the scene's end
+    r = _scene_result(system, script.name, one, limit, False, lambda s: lines.put((k, s)), told)
+    lines.put((k, None))
+    return r
+
+
+def _pass_on(
+    lines: Any, progress: Callable[[str], None] | None, ended: set[int], until: int = -1
+) -> None:
+    """Give the workers' progress lines on the queue to ``progress``, in the order each worker
+    sent them: those waiting, or (``until``: a scene) every line until that scene's end.
+    ``ended``: the scenes whose end has been read."""
+    if lines is None or progress is None:
+        return
+    while until not in ended:
+        try:
+            k, line = lines.get(timeout=60.0) if until >= 0 else lines.get_nowait()
+        except queue.Empty:
+            if until >= 0:  # its end was put before its result was returned: never lost
+                raise RuntimeError(f"no end of scene {until}'s progress lines") from None
+            return
+        if line is None:
+            ended.add(k)
+        else:
+            progress(line)
 
 
 def to_stderr(line: str) -> None:

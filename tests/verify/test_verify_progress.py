@@ -74,3 +74,26 @@ def test_a_run_first_says_how_many_scenes_it_has_to_explore(tmp_path) -> None:
     run.verify(load("hcp"), 2, 2, 2, progress=again.append, scene_list=chosen, results=path)
     assert again[0] == f"hcp: 1 of 3 scenes to explore, 2 taken from {path}"
     assert [line.endswith(f"(from {path}): ok") for line in again[1:]] == [True, True, False]
+
+
+def test_workers_lines_come_to_the_callers_callback_each_scenes_in_order(
+    monkeypatch, capfd
+) -> None:
+    monkeypatch.setattr(run, "PROGRESS_SECONDS", 0.0)  # the workers are told these settings
+    monkeypatch.setattr(run, "CHECK_NOTICE", 1)
+    chosen = [[(0, 2), (0, 2), (0, 2)], [(0, 2), (0, 2), (1, 2)], [(0, 1), (1, 1), (1, 1)]]
+    lines: list[str] = []
+    verdict = run.verify(load("hcp"), 2, 3, 2, progress=lines.append, scene_list=chosen, jobs=2)
+    assert verdict.ok
+    assert capfd.readouterr().err == ""  # nothing printed by the workers themselves
+    assert lines[0] == "hcp: 3 of 3 scenes to explore"
+    names = [str(run._scene(c, 2, 3, 2)) for c in chosen]
+    for name in names:
+        own = [line[len(name) + 2 :] for line in lines if line.startswith(f"{name}: ")]
+        *so_far, checking, result = own
+        assert all(" states so far, depth " in line for line in so_far)
+        assert checking.endswith("; checking them") and result.endswith(": ok")
+        states = int(result.split()[0])
+        assert len(so_far) == states // 16_384  # every report the scene made, none lost
+    assert all(any(line.startswith(f"{name}: ") for name in names) for line in lines[1:])
+    assert any(line.startswith(f"{names[0]}: ") and "so far" in line for line in lines)
