@@ -79,7 +79,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--results",
         help="keep each scene's result in this file as it is done (JSON Lines, rewritten "
         "atomically); a rerun with the same file takes the scenes it holds from it and explores "
-        "the rest (same script, robots and variant, else an error)",
+        "the rest (same script, robots and variant, else an error); runs may share it",
     )
     verify.add_argument(
         "--timed",

@@ -11,22 +11,30 @@ A run given a file whose header differs refuses it before exploring anything; a 
 file holds is taken from it if it finished, or if it passed the same state limit, and
 explored again otherwise. The objects and n_max are not in the header: a scene names its
 objects, so one file serves every size of one setting (N = 3, M = 3 with n <= 2, then n <= 3).
-One run writes a file at a time: two runs on one file each keep only their own scenes.
+Runs may share a file: each scene is added under an exclusive lock (``FILE.lock`` beside it,
+left in place), after the scenes other runs have written meanwhile are read back in, so every
+run's scenes are kept (where locks are not available, as on Windows, one run a file at a time).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import enum
 import hashlib
 import json
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 from protocols.model import Location
 from protocols.protocol_set import Script
 from protocols.verify.properties import Finding
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no lock
+    fcntl = None  # type: ignore[assignment]
 
 FORMAT = "ost-verify-results/1"
 
@@ -144,10 +152,13 @@ class ResultsFile:
         self.path = Path(path)
         self.header = header
         self.done: dict[str, Stored] = {}
+        self._added: dict[str, Stored] = {}  # the scenes this run has added
         if self.path.exists():
-            self._read()
+            self.done = self._read()
 
-    def _read(self) -> None:
+    def _read(self) -> dict[str, Stored]:
+        """The scenes the file holds, its header checked against this run's."""
+        done: dict[str, Stored] = {}
         lines = self.path.read_text(encoding="utf-8").splitlines()
         where = f"results file {self.path}"
         try:
@@ -174,7 +185,8 @@ class ResultsFile:
                 r = _stored(json.loads(text))
             except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
                 raise ValueError(f"{where}, line {n}: not a scene's result ({exc!r})") from None
-            self.done[r.scene] = r
+            done[r.scene] = r
+        return done
 
     def reusable(self, scene: str, limit: int) -> Stored | None:
         """The stored result of ``scene`` if it stands for a run at ``limit``: finished, or
@@ -185,9 +197,26 @@ class ResultsFile:
         return r
 
     def add(self, r: Stored) -> None:
-        """Keep ``r`` and rewrite the file atomically."""
+        """Keep ``r`` and rewrite the file atomically, with the scenes other runs on the file
+        have added since it was read (this run's own result of a scene wins)."""
         from ost_env.atomic import write_text  # the one atomic writer of the project
 
-        self.done[r.scene] = r
-        lines = [json.dumps(self.header, sort_keys=True)] + [_line(x) for x in self.done.values()]
-        write_text(self.path, "\n".join(lines) + "\n")
+        with self._locked():
+            self._added[r.scene] = r
+            self.done = (self._read() if self.path.exists() else {}) | self._added
+            lines = [json.dumps(self.header, sort_keys=True)]
+            write_text(self.path, "\n".join(lines + [_line(x) for x in self.done.values()]) + "\n")
+
+    @contextlib.contextmanager
+    def _locked(self) -> Iterator[None]:
+        """Hold the file's lock (``FILE.lock``), shared by every run on the file."""
+        if fcntl is None:
+            yield
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with open(self.path.with_name(self.path.name + ".lock"), "a") as handle:
+            fcntl.flock(handle, fcntl.LOCK_EX)
+            try:
+                yield
+            finally:
+                fcntl.flock(handle, fcntl.LOCK_UN)

@@ -5,6 +5,7 @@ the file gives."""
 from __future__ import annotations
 
 import json
+import threading
 
 import pytest
 
@@ -12,7 +13,7 @@ import protocols.verify.run as run
 from protocols import load
 from protocols.cli import main
 from protocols.loader import shipped_dir
-from protocols.verify.results import script_digest
+from protocols.verify.results import ResultsFile, Stored, script_digest, settings
 from protocols.verify.run import verify
 
 SCRIPT = "hcp-no-deadlock-handling"  # 10 scenes at N = 2, M = 2; deadlock and completion fail
@@ -94,6 +95,48 @@ def test_workers_keep_the_file_too(tmp_path):
     assert len(path.read_text().splitlines()) == 1 + fresh.scenes
     _same(parallel, fresh)
     _same(verify(load(SCRIPT), 2, 2, 2, results=path), fresh)
+
+
+def test_two_runs_on_one_file_keep_both_runs_scenes(tmp_path):
+    # two runs each given half of the scenes and the same FILE, started before either wrote
+    path = tmp_path / "results.jsonl"
+    scenes = [[(a, 1), (b, 2)] for a in (0, 1) for b in (0, 1)]
+    script = load(SCRIPT)
+    header = settings(script, 2, False, None, run._system(script, 2, False, None).reductions)
+    first, second = ResultsFile(path, header), ResultsFile(path, header)
+    alone = verify(script, 2, 2, 2, scene_list=scenes)
+    for book, half in ((first, scenes[:2]), (second, scenes[2:])):
+        for one in half:
+            r = run._scene_result(run._system(script, 2, False, None), SCRIPT,
+                                  run._scene(one, 2, 2, 2), 5_000_000, False)  # fmt: skip
+            book.add(r.stored(5_000_000))
+    kept = ResultsFile(path, header).done
+    assert sorted(kept) == sorted(str(run._scene(one, 2, 2, 2)) for one in scenes)
+    taken = verify(script, 2, 2, 2, scene_list=scenes, results=path)
+    _same(taken, alone)  # every scene from the file, none explored again
+
+
+def test_runs_adding_at_once_lose_no_scene(tmp_path):
+    path = tmp_path / "results.jsonl"
+    script = load(SCRIPT)
+    header = settings(script, 2, False, None, run._system(script, 2, False, None).reductions)
+    made = [
+        Stored(f"scene {k}", k + 1, 0.0, 0.0, 10, False, 0, []) for k in range(4 * 25)
+    ]  # fmt: skip
+
+    def one_run(part: int) -> None:
+        book = ResultsFile(path, header)
+        for r in made[part::4]:
+            book.add(r)
+
+    threads = [threading.Thread(target=one_run, args=(part,)) for part in range(4)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    kept = ResultsFile(path, header).done
+    assert sorted(kept) == sorted(r.scene for r in made)
+    assert all(kept[r.scene].states == r.states for r in made)
 
 
 def test_an_unfinished_scene_is_taken_only_at_its_own_limit(tmp_path, monkeypatch):
