@@ -83,8 +83,12 @@ def test_results_keep_each_case_and_a_rerun_takes_them(
     args = ["--only", "hcp", "--mode", "timed", "--size", "2,1,2", "--size", "2,2,2"]
     assert verify_table.main([*args, "--results", str(tmp_path)]) == 0
     first = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| `")]
-    (only,) = tmp_path.iterdir()  # one file per script, mode and N: both sizes share it
-    assert only.name == "hcp-timed-N2.jsonl"
+    # one file per script, mode and N: both sizes share it (and its lock)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "hcp-timed-N2.jsonl",
+        "hcp-timed-N2.jsonl.lock",
+    ]
+    only = tmp_path / "hcp-timed-N2.jsonl"
     assert len(only.read_text().splitlines()) == 1 + 4 + 10  # header, M = 1's and M = 2's
     assert verify_table.main([*args, "--results", str(tmp_path), "--progress"]) == 0
     out, err = capsys.readouterr()
