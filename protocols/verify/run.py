@@ -460,16 +460,16 @@ def _in_worker(task: tuple[Any, ...]) -> _SceneResult:
     script, robots, approach_failures, timed, limit, k, one, told = task
     system = _system(script, robots, approach_failures, timed)
     lines = _worker_lines
-    if lines is None:
-        return _scene_result(system, script.name, one, limit, False, None, told)
     # each line goes to the caller's callback in its process, then (k, None): the scene's end
-    r = _scene_result(system, script.name, one, limit, False, lambda s: lines.put((k, s)), told)
-    lines.put((k, None))
+    tell = None if lines is None else lambda s: lines.put((k, s))
+    r = _scene_result(system, script.name, one, limit, False, tell, told)
+    if lines is not None:
+        lines.put((k, None))
     return r
 
 
 def _pass_on(
-    lines: Any, progress: Callable[[str], None] | None, ended: set[int], until: int = -1
+    lines: Any, progress: Callable[[str], None] | None, ended: set[int], until: int | None = None
 ) -> None:
     """Give the workers' progress lines on the queue to ``progress``, in the order each worker
     sent them: those waiting, or (``until``: a scene) every line until that scene's end.
@@ -478,11 +478,12 @@ def _pass_on(
         return
     while until not in ended:
         try:
-            k, line = lines.get(timeout=60.0) if until >= 0 else lines.get_nowait()
+            k, line = lines.get_nowait() if until is None else lines.get(timeout=60.0)
         except queue.Empty:
-            if until >= 0:  # its end was put before its result was returned: never lost
-                raise RuntimeError(f"no end of scene {until}'s progress lines") from None
-            return
+            if until is None:
+                return
+            # its end was put before its result was returned: never lost
+            raise RuntimeError(f"no end of scene {until}'s progress lines") from None
         if line is None:
             ended.add(k)
         else:
