@@ -22,7 +22,8 @@ from ost_env.config import OSTConfig
 ROOT = Path(__file__).resolve().parent.parent
 
 EXTRAS = {
-    "dev": "the tests and linters: pytest, hypothesis, ruff, mypy",
+    "dev": "the tests and linters: pytest, pytest-xdist (`-n auto`: the suite on every core), "
+    "hypothesis, ruff, mypy",
     "train": "training learned modules (`python -m train`, `python -m train.evaluate`, "
     "docs/learning.md): stable-baselines3, sb3-contrib (MaskablePPO), torch, tensorboard",
     "bench": "the benchmark's peers and plot (`python -m benchmarks.speed --peers --plot`): "

@@ -104,7 +104,7 @@ def test_ci_runs_both_client_groups_as_the_readme_says():
 def test_ci_runs_the_slow_tests_after_the_default_run():
     lines = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()]
     suite = next(i for i, line in enumerate(lines) if "-m pytest" in line)
-    assert ".venv/bin/python -m pytest -m slow" in lines[suite + 1 :]
+    assert ".venv/bin/python -m pytest -m slow -n auto" in lines[suite + 1 :]
     assert "`.ci/run` runs them after the default run" in " ".join(
         (ROOT / "README.md").read_text(encoding="utf-8").split()
     )
