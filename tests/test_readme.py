@@ -108,3 +108,25 @@ def test_ci_runs_the_slow_tests_after_the_default_run():
     assert "`.ci/run` runs them after the default run" in " ".join(
         (ROOT / "README.md").read_text(encoding="utf-8").split()
     )
+
+
+def test_every_section_the_readme_points_to_is_there():
+    """A reference "(below, "Title")" or "see "Title"" names a heading of the README; one
+    "(docs/NAME.md, "Title")" a heading of that file (sections move; their references must
+    follow)."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+
+    def headings(doc: str) -> set[str]:
+        return {m[1] for m in re.finditer(r"^#+ (.+)$", doc, re.M)}
+
+    flat = " ".join(text.split())  # a reference may break across lines
+    own = re.findall(r'(?:\((?:below|above), |see )"([^"]+)"', flat)
+    elsewhere = re.findall(r'\((docs/[\w./-]+\.md), "([^"]+)"\)', flat)
+    assert own and elsewhere
+    missing = [t for t in own if t not in headings(text)]
+    missing += [
+        f"{path}: {t}"
+        for path, t in elsewhere
+        if t not in headings((ROOT / path).read_text(encoding="utf-8"))
+    ]
+    assert not missing, missing
