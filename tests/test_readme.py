@@ -116,8 +116,9 @@ def test_every_section_the_readme_points_to_is_there():
     follow)."""
     text = (ROOT / "README.md").read_text(encoding="utf-8")
 
-    def headings(doc: str) -> set[str]:
-        return {m[1] for m in re.finditer(r"^#+ (.+)$", doc, re.M)}
+    def headings(doc: str) -> set[str]:  # outside code blocks, whose comments start with #
+        prose = re.sub(r"^```.*?^```", "", doc, flags=re.S | re.M)
+        return {m[1] for m in re.finditer(r"^#+ (.+)$", prose, re.M)}
 
     flat = " ".join(text.split())  # a reference may break across lines
     own = re.findall(r'(?:\((?:below|above), |see )"([^"]+)"', flat)
