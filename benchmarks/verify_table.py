@@ -2,14 +2,18 @@
 fixtures' known-bad variants) on each scene size, with states explored, time and verdict.
 
 ``python -m benchmarks.verify_table [--max-states K] [--only SCRIPT]
-[--mode untimed|timed|any-timing] [--size N,M,K ...] [--jobs J] [--progress] [--results DIR]``
+[--mode untimed|timed|any-timing] [--size N,M,K ...] [--jobs J] [--progress] [--results DIR]
+[--stored-only]``
 runs every case (or those of one script, one mode, the given sizes) and prints the Markdown
 table; a case with scenes past the state limit (per scene) is reported INCOMPLETE with how
 many, and the verdict of the others. ``--jobs``: scenes explored at once, as ``verify --jobs``;
 ``--progress``: each scene's line on stderr as it is done, as ``verify --progress``;
 ``--results DIR``: each case keeps its scenes' results in DIR (one file per script, mode and
 N, as ``verify --results``), so a rerun of a stopped table explores only what is missing (a
-row's cpu then counts the stored scenes' time too; its wall is this run's).
+row's cpu then counts the stored scenes' time too; its wall is this run's). ``--stored-only``
+(with ``--results``): explore nothing and make each row of the scenes DIR holds, saying how many
+of the size's scenes it lacks; the wall cell then says the row ``runs with `--results```, as
+the row's scenes were run apart.
 """
 
 from __future__ import annotations
@@ -117,7 +121,15 @@ def main(argv: list[str] | None = None) -> int:
         help="keep each case's scene results in DIR (one file per script, mode and N) and take "
         "the scenes already there from it",
     )
+    parser.add_argument(
+        "--stored-only",
+        action="store_true",
+        help="with --results: explore nothing; each row is of the scenes DIR holds and says how "
+        "many of the size's scenes it lacks",
+    )
     args = parser.parse_args(argv)
+    if args.stored_only and args.results is None:
+        parser.error("--stored-only makes the rows of the scenes a --results DIR holds: give one")
     print("| script | mode | N | M | n_max | states | cpu | wall | verdict |")
     print("|---|---|---|---|---|---|---|---|---|")
     for script, what, mode, n, m, k in CASES:
@@ -126,6 +138,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.mode is not None and args.mode != mode:
             continue
         if args.size is not None and (n, m, k) not in args.size:
+            continue
+        results = (
+            None
+            if args.results is None
+            else args.results / f"{Path(script).stem}-{mode}-N{n}.jsonl"
+        )
+        if args.stored_only and (results is None or not results.is_file()):
+            print(f"| {_name(script, what)} | {SHOWN[mode]} | {n} | {m} | {k} | | | | not run |")
             continue
         v = verify(
             load(script),
@@ -136,16 +156,19 @@ def main(argv: list[str] | None = None) -> int:
             timed=TIMING[mode],
             jobs=args.jobs,
             progress=to_stderr if args.progress else None,
-            results=None
-            if args.results is None
-            else args.results / f"{Path(script).stem}-{mode}-N{n}.jsonl",
+            results=results,
+            stored_only=args.stored_only,
         )
         verdict = ", ".join(f.prop for f in v.findings) if v.findings else "ok"
         if v.truncated:
             verdict = f"INCOMPLETE: {v.unfinished()}"
+        if v.not_run:
+            whole, lacking = v.scenes + len(v.not_run), len(v.not_run)
+            verdict = f"{v.scenes} of {whole} scenes (the other {lacking} not run): {verdict}"
+        wall = "runs with `--results`" if args.stored_only else f"{v.seconds:,.1f} s"
         print(
             f"| {_name(script, what)} | {SHOWN[mode]} | {n} | {m} | {k} | "
-            f"{v.states:,} | {v.cpu_seconds:,.1f} s | {v.seconds:,.1f} s | {verdict} |",
+            f"{v.states:,} | {v.cpu_seconds:,.1f} s | {wall} | {verdict} |",
             flush=True,
         )
     return 0

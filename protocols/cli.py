@@ -82,6 +82,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "the rest (same script, robots and variant, else an error); runs may share it",
     )
     verify.add_argument(
+        "--stored-only",
+        action="store_true",
+        help="with --results: explore nothing; report the scenes the file holds and name how "
+        "many of the size it lacks (verdict PARTIAL, exit status 1, when it lacks some)",
+    )
+    verify.add_argument(
         "--timed",
         action="store_true",
         help="the timed variant: integer clocks, and no blocked broadcast unless every robot "

@@ -74,6 +74,9 @@ class Verdict:
     timing: dict[str, int] | None = None
     reused: int = 0  # scenes taken from the results file (``results``), not explored again
     results: str | None = None  # that file
+    # with ``stored_only``: the scenes of the size the results file does not hold (not run;
+    # ``scenes``, ``states`` and the findings are of the others)
+    not_run: list[str] = field(default_factory=list)
 
     @property
     def graph(self) -> Graph:
@@ -87,7 +90,8 @@ class Verdict:
 
     @property
     def ok(self) -> bool:
-        return not self.findings and not self.truncated
+        """Every scene of the size explored whole (or taken from the file) and clean."""
+        return not self.findings and not self.truncated and not self.not_run
 
     def unfinished(self) -> str:
         """How many scenes passed the state limit, how deep they were explored whole, and what
@@ -114,6 +118,12 @@ class Verdict:
         if self.truncated:
             verdict = f"INCOMPLETE ({self.unfinished()})"
         reused = f"; {self.reused} of them from {self.results}" if self.reused else ""
+        if self.not_run:
+            whole = self.scenes + len(self.not_run)
+            verdict = (
+                f"PARTIAL ({len(self.not_run)} of the {whole} scenes not run; "
+                f"the {self.scenes} run: {verdict})"
+            )
         return (
             f"{self.script}: {size}: {self.states} states in {self.scenes} scenes{reused}, "
             f"{self.seconds:.1f} s (cpu {self.cpu_seconds:.1f} s): {verdict}"
@@ -200,6 +210,7 @@ def verify(
     jobs: int = 1,
     results: str | Path | None = None,
     scene_list: Sequence[Sequence[tuple[int, int]]] | None = None,
+    stored_only: bool = False,
 ) -> Verdict:
     """Explore every scene of the given size (or only ``scene``: per object, its subarea and
     n; or only the scenes of ``scene_list``, each given as ``scene`` is, in that order) and
@@ -214,7 +225,9 @@ def verify(
     graphs stay in the workers; call it under ``if __name__ == "__main__":``). ``results``: a
     file that keeps each scene's result as it is done (:mod:`protocols.verify.results`); the
     scenes it already holds for this setting are taken from it, not explored again (their
-    cpu time counts in ``cpu_seconds``; ``seconds`` is this run's)."""
+    cpu time counts in ``cpu_seconds``; ``seconds`` is this run's). ``stored_only``: explore
+    nothing; report the scenes ``results`` holds (each whatever state limit it ran under) and
+    list the others in ``not_run`` (the verdict is then not ``ok``)."""
     _check_size("robots", robots, 1)
     _check_size("objects", objects, 1)
     _check_size("n_max", n_max, 1)
@@ -225,6 +238,13 @@ def verify(
     chosen_scenes = _chosen(robots, objects, n_max, scene, scene_list)
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be an int >= 1 (worker processes), got {jobs!r}")
+    if not isinstance(stored_only, bool):
+        raise ValueError(f"stored_only must be True or False, got {stored_only!r}")
+    if stored_only and (results is None or not Path(results).is_file()):
+        raise ValueError(
+            "stored_only (--stored-only) explores nothing and reports the scenes a results file "
+            "holds: " + ("give results (that file)" if results is None else f"no file {results}")
+        )
     wall, cpu = time.perf_counter(), time.process_time()
     system = _system(script, robots, approach_failures, timed)  # checks the script and timing
     book = (
@@ -237,15 +257,22 @@ def verify(
     )
     done: dict[int, _SceneResult] = {}
     todo: list[tuple[int, Scene]] = []
+    not_run: list[str] = []
     for k, one in enumerate(chosen_scenes):
-        stored = None if book is None else book.reusable(str(one), limit)
-        if stored is None:
-            todo.append((k, one))
-        else:
+        stored = None
+        if book is not None:
+            stored = book.done.get(str(one)) if stored_only else book.reusable(str(one), limit)
+        if stored is not None:
             done[k] = _SceneResult.of(stored)
+        elif stored_only:
+            not_run.append(str(one))
+        else:
+            todo.append((k, one))
     reused = sum(r.cpu for r in done.values())
     if progress is not None:
         taken = f", {len(done)} taken from {results}" if done else ""
+        if stored_only:
+            taken += f", {len(not_run)} not run (stored only)"
         progress(f"{script.name}: {len(todo)} of {len(chosen_scenes)} scenes to explore{taken}")
         for r in done.values():
             _tell(progress, r, f" (from {results})")
@@ -288,7 +315,7 @@ def verify(
                     _pass_on(lines, progress, ended, k)  # its own lines before its result's
                     keep(k, r)
                 _pass_on(lines, progress, ended)
-    results_list = [done[k] for k in range(len(chosen_scenes))]  # in scene order
+    results_list = [done[k] for k in sorted(done)]  # in scene order
     best: dict[str, tuple[int, Finding, str, list[dict[str, object]], Graph | None]] = {}
     for r in results_list:
         for d, f, report, recs in r.found:
@@ -311,10 +338,11 @@ def verify(
         + (sum(done[k].cpu for k, _ in todo) if in_workers else 0.0),
         [r.scene for r in results_list if r.truncated],
         len(results_list),
-        results_list[-1].graph or Graph(),
+        (results_list[-1].graph if results_list else None) or Graph(),
     )
-    verdict.reused = len(chosen_scenes) - len(todo)
+    verdict.reused = len(chosen_scenes) - len(todo) - len(not_run)
     verdict.results = None if results is None else str(results)
+    verdict.not_run = not_run
     verdict.reports = [report for _, _, report, _, _ in chosen]
     verdict.traces = [recs for _, _, _, recs, _ in chosen]
     if isinstance(system, TimedSystem):
@@ -541,6 +569,7 @@ def main(args: argparse.Namespace) -> int:
             args.jobs,
             args.results,
             given or None,
+            args.stored_only,
         )
     except (ScriptError, ValueError) as exc:
         print(exc)

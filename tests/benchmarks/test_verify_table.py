@@ -96,3 +96,21 @@ def test_results_keep_each_case_and_a_rerun_takes_them(
     assert [r.split("|")[6] for r in again] == [r.split("|")[6] for r in first]  # states
     scenes = [line for line in err.splitlines() if line.startswith("N=2;")]
     assert len(scenes) == 14 and all(f"(from {only})" in line for line in scenes)
+
+
+def test_stored_only_rows_are_of_the_scenes_the_results_hold(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["--only", "hcp", "--mode", "timed", "--size", "2,1,2", "--size", "2,2,2"]
+    with pytest.raises(SystemExit):
+        verify_table.main([*args, "--stored-only"])
+    assert "give one" in capsys.readouterr().err
+    # the scenes of N = 2, M = 1 in the file; none of M = 2; none of N = 1 (no file)
+    assert verify_table.main([*args[:-2], "--results", str(tmp_path)]) == 0
+    made = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| `")]
+    rows = _rows(capsys, *args, "--size", "1,1,1", "--results", str(tmp_path), "--stored-only")
+    assert [r[2:5] for r in rows] == [["1", "1", "1"], ["2", "1", "2"], ["2", "2", "2"]]
+    assert rows[0][5:] == ["", "", "", "not run"]
+    assert rows[1][5] == made[0].split("|")[6].strip() == "1,352"
+    assert rows[1][7:] == ["runs with `--results`", "ok"]
+    assert rows[2][5] == "0" and rows[2][8] == "0 of 10 scenes (the other 10 not run): ok"

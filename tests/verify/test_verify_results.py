@@ -230,3 +230,84 @@ def test_the_command_line_takes_results(tmp_path, capsys):
     assert f"4 of them from {path}" in out.out
     assert main(["verify", "hcp", "--robots", "2", "--objects", "1", "--results", str(path)]) == 2
     assert "written by another setting" in capsys.readouterr().out
+
+
+# --stored-only: the verdict of the scenes a results file holds, exploring none, the scenes of
+# the size it lacks named as not run; once it holds every scene, the verdict of a run without it
+TWO_N2 = [[(0, 2), (0, 2)], [(0, 2), (1, 2)]]  # hcp-no-deadlock-handling deadlocks in both
+
+
+def test_a_part_of_the_size_is_reported_as_such_and_nothing_is_explored(tmp_path, monkeypatch):
+    path = tmp_path / "results.jsonl"
+    part = verify(load(SCRIPT), 2, 2, 2, scene_list=[[(0, 1), (1, 1)], *TWO_N2], results=path)
+    seen = _explored(monkeypatch)
+    stored = verify(load(SCRIPT), 2, 2, 2, results=path, stored_only=True)
+    assert seen == []
+    assert (stored.scenes, stored.states, stored.reused) == (3, part.states, 3)
+    assert len(stored.not_run) == 7 and not set(stored.not_run) & {
+        str(run._scene(one, 2, 2, 2)) for one in [[(0, 1), (1, 1)], *TWO_N2]
+    }
+    assert (
+        [f.prop for f in stored.findings]
+        == [f.prop for f in part.findings]
+        == [
+            "deadlock",
+            "completion",
+        ]
+    )
+    assert stored.reports == part.reports and not stored.ok
+    assert "PARTIAL (7 of the 10 scenes not run; the 3 run: FAIL: deadlock, completion)" in (
+        stored.summary()
+    )
+    monkeypatch.undo()
+    fresh = verify(load(SCRIPT), 2, 2, 2, results=path)  # the other 7 explored into the file
+    seen = _explored(monkeypatch)
+    whole = verify(load(SCRIPT), 2, 2, 2, results=path, stored_only=True)
+    assert seen == [] and whole.not_run == []
+    _same(whole, fresh)
+    assert "PARTIAL" not in whole.summary()
+
+
+def test_a_clean_part_is_not_ok_until_the_file_holds_every_scene(tmp_path):
+    path = tmp_path / "results.jsonl"
+    verify(load("hcp"), 2, 1, 2, scene=[(1, 2)], results=path)
+    part = verify(load("hcp"), 2, 1, 2, results=path, stored_only=True)
+    assert not part.findings and not part.truncated and not part.ok
+    assert part.summary().endswith("PARTIAL (3 of the 4 scenes not run; the 1 run: ok)")
+    verify(load("hcp"), 2, 1, 2, results=path)
+    assert verify(load("hcp"), 2, 1, 2, results=path, stored_only=True).ok
+
+
+def test_an_unfinished_scene_is_taken_whatever_its_limit(tmp_path, monkeypatch):
+    path = tmp_path / "results.jsonl"
+    scene = [(0, 2), (1, 2)]
+    first = verify(load("hcp"), 2, 2, 2, limit=500, scene=scene, results=path)
+    seen = _explored(monkeypatch)
+    stored = verify(load("hcp"), 2, 2, 2, scene=scene, results=path, stored_only=True)
+    assert seen == [] and stored.reused == 1 and stored.truncated
+    assert (stored.states, stored.complete_depth) == (first.states, first.complete_depth)
+    assert "INCOMPLETE" in stored.summary()
+
+
+def test_it_needs_a_file_that_is_there(tmp_path):
+    missing = tmp_path / "results.jsonl"
+    with pytest.raises(ValueError, match="give results"):
+        verify(load("hcp"), 2, 1, 2, stored_only=True)
+    with pytest.raises(ValueError, match=f"no file {missing}"):
+        verify(load("hcp"), 2, 1, 2, results=missing, stored_only=True)
+    assert not missing.exists()
+    with pytest.raises(ValueError, match="stored_only must be True or False"):
+        verify(load("hcp"), 2, 1, 2, results=missing, stored_only=1)  # type: ignore[arg-type]
+
+
+def test_the_command_line_takes_stored_only(tmp_path, capsys):
+    path = tmp_path / "results.jsonl"
+    args = ["verify", "hcp", "--robots", "2", "--objects", "1", "--results", str(path)]
+    assert main([*args, "--stored-only"]) == 2
+    assert "no file" in capsys.readouterr().out
+    assert main([*args, "--scene", "0:1"]) == 0
+    capsys.readouterr()
+    assert main([*args, "--n-max", "2", "--stored-only", "--progress"]) == 1  # 3 of 4 lacking
+    out = capsys.readouterr()
+    assert "PARTIAL (3 of the 4 scenes not run; the 1 run: ok)" in out.out
+    assert "0 of 4 scenes to explore, 1 taken from" in out.err and "3 not run" in out.err
