@@ -7,7 +7,9 @@ verifier's reductions, which change a scene's count of states), then
 one line per scene done (its name, states, times, the state limit it ran under, whether it
 passed it, and its findings with their reports and trace records). It is rewritten whole and
 atomically after each scene, so a reader sees every scene done so far or the file as it was.
-A run given a file whose header differs refuses it before exploring anything; a scene the
+A run given a file whose header differs refuses it before exploring anything, and a run given
+a path where there is no file yet writes its header there at once, so that a run of another
+setting started later on the same path is refused then, not after its first scene; a scene the
 file holds is taken from it if it finished, or if it passed the same state limit, and
 explored again otherwise. The objects and n_max are not in the header: a scene names its
 objects, so one file serves every size of one setting (N = 3, M = 3 with n <= 2, then n <= 3).
@@ -153,8 +155,13 @@ class ResultsFile:
         self.header = header
         self.done: dict[str, Stored] = {}
         self._added: dict[str, Stored] = {}  # the scenes this run has added
-        if self.path.exists():
-            self.done = self._read()
+        from ost_env.atomic import write_text  # the one atomic writer of the project
+
+        with self._locked():  # a new file is claimed for this setting before any scene is run
+            if self.path.exists():
+                self.done = self._read()
+            else:
+                write_text(self.path, json.dumps(self.header, sort_keys=True) + "\n")
 
     def _read(self) -> dict[str, Stored]:
         """The scenes the file holds, its header checked against this run's."""

@@ -154,6 +154,21 @@ def test_an_unfinished_scene_is_taken_only_at_its_own_limit(tmp_path, monkeypatc
     assert finished.reused == 1 and finished.ok  # a finished scene stands for any limit
 
 
+def test_a_new_file_is_claimed_before_any_scene_is_run(tmp_path, monkeypatch):
+    # two runs of different settings given one path where there is no file: the one that
+    # comes second is refused before it explores, not after its first scene
+    path = tmp_path / "results.jsonl"
+    script = load(SCRIPT)
+    header = settings(script, 2, False, None, run._system(script, 2, False, None).reductions)
+    ResultsFile(path, header)
+    assert path.read_text().splitlines() == [json.dumps(header, sort_keys=True)]
+    seen = _explored(monkeypatch)
+    with pytest.raises(ValueError, match="written by another setting"):
+        verify(load("hcp"), 2, 1, 2, results=path)
+    assert seen == [] and path.read_text().splitlines() == [json.dumps(header, sort_keys=True)]
+    assert verify(script, 2, 1, 2, results=path).reused == 0  # its own setting takes it
+
+
 @pytest.mark.parametrize(
     ("change", "named"),
     [
