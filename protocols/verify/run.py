@@ -227,7 +227,8 @@ def verify(
     scenes it already holds for this setting are taken from it, not explored again (their
     cpu time counts in ``cpu_seconds``; ``seconds`` is this run's). ``stored_only``: explore
     nothing; report the scenes ``results`` holds (each whatever state limit it ran under) and
-    list the others in ``not_run`` (the verdict is then not ``ok``)."""
+    list the others in ``not_run`` (the verdict is then not ``ok``); ``cpu_seconds`` is then the
+    stored scenes' own."""
     _check_size("robots", robots, 1)
     _check_size("objects", objects, 1)
     _check_size("n_max", n_max, 1)
@@ -322,6 +323,10 @@ def verify(
             if f.prop not in best or d < best[f.prop][0]:
                 best[f.prop] = (d, f, report, recs, r.graph)
     chosen = [best[p] for p in PROPERTIES if p in best]
+    cpu_seconds = reused  # stored only: the stored scenes' time alone (reading is no exploring)
+    if not stored_only:
+        cpu_seconds += time.process_time() - cpu
+        cpu_seconds += sum(done[k].cpu for k, _ in todo) if in_workers else 0.0
     verdict = Verdict(
         script.name,
         timed is not None,
@@ -332,10 +337,7 @@ def verify(
         [g for *_, g in chosen if g is not None],
         sum(r.states for r in results_list),
         time.perf_counter() - wall,
-        time.process_time()
-        - cpu
-        + reused
-        + (sum(done[k].cpu for k, _ in todo) if in_workers else 0.0),
+        cpu_seconds,
         [r.scene for r in results_list if r.truncated],
         len(results_list),
         (results_list[-1].graph if results_list else None) or Graph(),

@@ -114,3 +114,32 @@ def test_stored_only_rows_are_of_the_scenes_the_results_hold(
     assert rows[1][5] == made[0].split("|")[6].strip() == "1,352"
     assert rows[1][7:] == ["runs with `--results`", "ok"]
     assert rows[2][5] == "0" and rows[2][8] == "0 of 10 scenes (the other 10 not run): ok"
+
+
+RESULTS = Path(__file__).resolve().parents[2] / "docs" / "verify" / "results"
+README = RESULTS.parents[2] / "README.md"
+MODE_OF = {"": "untimed", "timed": "timed", "any timing": "any-timing"}
+
+
+def test_the_readme_rows_of_scenes_run_apart_are_the_results_kept_in_docs(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # each README row whose wall says "runs with `--results`" is verify_table --stored-only of
+    # the results files kept in docs/verify/results: its states, cpu and verdict are theirs
+    rows = [
+        line
+        for line in README.read_text(encoding="utf-8").splitlines()
+        if line.startswith("| `hcp` |") and "| runs with `--results` |" in line
+    ]
+    assert len(rows) >= 5
+    sizes: dict[str, list[str]] = {}
+    for line in rows:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        sizes.setdefault(MODE_OF[cells[1]], []).append(",".join(cells[2:5]))
+    made: list[str] = []
+    for mode, wanted in sizes.items():
+        given = [arg for size in wanted for arg in ("--size", size)]
+        stored = ["--results", str(RESULTS), "--stored-only"]
+        assert verify_table.main(["--only", "hcp", "--mode", mode, *given, *stored]) == 0
+        made += [line for line in capsys.readouterr().out.splitlines() if line.startswith("| `")]
+    assert sorted(made) == sorted(rows)
