@@ -157,6 +157,9 @@ class ResultsFile:
         self._added: dict[str, Stored] = {}  # the scenes this run has added
         from ost_env.atomic import write_text  # the one atomic writer of the project
 
+        if self.path.exists():  # read without the lock: a file is only ever replaced whole
+            self.done = self._read()
+            return
         with self._locked():  # a new file is claimed for this setting before any scene is run
             if self.path.exists():
                 self.done = self._read()

@@ -143,3 +143,21 @@ def test_the_readme_rows_of_scenes_run_apart_are_the_results_kept_in_docs(
         assert verify_table.main(["--only", "hcp", "--mode", mode, *given, *stored]) == 0
         made += [line for line in capsys.readouterr().out.splitlines() if line.startswith("| `")]
     assert sorted(made) == sorted(rows)
+
+
+def test_stored_only_reads_the_results_without_writing_beside_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    kept = tmp_path / "kept"
+    assert verify_table.main(["--only", "hcp", "--mode", "timed", "--size", "2,1,2",
+                              "--results", str(kept)]) == 0  # fmt: skip
+    (kept / "hcp-timed-N2.jsonl.lock").unlink()
+    before = {p.name: p.read_bytes() for p in kept.iterdir()}
+    kept.chmod(0o555)  # a checkout one may not write in (root may: the listing below tells)
+    try:
+        rows = _rows(capsys, "--only", "hcp", "--mode", "timed", "--size", "2,1,2",
+                     "--results", str(kept), "--stored-only")  # fmt: skip
+    finally:
+        kept.chmod(0o755)
+    assert rows[0][5] == "1,352" and rows[0][8] == "ok"
+    assert {p.name: p.read_bytes() for p in kept.iterdir()} == before
