@@ -147,6 +147,30 @@ def _stored(d: Mapping[str, Any]) -> Stored:
     )
 
 
+def read(path: str | Path) -> tuple[dict[str, Any], dict[str, Stored]]:
+    """The header and the scenes of the results file at ``path``, as they are (no setting to
+    check them against: :class:`ResultsFile` does that)."""
+    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    where = f"results file {path}"
+    try:
+        head = json.loads(lines[0]) if lines else None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{where}, line 1: not a results header ({exc})") from None
+    if not isinstance(head, dict) or head.get("format") != FORMAT:
+        raise ValueError(
+            f"{where}, line 1: not a results file of this verifier (format {FORMAT}); "
+            "give another path, or remove it"
+        )
+    done: dict[str, Stored] = {}
+    for n, text in enumerate(lines[1:], start=2):
+        try:
+            r = _stored(json.loads(text))
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{where}, line {n}: not a scene's result ({exc!r})") from None
+        done[r.scene] = r
+    return head, done
+
+
 class ResultsFile:
     """The scenes done so far under one setting (``header``), kept in ``path``."""
 
@@ -168,18 +192,7 @@ class ResultsFile:
 
     def _read(self) -> dict[str, Stored]:
         """The scenes the file holds, its header checked against this run's."""
-        done: dict[str, Stored] = {}
-        lines = self.path.read_text(encoding="utf-8").splitlines()
-        where = f"results file {self.path}"
-        try:
-            head = json.loads(lines[0]) if lines else None
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{where}, line 1: not a results header ({exc})") from None
-        if not isinstance(head, dict) or head.get("format") != FORMAT:
-            raise ValueError(
-                f"{where}, line 1: not a results file of this verifier (format {FORMAT}); "
-                "give another path, or remove it"
-            )
+        head, done = read(self.path)
         differ = [k for k in self.header if head.get(k) != self.header[k]]
         if differ:
             said = "; ".join(
@@ -188,14 +201,9 @@ class ResultsFile:
                 for k in differ
             )
             raise ValueError(
-                f"{where} was written by another setting ({said}); give another path, or remove it"
+                f"results file {self.path} was written by another setting ({said}); give "
+                "another path, or remove it"
             )
-        for n, text in enumerate(lines[1:], start=2):
-            try:
-                r = _stored(json.loads(text))
-            except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
-                raise ValueError(f"{where}, line {n}: not a scene's result ({exc!r})") from None
-            done[r.scene] = r
         return done
 
     def reusable(self, scene: str, limit: int) -> Stored | None:

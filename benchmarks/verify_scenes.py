@@ -1,0 +1,75 @@
+"""The scenes of one size that a ``verify --results`` file holds, grouped by the n of their
+objects: how many scenes of each group the size has, how many of them the file holds explored
+whole with every property holding, the least and most states of those, and their states and
+cpu in all, as a Markdown table (docs/verification.md's table of untimed N = 3, M = 3), then a
+line naming the scenes it holds that are unfinished or failing (``none``).
+
+``python -m benchmarks.verify_scenes FILE --objects M --n-max K``: the file names its script
+and robots; a file written for another version of the script (its digest) is refused.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from protocols import load
+from protocols.verify.explore import scenes
+from protocols.verify.results import read, script_digest
+
+
+def table(path: Path, objects: int, n_max: int) -> list[str]:
+    """The table's lines and the closing line, for the scenes of ``objects`` objects of n up to
+    ``n_max`` (and the file's robots)."""
+    head, done = read(path)
+    name, robots = str(head["script"]), int(head["robots"])
+    if script_digest(load(name)) != head["script_sha256"]:
+        raise ValueError(
+            f"{path} was written for another version of {name} (digest "
+            f"{str(head['script_sha256'])[:8]}): its scenes say nothing of {name} as it is now"
+        )
+    groups: dict[tuple[int, ...], list[str]] = {}
+    for scene in scenes(robots, objects, n_max):
+        groups.setdefault(tuple(sorted(scene.needs)), []).append(str(scene))
+    out = [
+        "| n of the objects | scenes | verified clean | states each | states in all | cpu in all |",
+        "|---|---|---|---|---|---|",
+    ]
+    not_clean: list[str] = []
+    total = [0, 0, 0, 0.0]
+    for needs in sorted(groups):
+        held = [done[s] for s in groups[needs] if s in done]
+        not_clean += [r.scene for r in held if r.truncated or r.found]
+        clean = [r for r in held if not r.truncated and not r.found]
+        states = [r.states for r in clean]
+        each = f"{min(states):,} to {max(states):,}" if clean else ""
+        cpu = sum(r.cpu for r in clean)
+        cells = [", ".join(map(str, needs)), str(len(groups[needs])), str(len(clean)), each]
+        cells += [f"{sum(states):,}", f"{cpu:,.1f} s"] if clean else ["", ""]
+        out.append("| " + " | ".join(cells) + " |")
+        total = [total[0] + len(groups[needs]), total[1] + len(clean), total[2] + sum(states),
+                 total[3] + cpu]  # fmt: skip
+    out.append(f"| all | {total[0]} | {total[1]} | | {total[2]:,} | {total[3]:,.1f} s |")
+    out.append("")
+    out.append("Held, unfinished or failing: " + ("; ".join(not_clean) or "none") + ".")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.verify_scenes", description=__doc__)
+    parser.add_argument("file", type=Path, help="a results file of verify --results")
+    parser.add_argument("--objects", type=int, required=True, help="M: objects per scene")
+    parser.add_argument("--n-max", type=int, required=True, help="K: robots an object needs, most")
+    args = parser.parse_args(argv)
+    try:
+        lines = table(args.file, args.objects, args.n_max)
+    except (OSError, ValueError) as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

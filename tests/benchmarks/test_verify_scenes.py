@@ -1,0 +1,60 @@
+"""benchmarks.verify_scenes: a results file's scenes of one size grouped by the objects' n."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from benchmarks import verify_scenes
+from protocols import load
+from protocols.verify.run import verify
+
+DOCS = Path(__file__).resolve().parents[2] / "docs"
+
+
+def _cells(line: str) -> list[str]:
+    return [c.strip() for c in line.strip("|").split("|")]
+
+
+def test_groups_count_the_clean_scenes_and_name_the_others(tmp_path: Path) -> None:
+    path = tmp_path / "results.jsonl"
+    part = [[(0, 1), (1, 1)], [(0, 2), (0, 2)], [(0, 2), (1, 2)]]  # the last two deadlock
+    verify(load("hcp-no-deadlock-handling"), 2, 2, 2, scene_list=part, results=path)
+    stored = {json.loads(x)["scene"]: json.loads(x) for x in path.read_text().splitlines()[1:]}
+    lines = verify_scenes.table(path, 2, 2)
+    rows = {r[0]: r for r in map(_cells, lines[2:5])}
+    # N = 2, two objects, n <= 2: (1, 1) in 3 placements, (1, 2) in 4, (2, 2) in 3
+    assert [rows[k][1:3] for k in ("1, 1", "1, 2", "2, 2")] == [["3", "1"], ["4", "0"], ["3", "0"]]
+    one = stored["N=2; o0: n=1 in subarea 0, o1: n=1 in subarea 1"]["states"]
+    assert rows["1, 1"][3:5] == [f"{one:,} to {one:,}", f"{one:,}"]
+    assert rows["2, 2"][3:] == ["", "", ""]
+    assert _cells(lines[5])[:3] == ["all", "10", "1"]
+    assert lines[-1] == (
+        "Held, unfinished or failing: N=2; o0: n=2 in subarea 0, o1: n=2 in subarea 0; "
+        "N=2; o0: n=2 in subarea 0, o1: n=2 in subarea 1."
+    )
+
+
+def test_a_file_of_another_version_of_the_script_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "results.jsonl"
+    verify(load("hcp"), 2, 1, 2, results=path)
+    lines = path.read_text().splitlines()
+    head = json.loads(lines[0]) | {"script_sha256": "0" * 64}
+    path.write_text("\n".join([json.dumps(head), *lines[1:]]) + "\n")
+    assert verify_scenes.main([str(path), "--objects", "1", "--n-max", "2"]) == 2
+    assert "another version of hcp" in capsys.readouterr().err
+
+
+def test_the_docs_table_of_untimed_n3_m3_is_the_results_kept_in_docs() -> None:
+    text = (DOCS / "verification.md").read_text(encoding="utf-8").splitlines()
+    start = text.index(
+        "| n of the objects | scenes | verified clean | states each | states in all | cpu in all |"
+    )
+    end = text.index("", start)
+    made = verify_scenes.table(DOCS / "verify" / "results" / "hcp-untimed-N3.jsonl", 3, 3)
+    assert text[start:end] == made[: end - start] and made[end - start] == ""
+    assert made[-1] == "Held, unfinished or failing: none."
