@@ -16,6 +16,9 @@ objects, so one file serves every size of one setting (N = 3, M = 3 with n <= 2,
 Runs may share a file: each scene is added under an exclusive lock (``FILE.lock`` beside it,
 left in place), after the scenes other runs have written meanwhile are read back in, so every
 run's scenes are kept (where locks are not available, as on Windows, one run a file at a time).
+A file found replaced, when a scene is added, by one of another setting (or by no results file)
+is left as it is: the run keeps the scenes it knows beside it, ``FILE.PID.jsonl``, and stops
+with an error naming both.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import dataclasses
 import enum
 import hashlib
 import json
+import os
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -221,9 +225,24 @@ class ResultsFile:
 
         with self._locked():
             self._added[r.scene] = r
-            self.done = (self._read() if self.path.exists() else {}) | self._added
-            lines = [json.dumps(self.header, sort_keys=True)]
-            write_text(self.path, "\n".join(lines + [_line(x) for x in self.done.values()]) + "\n")
+            try:
+                theirs = self._read() if self.path.exists() else {}
+            except ValueError as exc:  # replaced meanwhile by a file it must not overwrite
+                mine = self.done | self._added  # every scene this run knows of its setting
+                kept = write_text(self.aside(), self._text(mine))
+                said = f"{exc}; the {len(mine)} scenes this run knows of its setting kept in {kept}"
+                raise ValueError(said) from None
+            self.done = theirs | self._added
+            write_text(self.path, self._text(self.done))
+
+    def aside(self) -> Path:
+        """Where this run keeps its scenes if the file was replaced by one it must not
+        overwrite (``FILE.PID.jsonl`` beside it): a results file of its own setting."""
+        return self.path.with_name(f"{self.path.stem}.{os.getpid()}{self.path.suffix}")
+
+    def _text(self, scenes: Mapping[str, Stored]) -> str:
+        lines = [json.dumps(self.header, sort_keys=True)]
+        return "\n".join(lines + [_line(x) for x in scenes.values()]) + "\n"
 
     @contextlib.contextmanager
     def _locked(self) -> Iterator[None]:

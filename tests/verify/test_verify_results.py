@@ -169,6 +169,25 @@ def test_a_new_file_is_claimed_before_any_scene_is_run(tmp_path, monkeypatch):
     assert verify(script, 2, 1, 2, results=path).reused == 0  # its own setting takes it
 
 
+def test_a_file_replaced_mid_run_by_another_setting_loses_none_of_this_runs_scenes(tmp_path):
+    path = tmp_path / "results.jsonl"
+    script = load(SCRIPT)
+    header = settings(script, 2, False, None, run._system(script, 2, False, None).reductions)
+    other = settings(script, 3, False, None, run._system(script, 3, False, None).reductions)
+    book = ResultsFile(path, header)
+    book.add(Stored("scene 1", 11, 0.0, 0.0, 10, False, 0, []))
+    path.unlink()
+    ResultsFile(path, other).add(Stored("theirs", 5, 0.0, 0.0, 10, False, 0, []))
+    theirs = path.read_bytes()
+    with pytest.raises(ValueError, match="written by another setting") as err:
+        book.add(Stored("scene 2", 22, 0.0, 0.0, 10, False, 0, []))
+    assert path.read_bytes() == theirs  # not overwritten
+    aside = book.aside()
+    assert f"the 2 scenes this run knows of its setting kept in {aside}" in str(err.value)
+    kept = ResultsFile(aside, header).done  # a results file of this run's setting
+    assert {k: r.states for k, r in kept.items()} == {"scene 1": 11, "scene 2": 22}
+
+
 @pytest.mark.parametrize(
     ("change", "named"),
     [
