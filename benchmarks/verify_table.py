@@ -6,7 +6,8 @@ fixtures' known-bad variants) on each scene size, with states explored, time and
 [--stored-only]``
 runs every case (or those of one script, one mode, the given sizes) and prints the Markdown
 table; a case with scenes past the state limit (per scene) is reported INCOMPLETE with how
-many, and the verdict of the others. ``--jobs``: scenes explored at once, as ``verify --jobs``;
+many, and the verdict of the others. ``--jobs``: scenes explored at once, as ``verify --jobs``
+(the wall cell says so);
 ``--progress``: each scene's line on stderr as it is done, as ``verify --progress``;
 ``--results DIR``: each case keeps its scenes' results in DIR (one file per script, mode and
 N, as ``verify --results``), so a rerun of a stopped table explores only what is missing (a
@@ -166,6 +167,8 @@ def main(argv: list[str] | None = None) -> int:
             whole, lacking = v.scenes + len(v.not_run), len(v.not_run)
             verdict = f"{v.scenes} of {whole} scenes (the other {lacking} not run): {verdict}"
         wall = "runs with `--results`" if args.stored_only else f"{v.seconds:,.1f} s"
+        if args.jobs > 1 and not args.stored_only:
+            wall += f" (`--jobs {args.jobs}`)"  # scenes explored at once: wall below cpu
         print(
             f"| {_name(script, what)} | {SHOWN[mode]} | {n} | {m} | {k} | "
             f"{v.states:,} | {v.cpu_seconds:,.1f} s | {wall} | {verdict} |",

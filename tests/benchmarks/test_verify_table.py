@@ -161,3 +161,8 @@ def test_stored_only_reads_the_results_without_writing_beside_them(
         kept.chmod(0o755)
     assert rows[0][5] == "1,352" and rows[0][8] == "ok"
     assert {p.name: p.read_bytes() for p in kept.iterdir()} == before
+
+
+def test_a_row_run_with_jobs_says_so_in_its_wall(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _rows(capsys, "--only", "hcp", "--mode", "timed", "--size", "2,1,2", "--jobs", "2")
+    assert rows[0][5] == "1,352" and rows[0][7].endswith(" s (`--jobs 2`)")
