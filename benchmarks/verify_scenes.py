@@ -16,7 +16,7 @@ from pathlib import Path
 
 from protocols import load
 from protocols.verify.explore import scenes
-from protocols.verify.results import read, script_digest
+from protocols.verify.results import Stored, read, script_digest
 
 
 def table(path: Path, objects: int, n_max: int) -> list[str]:
@@ -37,20 +37,24 @@ def table(path: Path, objects: int, n_max: int) -> list[str]:
         "|---|---|---|---|---|---|",
     ]
     not_clean: list[str] = []
-    total = [0, 0, 0, 0.0]
+    every_clean: list[Stored] = []
     for needs in sorted(groups):
         held = [done[s] for s in groups[needs] if s in done]
         not_clean += [r.scene for r in held if r.truncated or r.found]
         clean = [r for r in held if not r.truncated and not r.found]
+        every_clean += clean
         states = [r.states for r in clean]
-        each = f"{min(states):,} to {max(states):,}" if clean else ""
-        cpu = sum(r.cpu for r in clean)
-        cells = [", ".join(map(str, needs)), str(len(groups[needs])), str(len(clean)), each]
-        cells += [f"{sum(states):,}", f"{cpu:,.1f} s"] if clean else ["", ""]
+        cells = [", ".join(map(str, needs)), str(len(groups[needs])), str(len(clean))]
+        if clean:
+            cpu = sum(r.cpu for r in clean)
+            cells += [f"{min(states):,} to {max(states):,}", f"{sum(states):,}", f"{cpu:,.1f} s"]
+        else:
+            cells += ["", "", ""]
         out.append("| " + " | ".join(cells) + " |")
-        total = [total[0] + len(groups[needs]), total[1] + len(clean), total[2] + sum(states),
-                 total[3] + cpu]  # fmt: skip
-    out.append(f"| all | {total[0]} | {total[1]} | | {total[2]:,} | {total[3]:,.1f} s |")
+    whole = sum(len(v) for v in groups.values())
+    states_all = sum(r.states for r in every_clean)
+    cpu_all = sum(r.cpu for r in every_clean)
+    out.append(f"| all | {whole} | {len(every_clean)} | | {states_all:,} | {cpu_all:,.1f} s |")
     out.append("")
     out.append("Held, unfinished or failing: " + ("; ".join(not_clean) or "none") + ".")
     return out
