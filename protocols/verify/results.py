@@ -219,8 +219,9 @@ class ResultsFile:
         return r
 
     def add(self, r: Stored) -> None:
-        """Keep ``r`` and rewrite the file atomically, with the scenes other runs on the file
-        have added since it was read (this run's own result of a scene wins)."""
+        """Keep ``r`` and rewrite the file atomically, with every scene this run has read from
+        it and those other runs on the file have added since (this run's own result of a scene
+        wins), so that a file removed mid-run comes back with all of them."""
         from ost_env.atomic import write_text  # the one atomic writer of the project
 
         with self._locked():
@@ -232,7 +233,8 @@ class ResultsFile:
                 kept = write_text(self.aside(), self._text(mine))
                 said = f"{exc}; the {len(mine)} scenes this run knows of its setting kept in {kept}"
                 raise ValueError(said) from None
-            self.done = theirs | self._added
+            # the scenes read before stay too: a file removed meanwhile loses none of them
+            self.done = self.done | theirs | self._added
             write_text(self.path, self._text(self.done))
 
     def aside(self) -> Path:

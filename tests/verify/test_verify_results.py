@@ -188,6 +188,19 @@ def test_a_file_replaced_mid_run_by_another_setting_loses_none_of_this_runs_scen
     assert {k: r.states for k, r in kept.items()} == {"scene 1": 11, "scene 2": 22}
 
 
+def test_a_file_removed_mid_run_comes_back_with_every_scene_it_held(tmp_path):
+    path = tmp_path / "results.jsonl"
+    script = load(SCRIPT)
+    header = settings(script, 2, False, None, run._system(script, 2, False, None).reductions)
+    ResultsFile(path, header).add(Stored("earlier", 7, 0.0, 0.0, 10, False, 0, []))
+    book = ResultsFile(path, header)  # a later run, which reads the earlier run's scene
+    book.add(Stored("scene 1", 11, 0.0, 0.0, 10, False, 0, []))
+    path.unlink()
+    book.add(Stored("scene 2", 22, 0.0, 0.0, 10, False, 0, []))
+    kept = ResultsFile(path, header).done
+    assert {k: r.states for k, r in kept.items()} == {"earlier": 7, "scene 1": 11, "scene 2": 22}
+
+
 @pytest.mark.parametrize(
     ("change", "named"),
     [
