@@ -2,7 +2,8 @@
 objects: how many scenes of each group the size has, how many of them the file holds explored
 whole with every property holding, the least and most states of those, and their states and
 cpu in all, as a Markdown table (docs/verification.md's table of untimed N = 3, M = 3), then a
-line naming the scenes it holds that are unfinished or failing (``none``).
+line naming the file's script, robots and mode (untimed, timed or any timing: the table does
+not hold it) and the scenes it holds that are unfinished or failing (``none``).
 
 ``python -m benchmarks.verify_scenes FILE --objects M --n-max K``: the file names its script
 and robots; a file written for another version of the script (its digest) is refused.
@@ -56,8 +57,19 @@ def table(path: Path, objects: int, n_max: int) -> list[str]:
     cpu_all = sum(r.cpu for r in every_clean)
     out.append(f"| all | {whole} | {len(every_clean)} | | {states_all:,} | {cpu_all:,.1f} s |")
     out.append("")
-    out.append("Held, unfinished or failing: " + ("; ".join(not_clean) or "none") + ".")
+    setting = f"{name}, N = {robots}, {mode(head)}"
+    out.append(
+        f"Held ({setting}), unfinished or failing: " + ("; ".join(not_clean) or "none") + "."
+    )
     return out
+
+
+def mode(head: dict[str, object]) -> str:
+    """The variant a results file's header was written by: untimed, timed or any timing."""
+    timed = head.get("timed")
+    if timed is None:
+        return "untimed"
+    return "any timing" if isinstance(timed, dict) and timed.get("any_timing") else "timed"
 
 
 def main(argv: list[str] | None = None) -> int:

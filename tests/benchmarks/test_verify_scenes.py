@@ -32,7 +32,8 @@ def test_groups_count_the_clean_scenes_and_name_the_others(tmp_path: Path) -> No
     assert rows["2, 2"][3:] == ["", "", ""]
     assert _cells(lines[5])[:3] == ["all", "10", "1"]
     assert lines[-1] == (
-        "Held, unfinished or failing: N=2; o0: n=2 in subarea 0, o1: n=2 in subarea 0; "
+        "Held (hcp-no-deadlock-handling, N = 2, untimed), unfinished or failing: "
+        "N=2; o0: n=2 in subarea 0, o1: n=2 in subarea 0; "
         "N=2; o0: n=2 in subarea 0, o1: n=2 in subarea 1."
     )
 
@@ -57,4 +58,17 @@ def test_the_docs_table_of_untimed_n3_m3_is_the_results_kept_in_docs() -> None:
     end = text.index("", start)
     made = verify_scenes.table(DOCS / "verify" / "results" / "hcp-untimed-N3.jsonl", 3, 3)
     assert text[start:end] == made[: end - start] and made[end - start] == ""
-    assert made[-1] == "Held, unfinished or failing: none."
+    assert made[-1] == "Held (hcp, N = 3, untimed), unfinished or failing: none."
+
+
+@pytest.mark.parametrize(
+    ("timed", "said"),
+    [(None, "untimed"), ({}, "timed"), ({"any_timing": True}, "any timing")],
+)
+def test_the_closing_line_names_the_files_mode(tmp_path: Path, timed, said) -> None:
+    path = tmp_path / "results.jsonl"
+    verify(load("hcp"), 2, 1, 1, results=path, timed=timed)
+    assert (
+        verify_scenes.table(path, 1, 1)[-1]
+        == f"Held (hcp, N = 2, {said}), unfinished or failing: none."
+    )
