@@ -6,7 +6,10 @@ line naming the file's script, robots and mode (untimed, timed or any timing: th
 not hold it) and the scenes it holds that are unfinished or failing (``none``).
 
 ``python -m benchmarks.verify_scenes FILE --objects M --n-max K``: the file names its script
-and robots; a file written for another version of the script (its digest) is refused.
+and robots; a file written for another version of the script (its digest) is refused. With
+``--each 2,2`` (again for more groups) it lists instead each scene of those groups the file
+holds, in ``verify --scene`` form: its states, the depth it was explored to, whether it
+finished, its findings and its cpu.
 """
 
 from __future__ import annotations
@@ -18,21 +21,71 @@ from pathlib import Path
 from protocols import load
 from protocols.verify.explore import scenes
 from protocols.verify.results import Stored, read, script_digest
+from protocols.verify.world import Scene
 
 
-def table(path: Path, objects: int, n_max: int) -> list[str]:
-    """The table's lines and the closing line, for the scenes of ``objects`` objects of n up to
-    ``n_max`` (and the file's robots)."""
+def _opened(path: Path) -> tuple[dict[str, object], dict[str, Stored], str, int]:
+    """The file's header and scenes, its script's name and its robots; refused if written for
+    another version of the script."""
     head, done = read(path)
-    name, robots = str(head["script"]), int(head["robots"])
+    name, robots = str(head["script"]), int(str(head["robots"]))
     if script_digest(load(name)) != head["script_sha256"]:
         raise ValueError(
             f"{path} was written for another version of {name} (digest "
             f"{str(head['script_sha256'])[:8]}): its scenes say nothing of {name} as it is now"
         )
-    groups: dict[tuple[int, ...], list[str]] = {}
+    return head, done, name, robots
+
+
+def _groups(robots: int, objects: int, n_max: int) -> dict[tuple[int, ...], list[Scene]]:
+    """The scenes of the size by the sorted n of their objects, each in scene order."""
+    groups: dict[tuple[int, ...], list[Scene]] = {}
     for scene in scenes(robots, objects, n_max):
-        groups.setdefault(tuple(sorted(scene.needs)), []).append(str(scene))
+        groups.setdefault(tuple(sorted(scene.needs)), []).append(scene)
+    return groups
+
+
+def each(path: Path, objects: int, n_max: int, needs: list[tuple[int, ...]]) -> list[str]:
+    """A table of each scene of the groups ``needs`` (sorted n of the objects) that the file
+    holds, then a line naming the setting and how many of the groups' scenes it lacks."""
+    head, done, name, robots = _opened(path)
+    groups = _groups(robots, objects, n_max)
+    wrong = [g for g in needs if g not in groups]
+    if wrong:
+        raise ValueError(
+            f"no scene of {objects} objects of n <= {n_max} has objects of n {wrong[0]}; "
+            f"the groups are {', '.join(','.join(map(str, g)) for g in sorted(groups))}"
+        )
+    out = [
+        "| scene | states | explored to depth | finished | findings | cpu |",
+        "|---|---|---|---|---|---|",
+    ]
+    lacking = 0
+    for group in needs:
+        for scene in groups[group]:
+            r = done.get(str(scene))
+            if r is None:
+                lacking += 1
+                continue
+            where = ",".join(f"{h}:{n}" for h, n in zip(scene.homes, scene.needs, strict=True))
+            found = ", ".join(f.prop for _, f, _, _ in r.found) or "none"
+            cells = [
+                f"`{where}`",
+                f"{r.states:,}",
+                str(r.depth),
+                "yes" if not r.truncated else "no",
+            ]
+            out.append("| " + " | ".join([*cells, found, f"{r.cpu:,.1f} s"]) + " |")
+    out.append("")
+    out.append(f"Of these groups ({name}, N = {robots}, {mode(head)}), not held: {lacking}.")
+    return out
+
+
+def table(path: Path, objects: int, n_max: int) -> list[str]:
+    """The table's lines and the closing line, for the scenes of ``objects`` objects of n up to
+    ``n_max`` (and the file's robots)."""
+    head, done, name, robots = _opened(path)
+    groups = {k: [str(s) for s in v] for k, v in _groups(robots, objects, n_max).items()}
     out = [
         "| n of the objects | scenes | verified clean | states each | states in all | cpu in all |",
         "|---|---|---|---|---|---|",
@@ -77,14 +130,33 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("file", type=Path, help="a results file of verify --results")
     parser.add_argument("--objects", type=int, required=True, help="M: objects per scene")
     parser.add_argument("--n-max", type=int, required=True, help="K: robots an object needs, most")
+    parser.add_argument(
+        "--each",
+        action="append",
+        metavar="N1,N2,...",
+        help="list each scene held whose objects' n, sorted, are these (again for more groups)",
+    )
     args = parser.parse_args(argv)
     try:
-        lines = table(args.file, args.objects, args.n_max)
+        if args.each:
+            needs = [_needs(text) for text in args.each]
+            lines = each(args.file, args.objects, args.n_max, needs)
+        else:
+            lines = table(args.file, args.objects, args.n_max)
     except (OSError, ValueError) as exc:
         print(exc, file=sys.stderr)
         return 2
     print("\n".join(lines))
     return 0
+
+
+def _needs(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(sorted(int(x) for x in text.split(",")))
+    except ValueError:
+        raise ValueError(
+            f"--each {text!r}: give the objects' n, comma-separated (e.g. 2,3)"
+        ) from None
 
 
 if __name__ == "__main__":

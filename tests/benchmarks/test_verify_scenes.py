@@ -50,15 +50,41 @@ def test_a_file_of_another_version_of_the_script_is_refused(
     assert "another version of hcp" in capsys.readouterr().err
 
 
-def test_the_docs_table_of_untimed_n3_m3_is_the_results_kept_in_docs() -> None:
+def _blocks(header: str) -> list[list[str]]:
+    """Each table of docs/verification.md that starts with ``header``, its lines."""
     text = (DOCS / "verification.md").read_text(encoding="utf-8").splitlines()
-    start = text.index(
-        "| n of the objects | scenes | verified clean | states each | states in all | cpu in all |"
-    )
-    end = text.index("", start)
-    made = verify_scenes.table(DOCS / "verify" / "results" / "hcp-untimed-N3.jsonl", 3, 3)
-    assert text[start:end] == made[: end - start] and made[end - start] == ""
-    assert made[-1] == "Held (hcp, N = 3, untimed), unfinished or failing: none."
+    starts = [i for i, line in enumerate(text) if line == header]
+    return [text[i : text.index("", i)] for i in starts]
+
+
+def test_the_docs_tables_of_untimed_n3_are_the_results_kept_in_docs() -> None:
+    kept = DOCS / "verify" / "results" / "hcp-untimed-N3.jsonl"
+    made = [verify_scenes.table(kept, m, 3) for m in (2, 3)]  # M = 2, then M = 3
+    header = made[0][0]
+    assert _blocks(header) == [lines[: lines.index("")] for lines in made]
+    assert [lines[-1] for lines in made] == [
+        "Held (hcp, N = 3, untimed), unfinished or failing: none."
+    ] * 2
+    each = verify_scenes.each(kept, 2, 3, [(2, 2), (2, 3), (3, 3)])
+    assert _blocks(each[0]) == [each[: each.index("")]]
+    assert len(each) == 2 + 21 + 2 and each[-1].endswith("not held: 0.")
+
+
+def test_each_lists_the_scenes_held_of_the_groups_asked(tmp_path: Path) -> None:
+    path = tmp_path / "results.jsonl"
+    part = [[(0, 1), (1, 1)], [(0, 2), (0, 2)], [(1, 2), (1, 2)]]  # the last two deadlock
+    verify(load("hcp-no-deadlock-handling"), 2, 2, 2, scene_list=part, results=path)
+    stored = {json.loads(x)["scene"]: json.loads(x) for x in path.read_text().splitlines()[1:]}
+    lines = verify_scenes.each(path, 2, 2, [(2, 2)])
+    rows = [_cells(line) for line in lines[2:-2]]
+    # the group (2, 2) has 3 scenes: 0:2,0:2, 0:2,1:2 (not held) and 1:2,1:2
+    assert [r[0] for r in rows] == ["`0:2,0:2`", "`1:2,1:2`"]
+    first = stored["N=2; o0: n=2 in subarea 0, o1: n=2 in subarea 0"]
+    assert rows[0][1:4] == [f"{first['states']:,}", str(first["depth"]), "yes"]
+    assert "deadlock" in rows[0][4] and rows[1][4] != "none"
+    assert lines[-1] == "Of these groups (hcp-no-deadlock-handling, N = 2, untimed), not held: 1."
+    with pytest.raises(ValueError, match="the groups are 1,1, 1,2, 2,2"):
+        verify_scenes.each(path, 2, 2, [(1, 3)])
 
 
 @pytest.mark.parametrize(
