@@ -101,3 +101,15 @@ def test_the_closing_line_names_the_files_mode(tmp_path: Path, timed, said) -> N
         verify_scenes.table(path, 1, 1)[-1]
         == f"Held (hcp, N = 2, {said}), unfinished or failing: none."
     )
+
+
+def test_the_command_line_lists_each_scene_and_names_a_bad_group(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "results.jsonl"
+    verify(load("hcp"), 2, 1, 2, results=path)
+    assert verify_scenes.main([str(path), "--objects", "1", "--n-max", "2", "--each", "2"]) == 0
+    listed = capsys.readouterr().out.splitlines()
+    assert [line.split(" | ")[0] for line in listed[2:4]] == ["| `0:2`", "| `1:2`"]
+    assert verify_scenes.main([str(path), "--objects", "1", "--n-max", "2", "--each", "2,x"]) == 2
+    assert "--each '2,x': give the objects' n, comma-separated" in capsys.readouterr().err
