@@ -185,15 +185,26 @@ def _reachable(root):
         if id(obj) in seen or isinstance(obj, _IMMUTABLE):
             continue
         seen[id(obj)] = obj
-        if id(obj) not in _MARKERS:
+        if id(obj) in _MARKERS:
+            continue
+        if _frozen(obj) and hasattr(obj, "__dict__"):
+            # its attributes, not the dict that holds them: that dict cannot be changed through
+            # the object, and whether it exists at all depends on what has looked at it before
+            # (a deepcopy or a pickle anywhere in the process makes one for each object it copies)
+            stack.extend(vars(obj).values())
+        else:
             stack.extend(gc.get_referents(obj))
     return seen
+
+
+def _frozen(obj) -> bool:
+    return dataclasses.is_dataclass(obj) and type(obj).__dataclass_params__.frozen  # type: ignore[union-attr]
 
 
 def _immutable(obj) -> bool:
     if isinstance(obj, tuple | enum.Enum | np.dtype):
         return True
-    if dataclasses.is_dataclass(obj) and type(obj).__dataclass_params__.frozen:  # type: ignore[union-attr]
+    if _frozen(obj):
         return True
     return id(obj) in _MARKERS
 
