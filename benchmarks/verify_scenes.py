@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 from protocols import load
 from protocols.verify.explore import scenes
@@ -24,11 +25,11 @@ from protocols.verify.results import Stored, read, script_digest
 from protocols.verify.world import Scene
 
 
-def _opened(path: Path) -> tuple[dict[str, object], dict[str, Stored], str, int]:
+def _opened(path: Path) -> tuple[dict[str, Any], dict[str, Stored], str, int]:
     """The file's header and scenes, its script's name and its robots; refused if written for
     another version of the script."""
     head, done = read(path)
-    name, robots = str(head["script"]), int(str(head["robots"]))
+    name, robots = str(head["script"]), int(head["robots"])
     if script_digest(load(name)) != head["script_sha256"]:
         raise ValueError(
             f"{path} was written for another version of {name} (digest "
@@ -69,13 +70,16 @@ def each(path: Path, objects: int, n_max: int, needs: list[tuple[int, ...]]) -> 
                 continue
             where = ",".join(f"{h}:{n}" for h, n in zip(scene.homes, scene.needs, strict=True))
             found = ", ".join(f.prop for _, f, _, _ in r.found) or "none"
+            finished = "no" if r.truncated else "yes"
             cells = [
                 f"`{where}`",
                 f"{r.states:,}",
                 str(r.depth),
-                "yes" if not r.truncated else "no",
+                finished,
+                found,
+                f"{r.cpu:,.1f} s",
             ]
-            out.append("| " + " | ".join([*cells, found, f"{r.cpu:,.1f} s"]) + " |")
+            out.append("| " + " | ".join(cells) + " |")
     out.append("")
     out.append(f"Of these groups ({name}, N = {robots}, {mode(head)}), not held: {lacking}.")
     return out
@@ -117,12 +121,12 @@ def table(path: Path, objects: int, n_max: int) -> list[str]:
     return out
 
 
-def mode(head: dict[str, object]) -> str:
+def mode(head: dict[str, Any]) -> str:
     """The variant a results file's header was written by: untimed, timed or any timing."""
-    timed = head.get("timed")
+    timed = head["timed"]  # None, or the timed variant's settings
     if timed is None:
         return "untimed"
-    return "any timing" if isinstance(timed, dict) and timed.get("any_timing") else "timed"
+    return "any timing" if timed.get("any_timing") else "timed"
 
 
 def main(argv: list[str] | None = None) -> int:
