@@ -65,6 +65,9 @@ class _View(Sequence[T]):
         return self._item(i % n)
 
 
+MAX_STATES = 2**31 - 1
+"""The most states a graph holds (their numbers are signed 32-bit)."""
+
 Edge = tuple[tuple[object, ...], int]  # (fairness class, next state)
 
 
@@ -132,7 +135,7 @@ class Graph:
     ``parent[i]`` is ``(i', transition index)`` on a shortest path from an initial state
     (None for an initial state).
 
-    Stored compactly (about 90 bytes a state untimed, most of it edges): each part of a key is
+    Stored compactly (about 75 bytes a state untimed, most of it edges): each part of a key is
     numbered once (robot keys, channels and timers repeat across many states), a state is its
     parts' numbers, found again through an index of 4-byte slots (``_StateIndex``), and the
     edges of the states, expanded in order, lie in flat arrays."""
@@ -152,11 +155,11 @@ class Graph:
         self._parts: list[_Interned] = []
         self._rows = array("I")  # per state, its parts' numbers
         self._index = _StateIndex(self._rows)  # the numbers -> state
-        self._pstate = array("q")
-        self._pstep = array("i")
+        self._pstate = array("i")  # state numbers: below 2**31 (the index's slots hold 2**32)
+        self._pstep = array("B")  # widened when a state has more transitions (``_fit``)
         self._start = array("q", [0])
         self._to = array("i")
-        self._cls = array("i")
+        self._cls = array("B")  # a handful of classes: widened past 255 (``_fit``)
         self._classes = _Interned()
         self._near: tuple[Key | None, array[int]] = (None, array("I"))
         self.keys: _View[Key] = _View(self, self.key)
@@ -255,12 +258,23 @@ class Graph:
 
     def add(self, key: Key, parent: tuple[int, int] | None) -> tuple[int, bool]:
         ids = self._code(key)
+        if self.size >= MAX_STATES:  # refused before anything is stored
+            found = self._index.find(ids)
+            if found >= 0:
+                return found, False
+            raise OverflowError(
+                f"a graph holds at most {MAX_STATES:,} states (numbered in 32 bits); explore "
+                "with a lower state limit (--max-states)"
+            )
         i, new = self._index.add(ids)
         if not new:
             return i, False
         self._rows.extend(ids)
         self._pstate.append(-1 if parent is None else parent[0])
-        self._pstep.append(0 if parent is None else parent[1])
+        step = 0 if parent is None else parent[1]
+        if step > 255 and self._pstep.typecode == "B":
+            self._pstep = _fit(self._pstep, step)
+        self._pstep.append(step)
         self.size += 1
         return i, True
 
@@ -269,7 +283,10 @@ class Graph:
         if i != self.expanded:
             raise ValueError(f"state {i} expanded out of order (next: {self.expanded})")
         for c, j in edges:
-            self._cls.append(self._classes.id(c))
+            x = self._classes.id(c)
+            if x > 255 and self._cls.typecode == "B":
+                self._cls = _fit(self._cls, x)
+            self._cls.append(x)
             self._to.append(j)
         self._start.append(len(self._to))
         self.expanded += 1
@@ -290,6 +307,13 @@ class Graph:
         if i >= self.expanded:
             return array("i")
         return self._to[self._start[i] : self._start[i + 1]]
+
+
+def _fit(numbers: array[int], value: int) -> array[int]:
+    """``numbers`` in an array wide enough for ``value`` too (unsigned bytes, then 32 bits)."""
+    if value < 256 and numbers.typecode == "B":
+        return numbers
+    return array("i", numbers)
 
 
 def scenes(n_robots: int, n_objects: int, n_max: int) -> list[Scene]:

@@ -53,7 +53,7 @@ def check(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
         if start[i] == start[i + 1] and not finished[i]:
             out.append(Finding("deadlock", "no transition, and not every object delivered", i))
             break
-    reach = _reaches_done(g, finished)
+    fair, unanswered, reach = _components(g, finished, behaviour)
     stuck = reach.count(0)
     if stuck:
         out.append(
@@ -63,7 +63,6 @@ def check(g: Graph, behaviour: dict[str, str]) -> list[Finding]:
                 reach.index(0),
             )
         )
-    fair, unanswered = _components(g, finished, behaviour)
     out += fair
     out += unanswered
     for i, t_index, kinds in g.undeclared[:1]:
@@ -78,41 +77,14 @@ def _finished(g: Graph) -> bytearray:
     return bytearray(all(g.part(i, 3)) for i in range(len(g.keys)))
 
 
-def _reaches_done(g: Graph, finished: bytearray) -> bytearray:
-    """Per state, 1 if some path from it reaches a finished state, else 0."""
-    n = len(g.keys)
-    out_start, to = g.adjacency()
-    # the edges reversed, in flat arrays: back[start[j]:start[j + 1]] come into j
-    count = array("q", bytes(8 * (n + 1)))
-    for j in to:
-        count[j + 1] += 1
-    for j in range(n):
-        count[j + 1] += count[j]
-    start = array("q", count)
-    back = array("i", bytes(4 * start[n]))
-    for i in range(g.expanded):
-        for j in to[out_start[i] : out_start[i + 1]]:
-            back[count[j]] = i
-            count[j] += 1
-    reach = bytearray(finished)
-    stack = [i for i, r in enumerate(reach) if r]
-    while stack:
-        j = stack.pop()
-        for i in back[start[j] : start[j + 1]]:
-            if not reach[i]:
-                reach[i] = 1
-                stack.append(i)
-    return reach
-
-
 class Marks:
-    """Tarjan's marks per state of a graph (8 + 8 + 1 bytes a state, not a dict entry and an
+    """Tarjan's marks per state of a graph (4 + 4 + 1 bytes a state, not a dict entry and an
     int each), made once and reused by every :func:`sccs` call given them: each call clears
     the marks of its own nodes when it ends, so a call on a small part costs its part only."""
 
     def __init__(self, n: int) -> None:
-        self.index = array("q", [-1]) * n
-        self.low = array("q", [0]) * n
+        self.index = array("i", [-1]) * n  # a graph's states are numbered below 2**31
+        self.low = array("i", [0]) * n
         self.on = bytearray(n)
 
 
@@ -187,20 +159,30 @@ def _tarjan(
 
 def _components(
     g: Graph, finished: bytearray, behaviour: dict[str, str]
-) -> tuple[list[Finding], list[Finding]]:
-    """The progress and unanswered findings, from one pass of Tarjan's algorithm over every
-    state. Delivered objects stay delivered, so no finished state reaches an unfinished one:
-    the components of the whole graph are those of its unfinished part (where progress looks
-    for a fair one, in the same order) and those of its finished part."""
+) -> tuple[list[Finding], list[Finding], bytearray]:
+    """The progress and unanswered findings and, per state, 1 if some path from it reaches a
+    finished state (else 0), from one pass of Tarjan's algorithm over every state. Delivered
+    objects stay delivered, so no finished state reaches an unfinished one: the components of
+    the whole graph are those of its unfinished part (where progress looks for a fair one, in
+    the same order) and those of its finished part. Tarjan's algorithm yields a component only
+    after every component it reaches, so whether one reaches a finished state is known from
+    its own states and the components its edges lead out to (no reversed edges kept)."""
     n = len(g.keys)
     member = bytearray(n)  # the component being looked at
+    reach = bytearray(n)
     fair: list[int] | None = None
     rests: list[array[int]] = []
     unanswered: Finding | None = None
     for comp in sccs(g, range(n)):
         for i in comp:
             member[i] = 1
-        bottom = all(member[j] for i in comp for j in g.targets(i))
+        bottom = True
+        reaches = finished[comp[0]]
+        for i in comp:
+            for j in g.targets(i):
+                if not member[j]:
+                    bottom = False
+                    reaches |= reach[j]
         if any(finished[i] != finished[comp[0]] for i in comp):
             raise ValueError(
                 f"state {comp[0]} and a state of another delivery status reach each other: "
@@ -208,6 +190,7 @@ def _components(
             )
         for i in comp:
             member[i] = 0
+            reach[i] = reaches
         if fair is None and not finished[comp[0]]:
             fair, rest = _fairness(g, comp, member)
             if rest:
@@ -219,7 +202,7 @@ def _components(
     if fair is None:
         fair = _fair_component(g, rests)
     # states are numbered in breadth-first order: the least is the nearest witness
-    return _fair_cycles(g, fair), [] if unanswered is None else [unanswered]
+    return _fair_cycles(g, fair), [] if unanswered is None else [unanswered], reach
 
 
 def _fairness(g: Graph, comp: list[int], member: bytearray) -> tuple[list[int] | None, array[int]]:

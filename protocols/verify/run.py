@@ -20,7 +20,7 @@ from typing import Any
 from protocols.errors import ScriptError
 from protocols.protocol_set import Script
 from protocols.verify.counterexample import records, table, trace
-from protocols.verify.explore import Graph, explore, scenes
+from protocols.verify.explore import MAX_STATES, Graph, explore, scenes
 from protocols.verify.model import System
 from protocols.verify.properties import Finding, check
 from protocols.verify.results import ResultsFile, Stored, settings
@@ -192,6 +192,10 @@ def parse_scene(text: str) -> list[tuple[int, int]]:
     return out
 
 
+MAX_LIMIT = MAX_STATES - 2**16
+"""The largest state limit: a graph stops growing past it within one state's successors."""
+
+
 def _check_size(name: str, value: int, low: int) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= MAX_SIZE:
         raise ValueError(f"{name} must be an int in {low}..{MAX_SIZE}, got {value!r}")
@@ -234,8 +238,10 @@ def verify(
     _check_size("n_max", n_max, 1)
     if n_max > robots:
         raise ValueError(f"n_max ({n_max}) must not exceed robots ({robots}): unsolvable scenes")
-    if isinstance(limit, bool) or not isinstance(limit, int) or limit < 1:
-        raise ValueError(f"limit must be an int >= 1 (states per scene), got {limit!r}")
+    if isinstance(limit, bool) or not isinstance(limit, int) or not 1 <= limit <= MAX_LIMIT:
+        raise ValueError(
+            f"limit must be an int in 1..{MAX_LIMIT:,} (states per scene), got {limit!r}"
+        )
     chosen_scenes = _chosen(robots, objects, n_max, scene, scene_list)
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be an int >= 1 (worker processes), got {jobs!r}")

@@ -18,7 +18,7 @@ from protocols.verify.counterexample import finders, records, trace
 from protocols.verify.explore import explore, scenes
 from protocols.verify.model import R_JOB, R_OFFERED, R_STATE, System
 from protocols.verify.properties import check
-from protocols.verify.run import verify, write_traces
+from protocols.verify.run import MAX_LIMIT, verify, write_traces
 from protocols.verify.world import Scene
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
@@ -286,8 +286,9 @@ def test_a_scene_past_the_state_limit_is_left_unfinished_and_the_others_are_expl
         f"INCOMPLETE (3 of 10 scenes passed the state limit, each explored whole to depth "
         f"{verdict.complete_depth} or more; the others: ok)"
     ) in verdict.summary()
-    with pytest.raises(ValueError, match="limit must be an int >= 1"):
-        verify(load("hcp"), limit=0)
+    for bad in (0, MAX_LIMIT + 1):
+        with pytest.raises(ValueError, match=r"limit must be an int in 1\.\.2,147,418,111"):
+            verify(load("hcp"), limit=bad)
 
 
 def test_a_stopped_scene_is_explored_whole_to_its_complete_depth():

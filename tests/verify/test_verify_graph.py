@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import random
 
+import pytest
+
 from protocols.verify.explore import Graph
 
 
@@ -53,3 +55,36 @@ def test_a_graph_with_no_state_finds_nothing() -> None:
     g = Graph()
     assert g.find(_keys(0, 1)[0]) is None
     assert g.size == 0
+
+
+def test_parents_and_classes_past_a_byte_are_kept_whole() -> None:
+    # transition indices and classes are stored in bytes until one needs more
+    keys = list(dict.fromkeys(_keys(7, 800)))
+    g = Graph()
+    g.add(keys[0], None)
+    parents = {}
+    for n, k in enumerate(keys[1:], start=1):
+        parents[n] = (0, 3 * n)  # transition indices from 3 to past 255
+        assert g.add(k, parents[n]) == (n, True)
+    edges = [((f"class {c}",), 1 + c % (len(keys) - 1)) for c in range(700)]
+    g.expand(0, edges)
+    assert max(p[1] for p in parents.values()) > 255 and len(edges) > 255
+    assert g.parent[0] is None
+    assert [g.parent[n] for n in parents] == list(parents.values())
+    assert g.edges[0] == edges
+    assert list(g.targets(0)) == [j for _, j in edges]
+
+
+def test_a_graph_full_refuses_a_new_state_and_changes_nothing(monkeypatch) -> None:
+    from protocols.verify import explore as module
+
+    keys = list(dict.fromkeys(_keys(3, 50)))
+    monkeypatch.setattr(module, "MAX_STATES", 5)
+    g = Graph()
+    for k in keys[:5]:
+        g.add(k, None)
+    with pytest.raises(OverflowError, match=r"at most 5 states .*--max-states"):
+        g.add(keys[5], (0, 0))
+    assert g.size == 5 and g.find(keys[5]) is None
+    assert g.add(keys[2], (0, 0)) == (2, False)  # a state it holds is still found
+    assert [g.key(i) for i in range(5)] == keys[:5]

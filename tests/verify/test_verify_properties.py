@@ -4,6 +4,8 @@ explorer's graphs test them only through the known-bad scripts."""
 
 from __future__ import annotations
 
+import random
+
 from protocols import load
 from protocols.verify.explore import Graph
 from protocols.verify.model import System
@@ -199,3 +201,39 @@ def test_progress_and_unanswered_agree_with_brute_force_on_random_graphs():
         assert (f["unanswered"].state if "unanswered" in f else None) == want
         checked["unanswered"] += want is not None
     assert min(checked.values()) > 40, checked  # every outcome met often
+
+
+def test_completion_counts_the_states_no_path_leads_from_to_delivery_brute_force():
+    # random graphs against a search from each state: the states from which no path reaches a
+    # delivered state (delivered states lead only to delivered states, as in every model)
+    rng = random.Random(5)
+    states = ["WAITING", "BLOCKED", "HELPING", "SEARCHING", "IDLE", "S-REPLY", "CARRYING"]
+    pool = [key(a, b, delivered=d) for a in states for b in states for d in (False, True)]
+    tried = stuck_seen = 0
+    for _ in range(300):
+        keys = rng.sample(pool, rng.randint(2, 14))
+        edges: dict[int, list[tuple[int, int]]] = {}
+        for i, k in enumerate(keys):
+            to = [j for j in range(len(keys)) if not k[3][0] or keys[j][3][0]]
+            picked = rng.sample(to, min(len(to), rng.randint(0, 3)))
+            edges[i] = [(rng.randint(0, 2), j) for j in picked]
+        stuck = []
+        for i in range(len(keys)):
+            seen, todo = {i}, [i]
+            while todo:
+                v = todo.pop()
+                for _, j in edges[v]:
+                    if j not in seen:
+                        seen.add(j)
+                        todo.append(j)
+            if not any(keys[j][3][0] for j in seen):
+                stuck.append(i)
+        f = found(graph(keys, edges)).get("completion")
+        tried += 1
+        if not stuck:
+            assert f is None
+            continue
+        stuck_seen += 1
+        assert f is not None and f.message.startswith(f"{len(stuck)} states")
+        assert f.state == stuck[0]
+    assert tried == 300 and 50 < stuck_seen < 280  # both kinds of graph were tried
