@@ -25,7 +25,7 @@ from protocols.verify.results import Stored, read, script_digest
 from protocols.verify.world import Scene
 
 
-def _opened(path: Path) -> tuple[dict[str, Any], dict[str, Stored], str, int]:
+def opened(path: Path) -> tuple[dict[str, Any], dict[str, Stored], str, int]:
     """The file's header and scenes, its script's name and its robots; refused if written for
     another version of the script."""
     head, done = read(path)
@@ -38,7 +38,7 @@ def _opened(path: Path) -> tuple[dict[str, Any], dict[str, Stored], str, int]:
     return head, done, name, robots
 
 
-def _groups(robots: int, objects: int, n_max: int) -> dict[tuple[int, ...], list[Scene]]:
+def groups_of(robots: int, objects: int, n_max: int) -> dict[tuple[int, ...], list[Scene]]:
     """The scenes of the size by the sorted n of their objects, each in scene order."""
     groups: dict[tuple[int, ...], list[Scene]] = {}
     for scene in scenes(robots, objects, n_max):
@@ -49,8 +49,8 @@ def _groups(robots: int, objects: int, n_max: int) -> dict[tuple[int, ...], list
 def each(path: Path, objects: int, n_max: int, needs: list[tuple[int, ...]]) -> list[str]:
     """A table of each scene of the groups ``needs`` (sorted n of the objects) that the file
     holds, then a line naming the setting and how many of the groups' scenes it lacks."""
-    head, done, name, robots = _opened(path)
-    groups = _groups(robots, objects, n_max)
+    head, done, name, robots = opened(path)
+    groups = groups_of(robots, objects, n_max)
     wrong = [g for g in needs if g not in groups]
     if wrong:
         raise ValueError(
@@ -88,8 +88,8 @@ def each(path: Path, objects: int, n_max: int, needs: list[tuple[int, ...]]) -> 
 def table(path: Path, objects: int, n_max: int) -> list[str]:
     """The table's lines and the closing line, for the scenes of ``objects`` objects of n up to
     ``n_max`` (and the file's robots)."""
-    head, done, name, robots = _opened(path)
-    groups = {k: [str(s) for s in v] for k, v in _groups(robots, objects, n_max).items()}
+    head, done, name, robots = opened(path)
+    groups = {k: [str(s) for s in v] for k, v in groups_of(robots, objects, n_max).items()}
     out = [
         "| n of the objects | scenes | verified clean | states each | states in all | cpu in all |",
         "|---|---|---|---|---|---|",

@@ -72,7 +72,7 @@ def _cases() -> list[tuple[str, str, str, int, int, int]]:
 CASES = _cases()
 
 
-def _name(script: str, what: str) -> str:
+def shown_name(script: str, what: str) -> str:
     if "/" not in script:
         return f"`{script}`"
     shown = Path(script).relative_to(FIXTURES.parents[2])
@@ -87,6 +87,52 @@ def _size(text: str) -> tuple[int, int, int]:
         )
     n, m, k = (int(p) for p in parts)
     return n, m, k
+
+
+def row(
+    script: str,
+    what: str,
+    mode: str,
+    n: int,
+    m: int,
+    k: int,
+    *,
+    limit: int = 8_000_000,
+    jobs: int = 1,
+    progress: bool = False,
+    results: Path | None = None,
+    stored_only: bool = False,
+) -> str:
+    """The table's row of one case: verified now, or, with ``stored_only``, made of the scenes
+    its file in the folder ``results`` holds (``not run`` if there is no such file)."""
+    file = None if results is None else results / f"{Path(script).stem}-{mode}-N{n}.jsonl"
+    if stored_only and (file is None or not file.is_file()):
+        return f"| {shown_name(script, what)} | {SHOWN[mode]} | {n} | {m} | {k} | | | | not run |"
+    v = verify(
+        load(script),
+        n,
+        m,
+        k,
+        limit=limit,
+        timed=TIMING[mode],
+        jobs=jobs,
+        progress=to_stderr if progress else None,
+        results=file,
+        stored_only=stored_only,
+    )
+    verdict = ", ".join(f.prop for f in v.findings) if v.findings else "ok"
+    if v.truncated:
+        verdict = f"INCOMPLETE: {v.unfinished()}"
+    if v.not_run:
+        whole, lacking = v.scenes + len(v.not_run), len(v.not_run)
+        verdict = f"{v.scenes} of {whole} scenes (the other {lacking} not run): {verdict}"
+    wall = "runs with `--results`" if stored_only else f"{v.seconds:,.1f} s"
+    if jobs > 1 and not stored_only:
+        wall += f" (`--jobs {jobs}`)"  # scenes explored at once: wall below cpu
+    return (
+        f"| {shown_name(script, what)} | {SHOWN[mode]} | {n} | {m} | {k} | "
+        f"{v.states:,} | {v.cpu_seconds:,.1f} s | {wall} | {verdict} |"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -140,38 +186,20 @@ def main(argv: list[str] | None = None) -> int:
             continue
         if args.size is not None and (n, m, k) not in args.size:
             continue
-        results = (
-            None
-            if args.results is None
-            else args.results / f"{Path(script).stem}-{mode}-N{n}.jsonl"
-        )
-        if args.stored_only and (results is None or not results.is_file()):
-            print(f"| {_name(script, what)} | {SHOWN[mode]} | {n} | {m} | {k} | | | | not run |")
-            continue
-        v = verify(
-            load(script),
-            n,
-            m,
-            k,
-            limit=args.max_states,
-            timed=TIMING[mode],
-            jobs=args.jobs,
-            progress=to_stderr if args.progress else None,
-            results=results,
-            stored_only=args.stored_only,
-        )
-        verdict = ", ".join(f.prop for f in v.findings) if v.findings else "ok"
-        if v.truncated:
-            verdict = f"INCOMPLETE: {v.unfinished()}"
-        if v.not_run:
-            whole, lacking = v.scenes + len(v.not_run), len(v.not_run)
-            verdict = f"{v.scenes} of {whole} scenes (the other {lacking} not run): {verdict}"
-        wall = "runs with `--results`" if args.stored_only else f"{v.seconds:,.1f} s"
-        if args.jobs > 1 and not args.stored_only:
-            wall += f" (`--jobs {args.jobs}`)"  # scenes explored at once: wall below cpu
         print(
-            f"| {_name(script, what)} | {SHOWN[mode]} | {n} | {m} | {k} | "
-            f"{v.states:,} | {v.cpu_seconds:,.1f} s | {wall} | {verdict} |",
+            row(
+                script,
+                what,
+                mode,
+                n,
+                m,
+                k,
+                limit=args.max_states,
+                jobs=args.jobs,
+                progress=args.progress,
+                results=args.results,
+                stored_only=args.stored_only,
+            ),
             flush=True,
         )
     return 0

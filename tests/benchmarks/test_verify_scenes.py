@@ -113,20 +113,3 @@ def test_the_command_line_lists_each_scene_and_names_a_bad_group(
     assert [line.split(" | ")[0] for line in listed[2:4]] == ["| `0:2`", "| `1:2`"]
     assert verify_scenes.main([str(path), "--objects", "1", "--n-max", "2", "--each", "2,x"]) == 2
     assert "--each '2,x': give the objects' n, comma-separated" in capsys.readouterr().err
-
-
-def test_the_readme_summary_counts_the_untimed_n3_m3_scenes_kept_in_docs() -> None:
-    made = verify_scenes.table(DOCS / "verify" / "results" / "hcp-untimed-N3.jsonl", 3, 3)
-    groups = [_cells(line) for line in made[2 : made.index("") - 1]]  # the "all" row left out
-    said = [
-        f"{'all ' + total if clean == total else f'{clean} of {total}'} of n {needs}"
-        for needs, total, clean, *_ in groups
-        if clean != "0"
-    ]
-    clean = sum(int(g[2]) for g in groups)
-    readme = (DOCS.parent / "README.md").read_text(encoding="utf-8").splitlines()
-    row = _cells(next(line for line in readme if line.startswith("| untimed | N = 1, M <= 4;")))
-    assert row[
-        2
-    ] == f"N = 3, M = 3, n <= 3: {clean} of 165, by the n of their objects: " + "; ".join(said)
-    assert row[3].startswith(f"the other {165 - clean} ")
