@@ -62,6 +62,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         "under 1 GB)",
     )
     verify.add_argument(
+        "--checkpoints",
+        metavar="DIR",
+        help="save each scene being explored in DIR (a file per scene, written atomically) "
+        "about every --checkpoint-minutes, so that a run stopped mid-scene and started again "
+        "with the same DIR explores on from where it was saved; removed once the scene is done",
+    )
+    verify.add_argument(
+        "--checkpoint-minutes",
+        type=float,
+        default=15.0,
+        help="with --checkpoints: minutes between two saves of a scene (default 15)",
+    )
+    verify.add_argument(
         "--progress",
         action="store_true",
         help="print on stderr how many scenes there are to explore, each scene's states and "

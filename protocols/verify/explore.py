@@ -25,7 +25,7 @@ from protocols.verify.world import Scene
 T = TypeVar("T")
 
 
-class _Interned:
+class Interned:
     """Each distinct value once, numbered in order of arrival."""
 
     __slots__ = ("ids", "values")
@@ -120,6 +120,10 @@ class _StateIndex:
     def _grow(self) -> None:
         """Twice the slots, every state placed again."""
         self.mask = 2 * self.mask + 1
+        self.place_all()
+
+    def place_all(self) -> None:
+        """Every state placed in fresh slots (``mask`` + 1 of them)."""
         slots = self.slots = array("I", bytes(4 * (self.mask + 1)))
         rows, w, mask = self.rows, self.width, self.mask
         for s in range(self.count):
@@ -152,7 +156,7 @@ class Graph:
         self.truncated = False
         self.size = 0  # states
         self.expanded = 0  # states 0..expanded-1 have their edges
-        self._parts: list[_Interned] = []
+        self._parts: list[Interned] = []
         self._rows = array("I")  # per state, its parts' numbers
         self._index = _StateIndex(self._rows)  # the numbers -> state
         self._pstate = array("i")  # state numbers: below 2**31 (the index's slots hold 2**32)
@@ -160,11 +164,20 @@ class Graph:
         self._start = array("q", [0])
         self._to = array("i")
         self._cls = array("B")  # a handful of classes: widened past 255 (``_fit``)
-        self._classes = _Interned()
+        self._classes = Interned()
         self._near: tuple[Key | None, array[int]] = (None, array("I"))
         self.keys: _View[Key] = _View(self, self.key)
         self.edges: _View[list[Edge]] = _View(self, self._edges)
         self.parent: _View[tuple[int, int] | None] = _View(self, self._parent)
+
+    def reindex(self) -> None:
+        """The state index made again from the rows (``size`` states of ``len(parts)`` numbers
+        each), as after a checkpoint is loaded: slots hold hashes of one process."""
+        index = self._index = _StateIndex(self._rows)
+        index.width, index.count = len(self._parts), self.size
+        while 2 * (index.count + 1) > index.mask:
+            index.mask = 2 * index.mask + 1
+        index.place_all()
 
     def depth(self, i: int) -> int:
         """The length of the shortest path from an initial state to state i."""
@@ -201,7 +214,7 @@ class Graph:
         """The numbers of ``key``'s parts (numbering new parts)."""
         parts = self._parts
         if not parts:
-            parts.extend(_Interned() for _ in key)
+            parts.extend(Interned() for _ in key)
         elif len(key) != len(parts):
             raise ValueError(f"a key of {len(key)} parts in a graph of {len(parts)}-part keys")
         # a successor shares most parts (the same objects) with the state it comes from
@@ -333,12 +346,16 @@ def explore(
     limit: int = 2_000_000,
     report: Callable[[Graph, float], None] | None = None,
     every: float = 60.0,
+    resume: Graph | None = None,
 ) -> Graph:
     """Every state reachable from the scenes' initial states (stopping at ``limit`` states).
     ``report``, if given, is called with the graph so far and the seconds since the start
-    about every ``every`` seconds while it grows (looked at every 16,384 states expanded)."""
+    about every ``every`` seconds while it grows (looked at every 16,384 states expanded).
+    ``resume``: a graph of these scenes explored part way (a checkpoint's, whose ``seconds``
+    are the time spent on it so far), explored on from where it stopped."""
     start = time.perf_counter()
-    last = start
+    if resume is not None:
+        return _explore(system, resume, limit, report, every, start - resume.seconds)
     g = Graph()
     # with a symmetry reduction, the identity order suffices: scene S under priority order p
     # is scene p(S) under the identity, and the scene list holds p(S) for every p (it lists
@@ -354,6 +371,20 @@ def explore(
             i, new = g.add(key, None)
             if new:
                 g.initial.append(i)
+    return _explore(system, g, limit, report, every, start)
+
+
+def _explore(
+    system: System,
+    g: Graph,
+    limit: int,
+    report: Callable[[Graph, float], None] | None,
+    every: float,
+    start: float,
+) -> Graph:
+    """Expand the states of ``g`` from ``g.expanded`` on; ``start``: when the scene began, on
+    the ``perf_counter`` clock."""
+    last = time.perf_counter()
     as_is = system.steps_canonical
     # states are numbered as found and expanded in that order: the breadth-first queue is
     # the states from ``expanded`` to ``size``
@@ -374,13 +405,14 @@ def explore(
             for f in t.firings:
                 g.fired.add((f.state, f.event, f.rule, f.next_state))
         g.expand(i, out)
+        if len(g.keys) > limit:
+            g.truncated = True
+            break
+        # told between two states, within the limit: a graph saved here explores on as this one
         if report is not None and not g.expanded & 0x3FFF:
             now = time.perf_counter()
             if now - last >= every:
                 last = now
                 report(g, now - start)
-        if len(g.keys) > limit:
-            g.truncated = True
-            break
     g.seconds = time.perf_counter() - start
     return g

@@ -19,6 +19,7 @@ from typing import Any
 
 from protocols.errors import ScriptError
 from protocols.protocol_set import Script
+from protocols.verify import checkpoint
 from protocols.verify.counterexample import records, table, trace
 from protocols.verify.explore import MAX_STATES, Graph, explore, scenes
 from protocols.verify.model import System
@@ -215,6 +216,8 @@ def verify(
     results: str | Path | None = None,
     scene_list: Sequence[Sequence[tuple[int, int]]] | None = None,
     stored_only: bool = False,
+    checkpoints: str | Path | None = None,
+    checkpoint_every: float = 900.0,
 ) -> Verdict:
     """Explore every scene of the given size (or only ``scene``: per object, its subarea and
     n; or only the scenes of ``scene_list``, each given as ``scene`` is, in that order) and
@@ -232,7 +235,10 @@ def verify(
     cpu time counts in ``cpu_seconds``; ``seconds`` is this run's). ``stored_only``: explore
     nothing; report the scenes ``results`` holds (each whatever state limit it ran under) and
     list the others in ``not_run`` (the verdict is then not ``ok``); ``cpu_seconds`` is then the
-    stored scenes' own."""
+    stored scenes' own. ``checkpoints``: a folder where each scene being explored is saved
+    about every ``checkpoint_every`` seconds (:mod:`protocols.verify.checkpoint`), so that a
+    run stopped mid-scene and started again explores on from there; a scene's checkpoint is
+    removed once its result is known."""
     _check_size("robots", robots, 1)
     _check_size("objects", objects, 1)
     _check_size("n_max", n_max, 1)
@@ -247,6 +253,16 @@ def verify(
         raise ValueError(f"jobs must be an int >= 1 (worker processes), got {jobs!r}")
     if not isinstance(stored_only, bool):
         raise ValueError(f"stored_only must be True or False, got {stored_only!r}")
+    if (
+        isinstance(checkpoint_every, bool)
+        or not isinstance(checkpoint_every, int | float)
+        or not checkpoint_every > 0
+    ):
+        raise ValueError(
+            f"checkpoint_every must be a number of seconds > 0, got {checkpoint_every!r}"
+        )
+    if checkpoints is not None and Path(checkpoints).exists() and not Path(checkpoints).is_dir():
+        raise ValueError(f"checkpoints must be a folder; {checkpoints} is a file")
     if stored_only and (results is None or not Path(results).is_file()):
         raise ValueError(
             "stored_only (--stored-only) explores nothing and reports the scenes a results file "
@@ -254,14 +270,9 @@ def verify(
         )
     wall, cpu = time.perf_counter(), time.process_time()
     system = _system(script, robots, approach_failures, timed)  # checks the script and timing
-    book = (
-        None
-        if results is None
-        else ResultsFile(
-            results,
-            settings(script, robots, approach_failures, _resolved(system), system.reductions),
-        )
-    )
+    setting = settings(script, robots, approach_failures, _resolved(system), system.reductions)
+    book = None if results is None else ResultsFile(results, setting)
+    saving = None if checkpoints is None else _Saving(Path(checkpoints), setting, checkpoint_every)
     done: dict[int, _SceneResult] = {}
     todo: list[tuple[int, Scene]] = []
     not_run: list[str] = []
@@ -293,7 +304,7 @@ def verify(
     in_workers = jobs > 1 and len(todo) > 1
     if not in_workers:
         for k, one in todo:
-            r = _scene_result(system, script.name, one, limit, True, progress)
+            r = _scene_result(system, script.name, one, limit, True, progress, saving=saving)
             if not r.found and k < len(chosen_scenes) - 1:
                 r.graph = None  # kept only where a finding refers to it, and the last
             keep(k, r)
@@ -309,7 +320,8 @@ def verify(
             told = (PROGRESS_SECONDS, CHECK_NOTICE)
             futures: dict[Future[_SceneResult], int] = {
                 pool.submit(
-                    _in_worker, (script, robots, approach_failures, timed, limit, k, one, told)
+                    _in_worker,
+                    (script, robots, approach_failures, timed, limit, k, one, told, saving),
                 ): k
                 for k, one in todo
             }
@@ -422,6 +434,21 @@ def _resolved(system: System) -> dict[str, Any] | None:
     }
 
 
+@dataclass(frozen=True)
+class _Saving:
+    """Where and how often the scenes being explored are saved (``checkpoints``)."""
+
+    folder: Path
+    setting: dict[str, Any]
+    every: float
+
+    def path(self, scene: str, limit: int) -> Path:
+        return checkpoint.path_for(self.folder, self.setting, scene, limit)
+
+    def of(self, scene: str, limit: int) -> dict[str, Any]:
+        return {"setting": self.setting, "scene": scene, "limit": limit}
+
+
 def _scene_result(
     system: System,
     name: str,
@@ -430,18 +457,44 @@ def _scene_result(
     keep: bool,
     progress: Callable[[str], None] | None = None,
     told: tuple[float, int] | None = None,
+    saving: _Saving | None = None,
 ) -> _SceneResult:
     """Explore and check one scene. ``told``: how often its states so far are told and from
-    how many states its checking is (``PROGRESS_SECONDS``, ``CHECK_NOTICE`` when None)."""
+    how many states its checking is (``PROGRESS_SECONDS``, ``CHECK_NOTICE`` when None).
+    ``saving``: save the scene while it is explored, and explore on from its checkpoint."""
     every, notice = (PROGRESS_SECONDS, CHECK_NOTICE) if told is None else told
     cpu = time.process_time()
+    before = 0.0  # the cpu spent on the scene by the runs its checkpoint is of
+    resume = None
+    ckpt = None if saving is None else saving.path(str(one), limit)
+    if saving is not None and ckpt is not None:
+        loaded = checkpoint.load(ckpt, saving.of(str(one), limit))
+        if loaded is not None:
+            resume, _, before = loaded
+            if progress is not None:
+                progress(
+                    f"{one}: taken up from {ckpt} at {resume.size} states, "
+                    f"{resume.expanded} expanded"
+                )
+    last = {"told": time.perf_counter(), "saved": time.perf_counter()}
 
     def so_far(g: Graph, seconds: float) -> None:
-        if progress is not None:
+        now = time.perf_counter()
+        # (explore tells it every ``often`` seconds: no sooner than ``every`` unless it saves)
+        if progress is not None and (saving is None or now - last["told"] >= every):
+            last["told"] = now
             depth = g.depth(min(g.expanded, g.size - 1))  # the level being expanded
             progress(f"{one}: {g.size} states so far, depth {depth}, {seconds:.0f} s")
+        if saving is not None and ckpt is not None and now - last["saved"] >= saving.every:
+            spent = before + time.process_time() - cpu
+            checkpoint.save(ckpt, g, saving.of(str(one), limit), seconds, spent)
+            last["saved"] = time.perf_counter()
+            if progress is not None:
+                took = last["saved"] - now
+                progress(f"{one}: saved at {g.size} states to {ckpt} in {took:.1f} s")
 
-    g = explore(system, [one], limit, so_far, every)
+    often = every if saving is None else min(every, saving.every)
+    g = explore(system, [one], limit, so_far, often, resume)
     if progress is not None and len(g.keys) >= notice:  # checking takes a while too
         progress(f"{one}: {len(g.keys)} states explored in {g.seconds:.0f} s; checking them")
     best: dict[str, tuple[int, Finding]] = {}
@@ -461,11 +514,13 @@ def _scene_result(
             report = f"{f.prop}: {f.message}\n\n" + table(where, steps, cycle_from)
             found.append((d, f, report, records(name, where, steps)))
     graph = g if keep else None
+    if ckpt is not None:
+        ckpt.unlink(missing_ok=True)  # the result is known: nothing left to take up
     return _SceneResult(
         str(one),
         len(g.keys),
         g.seconds,
-        time.process_time() - cpu,
+        before + time.process_time() - cpu,
         g.truncated,
         found,
         graph,
@@ -493,12 +548,12 @@ def _start_worker(parent: int, lines: Any) -> None:
 
 
 def _in_worker(task: tuple[Any, ...]) -> _SceneResult:
-    script, robots, approach_failures, timed, limit, k, one, told = task
+    script, robots, approach_failures, timed, limit, k, one, told, saving = task
     system = _system(script, robots, approach_failures, timed)
     lines = _worker_lines
     # each line goes to the caller's callback in its process, then (k, None): the scene's end
     tell = None if lines is None else lambda s: lines.put((k, s))
-    r = _scene_result(system, script.name, one, limit, False, tell, told)
+    r = _scene_result(system, script.name, one, limit, False, tell, told, saving)
     if lines is not None:
         lines.put((k, None))
     return r
@@ -578,6 +633,8 @@ def main(args: argparse.Namespace) -> int:
             args.results,
             given or None,
             args.stored_only,
+            args.checkpoints,
+            60.0 * args.checkpoint_minutes,
         )
     except (ScriptError, ValueError) as exc:
         print(exc)

@@ -42,11 +42,11 @@ def _explored(monkeypatch, stop_after=None):
     seen: list[str] = []
     real = run._scene_result
 
-    def counting(system, name, one, limit, keep, progress=None):
+    def counting(system, name, one, limit, keep, progress=None, **more):
         if stop_after is not None and len(seen) == stop_after:
             raise _Stop
         seen.append(str(one))
-        return real(system, name, one, limit, keep, progress)
+        return real(system, name, one, limit, keep, progress, **more)
 
     monkeypatch.setattr(run, "_scene_result", counting)
     return seen
