@@ -487,11 +487,15 @@ def _scene_result(
             progress(f"{one}: {g.size} states so far, depth {depth}, {seconds:.0f} s")
         if saving is not None and ckpt is not None and now - last["saved"] >= saving.every:
             spent = before + time.process_time() - cpu
-            checkpoint.save(ckpt, g, saving.of(str(one), limit), seconds, spent)
+            try:
+                checkpoint.save(ckpt, g, saving.of(str(one), limit), seconds, spent)
+            except OSError as exc:  # a full disk stops the saving, not the exploring
+                said = f"{one}: not saved to {ckpt} ({exc}); the last save stays"
+            else:
+                said = f"{one}: saved at {g.size} states to {ckpt}"
             last["saved"] = time.perf_counter()
             if progress is not None:
-                took = last["saved"] - now
-                progress(f"{one}: saved at {g.size} states to {ckpt} in {took:.1f} s")
+                progress(f"{said} ({last['saved'] - now:.1f} s)")
 
     often = every if saving is None else min(every, saving.every)
     g = explore(system, [one], limit, so_far, often, resume)

@@ -147,3 +147,20 @@ def test_the_cli_saves_a_scene_as_it_goes_and_removes_it_once_done(tmp_path: Pat
     assert out.returncode == 0, out.stdout + out.stderr
     assert ": saved at " in out.stderr and str(folder) in out.stderr
     assert "31990 states" in out.stderr and list(folder.iterdir()) == []
+
+
+def test_a_save_that_fails_leaves_the_exploring_and_the_last_save_alone(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    folder = tmp_path / "checkpoints"
+
+    def disk_full(path, g, of, seconds, cpu):  # type: ignore[no-untyped-def]
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(checkpoint, "save", disk_full)
+    said: list[str] = []
+    scenes = [[(0, 2), (1, 2), (1, 1)]]
+    v = verify(load("hcp"), 2, 3, 2, scene_list=scenes, checkpoints=folder,
+               checkpoint_every=1e-9, progress=said.append)  # fmt: skip
+    assert v.ok and v.states == 31_990
+    assert any("not saved to" in line and "No space left on device" in line for line in said)
