@@ -5,12 +5,12 @@
 
 from __future__ import annotations
 
-import re
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # readme_reference, beside this file
 
+from generated_blocks import replaced
 from readme_reference import cli_help, config_table, extras_table
 
 from ost_env.atomic import write_text
@@ -38,16 +38,7 @@ def blocks() -> dict[str, str]:
 
 
 def synced(text: str) -> str:
-    for name, body in blocks().items():
-        pattern = re.compile(
-            rf"(<!-- BEGIN generated: {re.escape(name)} -->\n).*?(<!-- END generated: "
-            rf"{re.escape(name)} -->)",
-            re.S,
-        )
-        if not pattern.search(text):
-            raise ValueError(f"README.md has no generated block {name!r}")
-        text = pattern.sub(lambda m, body=body: m.group(1) + body + m.group(2), text)
-    return text
+    return replaced(text, blocks(), "README.md")
 
 
 def main() -> int:

@@ -18,6 +18,9 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # benchmarks, run as a script
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # generated_blocks, beside this file
+
+from generated_blocks import replaced
 
 from benchmarks import verify_scenes, verify_table
 from ost_env.atomic import write_text
@@ -100,16 +103,7 @@ def synced_readme(text: str) -> str:
 
 
 def synced_verification(text: str) -> str:
-    for name, body in blocks().items():
-        pattern = re.compile(
-            rf"(<!-- BEGIN generated: {re.escape(name)} -->\n).*?(<!-- END generated: "
-            rf"{re.escape(name)} -->)",
-            re.S,
-        )
-        if not pattern.search(text):
-            raise ValueError(f"docs/verification.md has no generated block {name!r}")
-        text = pattern.sub(lambda m, body=body: m.group(1) + body + m.group(2), text)
-    return text
+    return replaced(text, blocks(), "docs/verification.md")
 
 
 def main() -> int:
