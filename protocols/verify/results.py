@@ -259,3 +259,46 @@ class ResultsFile:
                 yield
             finally:
                 fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def merge(into: str | Path, sources: list[str | Path]) -> list[str]:
+    """Add to the results file ``into`` the scenes of the ``sources`` (results files of the
+    same setting) that it lacks, or holds unfinished where a source has them finished; the file
+    is rewritten atomically, its scenes in name order, under its lock. A scene two files hold
+    finished with other states or findings is an error (the same setting explores a scene to
+    the same graph), and so is a file of another setting; nothing is written then. Returns the
+    scenes added."""
+    head, _ = read(into)
+    book = ResultsFile(into, head)  # checks nothing more: the file's own header
+    added: list[str] = []
+    with book._locked():
+        head, merged = read(into)  # as it is now, under the lock
+        for source in sources:
+            theirs_head, theirs = read(source)
+            differ = [k for k in head if theirs_head.get(k) != head[k]]
+            if differ:
+                raise ValueError(
+                    f"results file {source} is of another setting than {into} ({', '.join(differ)})"
+                )
+            for name, r in sorted(theirs.items()):
+                mine = merged.get(name)
+                if mine is not None and not mine.truncated and not r.truncated:
+                    if (mine.states, _line_found(mine)) != (r.states, _line_found(r)):
+                        raise ValueError(
+                            f"{name}: {into} has {mine.states:,} states, {source} "
+                            f"{r.states:,} (or other findings): not one setting's results"
+                        )
+                    continue
+                if mine is None or (mine.truncated and not r.truncated):
+                    merged[name] = r
+                    added.append(name)
+        from ost_env.atomic import write_text  # the one atomic writer of the project
+
+        write_text(into, book._text(dict(sorted(merged.items()))))
+    return added
+
+
+def _line_found(r: Stored) -> list[tuple[str, str, int]]:
+    """What a scene found, for comparing two results of it: each finding's property, message
+    and depth."""
+    return [(f.prop, f.message, d) for d, f, _, _ in r.found]
