@@ -107,11 +107,9 @@ def load(path: str | Path, of: dict[str, Any]) -> tuple[Graph, float, float] | N
         small = json.loads(handle.read(head["small"]))
         arrays = []
         for name, code, n in head["arrays"]:
-            a = array(code)
-            try:
-                a.fromfile(handle, n)
-            except EOFError:
-                raise ValueError(f"checkpoint {where} ends inside {name}: remove it") from None
+            a = array(code, [0]) * n  # read into it: no second copy
+            if handle.readinto(memoryview(a).cast("B")) != len(a) * a.itemsize:
+                raise ValueError(f"checkpoint {where} ends inside {name}: remove it")
             arrays.append(a)
         if handle.read(1):
             raise ValueError(f"checkpoint {where} has bytes past its arrays: remove it")
