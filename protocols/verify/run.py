@@ -282,6 +282,8 @@ def verify(
             stored = book.done.get(str(one)) if stored_only else book.reusable(str(one), limit)
         if stored is not None:
             done[k] = _SceneResult.of(stored)
+            if saving is not None and not stored_only:  # known: a save of it is of no use
+                saving.path(str(one), limit).unlink(missing_ok=True)
         elif stored_only:
             not_run.append(str(one))
         else:

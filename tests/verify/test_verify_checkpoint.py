@@ -3,6 +3,7 @@ run gives: the same graph state for state and edge for edge, the same findings a
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -164,3 +165,17 @@ def test_a_save_that_fails_leaves_the_exploring_and_the_last_save_alone(
                checkpoint_every=1e-9, progress=said.append)  # fmt: skip
     assert v.ok and v.states == 31_990
     assert any("not saved to" in line and "No space left on device" in line for line in said)
+
+
+def test_a_save_of_a_scene_the_results_file_holds_is_removed(tmp_path: Path) -> None:
+    folder, results = tmp_path / "checkpoints", tmp_path / "results.jsonl"
+    scenes = [[(0, 1)], [(1, 1)]]
+    verify(load("hcp"), 2, 1, 1, scene_list=scenes, results=results)
+    g = explore(System(load("hcp"), 2), [Scene(2, (0,), (1,))], 10**6)
+    setting = json.loads(results.read_text().splitlines()[0])
+    stale = checkpoint.path_for(folder, setting, str(Scene(2, (0,), (1,))), 5_000_000)
+    checkpoint.save(stale, g, {}, 1.0, 1.0)
+    other = checkpoint.path_for(folder, setting, str(Scene(2, (0,), (1,))), 4_000_000)
+    checkpoint.save(other, g, {}, 1.0, 1.0)  # another limit: not this run's
+    v = verify(load("hcp"), 2, 1, 1, scene_list=scenes, results=results, checkpoints=folder)
+    assert v.reused == 2 and not stale.exists() and other.exists()
