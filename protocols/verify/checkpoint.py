@@ -4,8 +4,10 @@ stopped before the scene ends (killed, out of time, the machine gone) would othe
 of it.
 
 A checkpoint is one file per scene in DIR, named by a digest of the setting (the results
-file's header: script digest, robots, timing, reductions), the scene and the state limit, so a
-checkpoint is only ever taken up by a run of the same scene under the same setting and limit.
+file's header: script digest, robots, timing, reductions) and the scene, so a checkpoint is
+only ever taken up by a run of the same scene under the same setting. The graph explored so far
+does not depend on the state limit while it is within it, so a run with another limit takes it
+up too, if its states are within that limit (:func:`peek` tells how many it holds).
 It holds the graph as the explorer left it between two states (every state found so far, the
 edges of those expanded, each state's parent), written atomically (a reader finds the previous
 checkpoint or the whole new one), and the time spent on the scene so far. Exploring on from it
@@ -35,9 +37,9 @@ FORMAT = "ost-verify-checkpoint/1"
 ARRAYS = ("_rows", "_pstate", "_pstep", "_start", "_to", "_cls")
 
 
-def path_for(folder: str | Path, setting: dict[str, Any], scene: str, limit: int) -> Path:
-    """Where the checkpoint of ``scene`` under ``setting`` and ``limit`` lives in ``folder``."""
-    text = json.dumps({"setting": setting, "scene": scene, "limit": limit}, sort_keys=True)
+def path_for(folder: str | Path, setting: dict[str, Any], scene: str) -> Path:
+    """Where the checkpoint of ``scene`` under ``setting`` lives in ``folder``."""
+    text = json.dumps({"setting": setting, "scene": scene}, sort_keys=True)
     return Path(folder) / f"{hashlib.sha256(text.encode('utf-8')).hexdigest()[:20]}.ckpt"
 
 
@@ -50,8 +52,8 @@ def _tuples(x: Any, seen: dict[Any, Any]) -> Any:
 
 
 def save(path: str | Path, g: Graph, of: dict[str, Any], seconds: float, cpu: float) -> Path:
-    """Write ``g`` (between two states) to ``path`` atomically; ``of``: what it is of (setting,
-    scene, limit), ``seconds`` and ``cpu``: the wall and cpu time spent on the scene so far."""
+    """Write ``g`` (between two states) to ``path`` atomically; ``of``: what it is of (setting
+    and scene), ``seconds`` and ``cpu``: the wall and cpu time spent on the scene so far."""
     from ost_env.atomic import write_with  # the one atomic writer of the project
 
     small = json.dumps(
@@ -86,6 +88,26 @@ def save(path: str | Path, g: Graph, of: dict[str, Any], seconds: float, cpu: fl
     return write_with(path, write)
 
 
+def _head(where: Path, handle: IO[bytes]) -> dict[str, Any]:
+    try:
+        head = json.loads(handle.readline())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"checkpoint {where}: not a checkpoint ({exc}); remove it") from None
+    if not isinstance(head, dict) or head.get("format") != FORMAT:
+        raise ValueError(f"checkpoint {where}: not a checkpoint of {FORMAT}; remove it")
+    return head
+
+
+def peek(path: str | Path) -> dict[str, Any] | None:
+    """The header of the checkpoint at ``path`` (what it is of, ``size``: its states,
+    ``expanded``, ``seconds``, ``cpu``), or None if there is no file there."""
+    where = Path(path)
+    if not where.is_file():
+        return None
+    with open(where, "rb") as handle:
+        return _head(where, handle)
+
+
 def load(path: str | Path, of: dict[str, Any]) -> tuple[Graph, float, float] | None:
     """The graph saved at ``path`` and the wall and cpu time spent on it, or None if there is
     no file there; a file that is not a whole checkpoint of ``of`` is refused, naming it."""
@@ -93,12 +115,7 @@ def load(path: str | Path, of: dict[str, Any]) -> tuple[Graph, float, float] | N
     if not where.is_file():
         return None
     with open(where, "rb") as handle:
-        try:
-            head = json.loads(handle.readline())
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise ValueError(f"checkpoint {where}: not a checkpoint ({exc}); remove it") from None
-        if not isinstance(head, dict) or head.get("format") != FORMAT:
-            raise ValueError(f"checkpoint {where}: not a checkpoint of {FORMAT}; remove it")
+        head = _head(where, handle)
         if head["of"] != json.loads(json.dumps(of)):
             raise ValueError(
                 f"checkpoint {where} is of another scene or setting ({head['of']['scene']}); "

@@ -283,11 +283,19 @@ def verify(
         if stored is not None:
             done[k] = _SceneResult.of(stored)
             if saving is not None and not stored_only:  # known: a save of it is of no use
-                saving.path(str(one), limit).unlink(missing_ok=True)
+                saving.path(str(one)).unlink(missing_ok=True)
         elif stored_only:
             not_run.append(str(one))
         else:
             todo.append((k, one))
+    for _, one in todo:  # a checkpoint past the limit is refused before anything is explored
+        saved = None if saving is None else saving.path(str(one))
+        head = None if saved is None else checkpoint.peek(saved)
+        if head is not None and head["size"] > limit:
+            raise ValueError(
+                f"{one}: its checkpoint {saved} holds {head['size']:,} states, past the state "
+                f"limit {limit:,}: give a limit of at least that, or remove it"
+            )
     reused = sum(r.cpu for r in done.values())
     if progress is not None:
         taken = f", {len(done)} taken from {results}" if done else ""
@@ -444,11 +452,11 @@ class _Saving:
     setting: dict[str, Any]
     every: float
 
-    def path(self, scene: str, limit: int) -> Path:
-        return checkpoint.path_for(self.folder, self.setting, scene, limit)
+    def path(self, scene: str) -> Path:
+        return checkpoint.path_for(self.folder, self.setting, scene)
 
-    def of(self, scene: str, limit: int) -> dict[str, Any]:
-        return {"setting": self.setting, "scene": scene, "limit": limit}
+    def of(self, scene: str) -> dict[str, Any]:
+        return {"setting": self.setting, "scene": scene}
 
 
 def _scene_result(
@@ -468,9 +476,9 @@ def _scene_result(
     cpu = time.process_time()
     before = 0.0  # the cpu spent on the scene by the runs its checkpoint is of
     resume = None
-    ckpt = None if saving is None else saving.path(str(one), limit)
+    ckpt = None if saving is None else saving.path(str(one))
     if saving is not None and ckpt is not None:
-        loaded = checkpoint.load(ckpt, saving.of(str(one), limit))
+        loaded = checkpoint.load(ckpt, saving.of(str(one)))
         if loaded is not None:
             resume, _, before = loaded
             if progress is not None:
@@ -490,7 +498,7 @@ def _scene_result(
         if saving is not None and ckpt is not None and now - last["saved"] >= saving.every:
             spent = before + time.process_time() - cpu
             try:
-                checkpoint.save(ckpt, g, saving.of(str(one), limit), seconds, spent)
+                checkpoint.save(ckpt, g, saving.of(str(one)), seconds, spent)
             except OSError as exc:  # a full disk stops the saving, not the exploring
                 said = f"{one}: not saved to {ckpt} ({exc}); the last save stays"
             else:

@@ -84,8 +84,17 @@ def test_a_run_killed_after_a_save_explores_on_from_it(
         verify(script, 2, 2, 2, scene_list=scenes, checkpoints=folder, checkpoint_every=1e-9)
     assert saves == [16_384] and len(list(folder.iterdir())) == 1
     monkeypatch.setattr(checkpoint, "save", real_save)
+    (saved,) = folder.iterdir()
+    held = checkpoint.peek(saved)
+    assert held is not None and held["expanded"] == 16_384 < held["size"]
+    with pytest.raises(ValueError, match=f"holds {held['size']:,} states, past the state limit"):
+        verify(script, 2, 2, 2, scene_list=scenes, checkpoints=folder, limit=held["size"] - 1)
+    assert saved.exists()  # refused before anything was explored or removed
     said: list[str] = []
-    again = verify(script, 2, 2, 2, scene_list=scenes, checkpoints=folder, progress=said.append)
+    again = verify(  # another limit than the killed run's (5,000,000), within it: taken up
+        script, 2, 2, 2, scene_list=scenes, checkpoints=folder, progress=said.append,
+        limit=held["size"] + 1_000_000,
+    )  # fmt: skip
     assert any("taken up from" in line and "16384 expanded" in line for line in said)
     assert again.states == plain.states == 26_625
     assert again.findings == plain.findings and again.reports == plain.reports
@@ -113,16 +122,15 @@ def test_a_checkpoint_not_whole_or_of_another_scene_is_refused(tmp_path: Path) -
     assert checkpoint.load(tmp_path / "none.ckpt", {"scene": "a"}) is None
 
 
-def test_checkpoint_names_differ_by_setting_scene_and_limit(tmp_path: Path) -> None:
-    a = checkpoint.path_for(tmp_path, {"robots": 2}, "s", 10)
+def test_checkpoint_names_differ_by_setting_and_scene(tmp_path: Path) -> None:
+    a = checkpoint.path_for(tmp_path, {"robots": 2}, "s")
     assert a.parent == tmp_path and a.suffix == ".ckpt"
-    assert a == checkpoint.path_for(tmp_path, {"robots": 2}, "s", 10)
+    assert a == checkpoint.path_for(tmp_path, {"robots": 2}, "s")
     others = [
-        checkpoint.path_for(tmp_path, {"robots": 3}, "s", 10),
-        checkpoint.path_for(tmp_path, {"robots": 2}, "t", 10),
-        checkpoint.path_for(tmp_path, {"robots": 2}, "s", 11),
+        checkpoint.path_for(tmp_path, {"robots": 3}, "s"),
+        checkpoint.path_for(tmp_path, {"robots": 2}, "t"),
     ]
-    assert a not in others and len(set(others)) == 3
+    assert a not in others and len(set(others)) == 2
 
 
 def test_bad_checkpoint_arguments_are_refused_before_anything_runs(tmp_path: Path) -> None:
@@ -173,9 +181,9 @@ def test_a_save_of_a_scene_the_results_file_holds_is_removed(tmp_path: Path) -> 
     verify(load("hcp"), 2, 1, 1, scene_list=scenes, results=results)
     g = explore(System(load("hcp"), 2), [Scene(2, (0,), (1,))], 10**6)
     setting = json.loads(results.read_text().splitlines()[0])
-    stale = checkpoint.path_for(folder, setting, str(Scene(2, (0,), (1,))), 5_000_000)
+    stale = checkpoint.path_for(folder, setting, str(Scene(2, (0,), (1,))))
     checkpoint.save(stale, g, {}, 1.0, 1.0)
-    other = checkpoint.path_for(folder, setting, str(Scene(2, (0,), (1,))), 4_000_000)
-    checkpoint.save(other, g, {}, 1.0, 1.0)  # another limit: not this run's
+    other = checkpoint.path_for(folder, {**setting, "robots": 3}, str(Scene(2, (0,), (1,))))
+    checkpoint.save(other, g, {}, 1.0, 1.0)  # another setting's: not this run's
     v = verify(load("hcp"), 2, 1, 1, scene_list=scenes, results=results, checkpoints=folder)
     assert v.reused == 2 and not stale.exists() and other.exists()
