@@ -65,12 +65,11 @@ def test_the_docs_tables_of_untimed_n3_are_the_results_kept_in_docs() -> None:
     assert [lines[-1] for lines in made] == [
         "Held (hcp, N = 3, untimed), unfinished or failing: none."
     ] * 2
-    each = [
-        verify_scenes.each(kept, 2, 3, [(2, 2), (2, 3), (3, 3)]),
-        verify_scenes.each(kept, 3, 3, [(1, 3, 3)]),
-    ]
-    assert _blocks(each[0][0]) == [lines[: lines.index("")] for lines in each]
-    assert len(each[0]) == 2 + 21 + 2 and each[0][-1].endswith("not held: 0.")
+    # every scene of M = 2 with two objects of n >= 2 is held, in the first table of them
+    # (tests/test_sync_results.py checks every generated table against the file)
+    each = verify_scenes.each(kept, 2, 3, [(2, 2), (2, 3), (3, 3)])
+    assert _blocks(each[0])[0] == each[: each.index("")]
+    assert len(each) == 2 + 21 + 2 and each[-1].endswith("not held: 0.")
 
 
 def test_each_lists_the_scenes_held_of_the_groups_asked(tmp_path: Path) -> None:
