@@ -108,9 +108,10 @@ def peek(path: str | Path) -> dict[str, Any] | None:
         return _head(where, handle)
 
 
-def load(path: str | Path, of: dict[str, Any]) -> tuple[Graph, float, float] | None:
-    """The graph saved at ``path`` and the wall and cpu time spent on it, or None if there is
-    no file there; a file that is not a whole checkpoint of ``of`` is refused, naming it."""
+def load(path: str | Path, of: dict[str, Any]) -> tuple[Graph, float] | None:
+    """The graph saved at ``path`` (its ``seconds``: the wall time spent on it) and the cpu
+    time spent on it, or None if there is no file there; a file that is not a whole checkpoint
+    of ``of`` is refused, naming it."""
     where = Path(path)
     if not where.is_file():
         return None
@@ -148,4 +149,4 @@ def load(path: str | Path, of: dict[str, Any]) -> tuple[Graph, float, float] | N
     g.size, g.expanded = int(head["size"]), int(head["expanded"])
     g.seconds = float(head["seconds"])
     g.reindex()
-    return g, float(head["seconds"]), float(head["cpu"])
+    return g, float(head["cpu"])

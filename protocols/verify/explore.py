@@ -160,10 +160,10 @@ class Graph:
         self._rows = array("I")  # per state, its parts' numbers
         self._index = _StateIndex(self._rows)  # the numbers -> state
         self._pstate = array("i")  # state numbers: below 2**31 (the index's slots hold 2**32)
-        self._pstep = array("B")  # widened when a state has more transitions (``_fit``)
+        self._pstep = array("B")  # widened to 32 bits past 255 (``add``)
         self._start = array("q", [0])
         self._to = array("i")
-        self._cls = array("B")  # a handful of classes: widened past 255 (``_fit``)
+        self._cls = array("B")  # a handful of classes: widened to 32 bits past 255
         self._classes = Interned()
         self._near: tuple[Key | None, array[int]] = (None, array("I"))
         self.keys: _View[Key] = _View(self, self.key)
@@ -286,7 +286,7 @@ class Graph:
         self._pstate.append(-1 if parent is None else parent[0])
         step = 0 if parent is None else parent[1]
         if step > 255 and self._pstep.typecode == "B":
-            self._pstep = _fit(self._pstep, step)
+            self._pstep = array("i", self._pstep)  # a state of more than 256 transitions
         self._pstep.append(step)
         self.size += 1
         return i, True
@@ -298,7 +298,7 @@ class Graph:
         for c, j in edges:
             x = self._classes.id(c)
             if x > 255 and self._cls.typecode == "B":
-                self._cls = _fit(self._cls, x)
+                self._cls = array("i", self._cls)  # more than 256 classes
             self._cls.append(x)
             self._to.append(j)
         self._start.append(len(self._to))
@@ -320,13 +320,6 @@ class Graph:
         if i >= self.expanded:
             return array("i")
         return self._to[self._start[i] : self._start[i + 1]]
-
-
-def _fit(numbers: array[int], value: int) -> array[int]:
-    """``numbers`` in an array wide enough for ``value`` too (unsigned bytes, then 32 bits)."""
-    if value < 256 and numbers.typecode == "B":
-        return numbers
-    return array("i", numbers)
 
 
 def scenes(n_robots: int, n_objects: int, n_max: int) -> list[Scene]:

@@ -175,6 +175,21 @@ def read(path: str | Path) -> tuple[dict[str, Any], dict[str, Stored]]:
     return head, done
 
 
+def _same_setting(path: Path, head: Mapping[str, Any], header: Mapping[str, Any]) -> None:
+    """Refuse the results file at ``path`` (header ``head``) unless it is of ``header``'s
+    setting, naming what differs."""
+    differ = [k for k in header if head.get(k) != header[k]]
+    if differ:
+        said = "; ".join(
+            f"{k}: the file has {json.dumps(head.get(k))}, this run {json.dumps(header[k])}"
+            for k in differ
+        )
+        raise ValueError(
+            f"results file {path} was written by another setting ({said}); a file of another "
+            "setting is not taken: give another path, or remove it"
+        )
+
+
 class ResultsFile:
     """The scenes done so far under one setting (``header``), kept in ``path``."""
 
@@ -197,17 +212,7 @@ class ResultsFile:
     def _read(self) -> dict[str, Stored]:
         """The scenes the file holds, its header checked against this run's."""
         head, done = read(self.path)
-        differ = [k for k in self.header if head.get(k) != self.header[k]]
-        if differ:
-            said = "; ".join(
-                f"{k}: the file has {json.dumps(head.get(k))}, this run "
-                f"{json.dumps(self.header[k])}"
-                for k in differ
-            )
-            raise ValueError(
-                f"results file {self.path} was written by another setting ({said}); give "
-                "another path, or remove it"
-            )
+        _same_setting(self.path, head, self.header)
         return done
 
     def reusable(self, scene: str, limit: int) -> Stored | None:
@@ -275,11 +280,7 @@ def merge(into: str | Path, sources: list[str | Path]) -> list[str]:
         head, merged = read(into)  # as it is now, under the lock
         for source in sources:
             theirs_head, theirs = read(source)
-            differ = [k for k in head if theirs_head.get(k) != head[k]]
-            if differ:
-                raise ValueError(
-                    f"results file {source} is of another setting than {into} ({', '.join(differ)})"
-                )
+            _same_setting(Path(source), theirs_head, head)
             for name, r in sorted(theirs.items()):
                 mine = merged.get(name)
                 if mine is not None and not mine.truncated and not r.truncated:

@@ -477,10 +477,10 @@ def _scene_result(
     before = 0.0  # the cpu spent on the scene by the runs its checkpoint is of
     resume = None
     ckpt = None if saving is None else saving.path(str(one))
-    if saving is not None and ckpt is not None:
-        loaded = checkpoint.load(ckpt, saving.of(str(one)))
+    if saving is not None:
+        loaded = checkpoint.load(saving.path(str(one)), saving.of(str(one)))
         if loaded is not None:
-            resume, _, before = loaded
+            resume, before = loaded
             if progress is not None:
                 progress(
                     f"{one}: taken up from {ckpt} at {resume.size} states, "

@@ -52,7 +52,8 @@ def test_a_graph_saved_part_way_and_explored_on_is_the_uninterrupted_one(tmp_pat
         explore(System(load("hcp"), 2), [SCENE], 10**7, save_and_stop, 0.0)
     loaded = checkpoint.load(path, of)
     assert loaded is not None
-    part, seconds, cpu = loaded
+    part, cpu = loaded
+    seconds = checkpoint.peek(path)["seconds"]  # type: ignore[index]
     assert part.expanded == 16_384 < part.size < whole.size and cpu == 1.5
     assert part.seconds == seconds > 0
     # every key found again through the index made afresh, and nothing else
